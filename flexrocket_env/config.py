@@ -1,0 +1,80 @@
+"""Loading vehicle configs from YAML (``yaml.safe_load``) into validated dataclasses.
+
+Layers: the built-in file (``configs/vehicles/NAME.yaml``) or a user YAML path, then dotted
+``key=value`` overrides (``--set body.n_modes=4``).  Unknown keys are errors.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+from .dynamics.params import ConfigError, Vehicle, from_dict, to_dict, with_overrides
+
+__all__ = ["ConfigError", "builtin_vehicles", "load_vehicle", "parse_overrides", "dump_yaml"]
+
+DEFAULT_VEHICLE = "paper_high_flex"
+
+
+def _vehicle_dir() -> Any:
+    return resources.files("configs") / "vehicles"
+
+
+def builtin_vehicles() -> list[str]:
+    """Names of the vehicles shipped in ``configs/vehicles``."""
+    return sorted(p.name[:-5] for p in _vehicle_dir().iterdir() if p.name.endswith(".yaml"))
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """Parse a YAML mapping with ``yaml.safe_load``; errors name the file."""
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text())
+    except OSError as e:
+        raise ConfigError(f"{p}: cannot read ({e.strerror})") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{p}: not valid YAML ({e})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: the top level must be a mapping")
+    return data
+
+
+def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE,
+                 overrides: Mapping[str, Any] | None = None) -> Vehicle:
+    """Load a built-in vehicle by name, or a vehicle YAML file by path, with overrides."""
+    s = str(name_or_path)
+    if s.endswith((".yaml", ".yml")) or "/" in s:
+        data = read_yaml(s)
+        where = s
+    else:
+        f = _vehicle_dir() / f"{s}.yaml"
+        if not f.is_file():
+            raise ConfigError(f"vehicle: unknown vehicle {s!r}; built-in: {builtin_vehicles()} "
+                              "(or give a path to a YAML file)")
+        data = yaml.safe_load(f.read_text())
+        where = f"configs/vehicles/{s}.yaml"
+    try:
+        v = from_dict(Vehicle, data)
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
+    return with_overrides(v, overrides) if overrides else v
+
+
+def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
+    """Parse ``key=value`` strings; values are YAML scalars (``2``, ``1e9``, ``true``, ``[1, 2]``)."""
+    out: dict[str, Any] = {}
+    for it in items:
+        if "=" not in it:
+            raise ConfigError(f"--set {it!r}: expected dotted.key=value")
+        k, v = it.split("=", 1)
+        out[k.strip()] = yaml.safe_load(v)
+    return out
+
+
+def dump_yaml(obj: Any) -> str:
+    """YAML text of a dataclass or mapping (for the resolved config beside results)."""
+    data = obj if isinstance(obj, Mapping) else to_dict(obj)
+    return yaml.safe_dump(data, sort_keys=False)

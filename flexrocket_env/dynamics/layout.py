@@ -1,0 +1,143 @@
+"""Packed layouts of the kernel's state vector and parameter vector.
+
+The order-n kernel works on flat float64 arrays so that it can be JIT-compiled and batched
+over many rockets.  This module is the one place that knows the index of every entry.
+
+State ``y`` (length ``8 + 2 mu``), SI:
+    0 X     inertial downrange position of O (m)
+    1 Y     inertial height of O (m)
+    2 TH1   pitch theta1 of x1 from the horizontal (rad)
+    3 U1    velocity of O along x1 (m/s)
+    4 U2    velocity of O along y1 (m/s)
+    5 W     pitch rate theta1_dot (rad/s)
+    6 TH2   nozzle angle theta2 relative to body 1 (rad)
+    7 TH2D  nozzle rate theta2_dot (rad/s)
+    8 ...   modal coordinates q_1..q_mu (m), then modal rates (m/s)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .modes import cantilever_modes
+from .params import ModelOptions, Vehicle
+
+# -- state ---------------------------------------------------------------------------------
+X, Y, TH1, U1, U2, W, TH2, TH2D = range(8)
+NQ0 = 8
+STATE_NAMES_RIGID = ("x_m", "y_m", "theta1_rad", "u1_mps", "u2_mps", "theta1_rate_radps",
+                     "theta2_rad", "theta2_rate_radps")
+
+
+def state_size(mu: int) -> int:
+    """Length of the state vector for ``mu`` modes."""
+    return NQ0 + 2 * mu
+
+
+def state_names(mu: int) -> tuple[str, ...]:
+    """Names of the state entries (SI units in the suffix)."""
+    return (STATE_NAMES_RIGID + tuple(f"q{i + 1}_m" for i in range(mu))
+            + tuple(f"q{i + 1}_rate_mps" for i in range(mu)))
+
+
+def initial_state(mu: int, *, theta1: float = np.pi / 2, theta2: float = 0.0,
+                  theta2_rate: float = 0.0) -> NDArray[np.float64]:
+    """At rest on the ground, vertical by default (physics notes, erratum 7)."""
+    y = np.zeros(state_size(mu))
+    y[TH1] = theta1
+    y[TH2] = theta2
+    y[TH2D] = theta2_rate
+    return y
+
+
+# -- parameters ----------------------------------------------------------------------------
+(MU, L, M10, MFLOW, TBURN, THRUST, M2, R2, J2, G, RHO0, DECAY, AS, LM, ASCALE, CX0, CXA, CYA,
+ CMA, CMX, XCP, O_THRUST, O_GRAV, O_AERO, JETD, EXIT, TH2LIM, NSCALAR) = range(28)
+P0 = 32  # first modal entry
+
+#: kernel modes
+MODE_TORQUE = 0
+MODE_ACCEL = 1
+
+
+def offsets(mu: int) -> dict[str, slice]:
+    """Slices of the modal blocks in the parameter vector."""
+    names = ("K", "ZETA", "BH", "GH", "PHI_TIP", "PHI_MID", "PHI_CP")
+    out = {n: slice(P0 + i * mu, P0 + (i + 1) * mu) for i, n in enumerate(names)}
+    start = P0 + len(names) * mu
+    out["KG"] = slice(start, start + mu * mu)
+    out["CURV"] = slice(start + mu * mu, start + mu * mu + mu)
+    return out
+
+
+def param_size(mu: int) -> int:
+    """Length of the parameter vector for ``mu`` modes."""
+    return P0 + 8 * mu + mu * mu
+
+
+def modal_stiffness(vehicle: Vehicle) -> NDArray[np.float64]:
+    """Modal stiffness k_i (N/m), constant under uniform mass loss (physics notes, item 9).
+
+    ``from_ei``: k_i = lambda_i^4 EI / L^3.  ``stated``: k_i = m1(0) (2 pi f_i)^2, so that the
+    initial clamped frequencies equal the stated ones.
+    """
+    b = vehicle.body
+    modes = cantilever_modes(b.n_modes, b.length_m)
+    if b.frequency_source == "stated":
+        f = np.asarray(b.stated_frequencies_hz[: b.n_modes])
+        return b.mass_kg * (2 * np.pi * f) ** 2
+    return modes.stiffness_from_ei(b.bending_stiffness_Nm2)
+
+
+def pack(vehicle: Vehicle, options: ModelOptions, *,
+         theta2_limit_rad: float = np.inf) -> NDArray[np.float64]:
+    """Pack a vehicle and model options into the kernel's parameter vector."""
+    b, nz, pr, ae, at = (vehicle.body, vehicle.nozzle, vehicle.propulsion, vehicle.aero,
+                         vehicle.atmosphere)
+    mu = b.n_modes
+    modes = cantilever_modes(mu, b.length_m)
+    p = np.zeros(param_size(mu))
+    p[MU] = mu
+    p[L] = b.length_m
+    p[M10] = b.mass_kg
+    p[MFLOW] = pr.mass_flow_kgps if options.mass_loss else 0.0
+    p[TBURN] = pr.burn_time_s
+    p[THRUST] = vehicle.thrust_N if options.thrust else 0.0
+    p[M2] = nz.mass_kg
+    p[R2] = nz.cg_aft_of_gimbal_m
+    p[J2] = nz.inertia_about_gimbal_kgm2
+    p[G] = vehicle.gravity_mps2 if options.gravity != "off" else 0.0
+    p[RHO0] = at.rho0_kgpm3
+    p[DECAY] = at.decay_per_m
+    p[AS] = ae.reference_area_m2 if options.aero != "off" else 0.0
+    p[LM] = ae.moment_length_m
+    p[ASCALE] = 180.0 / np.pi if ae.alpha_unit == "deg" else 1.0
+    p[CX0], p[CXA], p[CYA], p[CMA], p[CMX] = (ae.cx0, ae.cx_alpha, ae.cy_alpha, ae.cm_alpha,
+                                              ae.printed_moment_alpha)
+    p[XCP] = ae.center_of_pressure_m
+    p[O_THRUST] = 1.0 if options.thrust_path == "gimbal" else 0.0
+    p[O_GRAV] = 1.0 if options.gravity == "distributed" else 0.0
+    p[O_AERO] = 1.0 if options.aero == "normal_force" else 0.0
+    p[JETD] = 1.0 if options.jet_damping else 0.0
+    p[EXIT] = nz.exit_aft_of_gimbal_m
+    p[TH2LIM] = theta2_limit_rad
+    if mu:
+        o = offsets(mu)
+        p[o["K"]] = modal_stiffness(vehicle)
+        p[o["ZETA"]] = b.zeta() if options.modal_damping else 0.0
+        p[o["BH"]] = modes.b_hat
+        p[o["GH"]] = modes.g_hat
+        p[o["PHI_TIP"]] = modes.phi_tip
+        p[o["PHI_MID"]] = modes.phi_mid
+        xcp = min(max(ae.center_of_pressure_m, 0.0), b.length_m)
+        p[o["PHI_CP"]] = modes.phi(xcp)
+        if options.geometric_stiffness == "tip_load":
+            kg = modes.kg_tip / b.length_m
+        elif options.geometric_stiffness == "axial_load":
+            kg = modes.kg_axial / b.length_m
+        else:
+            kg = np.zeros((mu, mu))
+        p[o["KG"]] = kg.ravel()
+        p[o["CURV"]] = modes.curv_root / b.length_m**2
+    return p

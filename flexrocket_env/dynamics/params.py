@@ -1,0 +1,351 @@
+"""Vehicle parameters and model options as frozen, validated dataclasses (SI units).
+
+Each field carries its allowed range in ``metadata``; :func:`from_dict` turns a nested mapping
+(a parsed YAML file) into the dataclasses, rejecting unknown keys and out-of-range values with
+the dotted field name and the allowed range in the message.  There is one source of defaults:
+the dataclass fields.  Physical constants without a sensible default are required fields.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Mapping, TypeVar
+
+__all__ = [
+    "ConfigError",
+    "Body",
+    "Nozzle",
+    "Propulsion",
+    "Aero",
+    "Atmosphere",
+    "Vehicle",
+    "ModelOptions",
+    "PAPER",
+    "PHYSICAL",
+    "model_options",
+    "from_dict",
+    "to_dict",
+    "with_overrides",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, unknown, of the wrong type or out of range."""
+
+
+def _f(default: Any = dataclasses.MISSING, *, lo: float | None = None, hi: float | None = None,
+       lo_open: bool = False, choices: tuple | None = None, unit: str = "", doc: str = "") -> Any:
+    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "unit": unit, "doc": doc}
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda d=tuple(default): d, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def _check(obj: Any, prefix: str) -> None:
+    """Validate every field of a dataclass instance against its metadata."""
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        name = f"{prefix}{f.name}"
+        m = f.metadata
+        if m.get("choices") is not None:
+            if v not in m["choices"]:
+                raise ConfigError(f"{name}: must be one of {list(m['choices'])}, got {v!r}")
+            continue
+        if f.type == "str":
+            if not isinstance(v, str):
+                raise ConfigError(f"{name}: must be a string, got {v!r}")
+            continue
+        if f.type == "bool":
+            if not isinstance(v, bool):
+                raise ConfigError(f"{name}: must be true or false, got {v!r}")
+            continue
+        values = v if isinstance(v, tuple) else (v,)
+        for x in values:
+            if isinstance(x, bool) or dataclasses.is_dataclass(x):
+                continue
+            if not isinstance(x, (int, float)):
+                raise ConfigError(f"{name}: must be a number, got {x!r}")
+            if not math.isfinite(x):
+                raise ConfigError(f"{name}: must be finite, got {x!r}")
+            lo, hi = m.get("lo"), m.get("hi")
+            rng = _range_text(m)
+            if lo is not None and (x < lo or (m.get("lo_open") and x == lo)):
+                raise ConfigError(f"{name}: {x!r} is out of range, allowed {rng}")
+            if hi is not None and x > hi:
+                raise ConfigError(f"{name}: {x!r} is out of range, allowed {rng}")
+
+
+def _range_text(m: Mapping[str, Any]) -> str:
+    lo, hi, unit = m.get("lo"), m.get("hi"), m.get("unit", "")
+    left = "(" if m.get("lo_open") else "["
+    s = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
+    return f"{s} {unit}".rstrip()
+
+
+@dataclass(frozen=True)
+class Body:
+    """Body 1: the rocket as a uniform beam clamped at the gimbal point O (x = 0 to L)."""
+
+    length_m: float = _f(lo=0.0, lo_open=True, unit="m", doc="beam length L")
+    mass_kg: float = _f(lo=0.0, lo_open=True, unit="kg", doc="initial mass m1(0), incl. propellant")
+    bending_stiffness_Nm2: float = _f(lo=0.0, lo_open=True, unit="N m^2", doc="EI")
+    n_modes: int = _f(2, lo=0, hi=40, doc="number of assumed cantilever modes mu (0 = rigid)")
+    frequency_source: str = _f("from_ei", choices=("from_ei", "stated"),
+                               doc="modal stiffness from EI, or calibrated to stated_frequencies_hz")
+    stated_frequencies_hz: tuple[float, ...] = _f((), lo=0.0, lo_open=True, unit="Hz",
+                                                  doc="initial clamped frequencies (stated source)")
+    modal_damping: tuple[float, ...] = _f((0.0,), lo=0.0, hi=1.0,
+                                          doc="damping ratio zeta per mode (one value: all modes)")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "n_modes", _as_int(self.n_modes, "body.n_modes"))
+        object.__setattr__(self, "stated_frequencies_hz", _as_tuple(self.stated_frequencies_hz))
+        object.__setattr__(self, "modal_damping", _as_tuple(self.modal_damping))
+        _check(self, "body.")
+        if self.frequency_source == "stated" and len(self.stated_frequencies_hz) < self.n_modes:
+            raise ConfigError(
+                f"body.stated_frequencies_hz: needs at least n_modes={self.n_modes} values when "
+                f"frequency_source is 'stated', got {len(self.stated_frequencies_hz)}")
+        if len(self.modal_damping) not in (1, max(self.n_modes, 1)):
+            raise ConfigError(f"body.modal_damping: give 1 or n_modes={self.n_modes} values, "
+                              f"got {len(self.modal_damping)}")
+
+    def zeta(self) -> tuple[float, ...]:
+        """Damping ratio of each mode (length ``n_modes``)."""
+        z = self.modal_damping
+        return z * self.n_modes if len(z) == 1 else z[: self.n_modes]
+
+
+@dataclass(frozen=True)
+class Nozzle:
+    """Body 2: rigid nozzle hinged at O; mass centre r2 aft of O on x2 (Eq. 66)."""
+
+    mass_kg: float = _f(lo=0.0, unit="kg", doc="m2")
+    cg_aft_of_gimbal_m: float = _f(lo=0.0, unit="m", doc="r2")
+    inertia_about_gimbal_kgm2: float = _f(lo=0.0, lo_open=True, unit="kg m^2", doc="J2 about O")
+    exit_aft_of_gimbal_m: float = _f(1.0, lo=0.0, unit="m", doc="nozzle exit distance aft of O "
+                                     "(jet damping arm only)")
+
+
+@dataclass(frozen=True)
+class Propulsion:
+    """Constant mass flow |mdot| for burn_time_s, uniform loss over the beam."""
+
+    mass_flow_kgps: float = _f(lo=0.0, unit="kg/s", doc="|mdot| (mdot = -mass_flow_kgps)")
+    isp_s: float = _f(lo=0.0, lo_open=True, unit="s", doc="specific impulse")
+    burn_time_s: float = _f(lo=0.0, unit="s", doc="thrust and mass flow stop at burnout")
+    propellant_mass_kg: float = _f(lo=0.0, unit="kg", doc="propellant on board at lift-off")
+
+    def __post_init__(self) -> None:
+        _check(self, "propulsion.")
+        burned = self.mass_flow_kgps * self.burn_time_s
+        if burned > self.propellant_mass_kg * (1.0 + 1e-12):
+            raise ConfigError(
+                f"propulsion.burn_time_s: {self.burn_time_s!r} s burns {burned:.6g} kg, more than "
+                f"propellant_mass_kg={self.propellant_mass_kg!r}; allowed [0, "
+                f"{self.propellant_mass_kg / self.mass_flow_kgps if self.mass_flow_kgps else math.inf:.6g}] s")
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Aerodynamic data of Eq. (64): Cx = cx0 + cx_alpha a, Cy = cy_alpha a, Cm = cm_alpha a."""
+
+    reference_area_m2: float = _f(lo=0.0, unit="m^2", doc="A_s")
+    moment_length_m: float = _f(lo=0.0, unit="m", doc="L_m")
+    center_of_pressure_m: float = _f(lo=0.0, unit="m", doc="normal-force station from O "
+                                     "('normal_force' moment form only)")
+    alpha_unit: str = _f("deg", choices=("deg", "rad"), doc="unit of alpha in the coefficients")
+    cx0: float = _f(-0.420, doc="axial coefficient at zero alpha (negative = drag)")
+    cx_alpha: float = _f(0.0115, doc="d Cx / d alpha, per alpha_unit")
+    cy_alpha: float = _f(-0.0425, doc="d Cy / d alpha, per alpha_unit")
+    cm_alpha: float = _f(0.149, doc="d Cm / d alpha, per alpha_unit")
+    printed_moment_alpha: float = _f(0.0212, doc="the 0.0212 of Eq. (64): + 0.0212 L alpha")
+
+
+@dataclass(frozen=True)
+class Atmosphere:
+    """Exponential atmosphere, Eq. (73): rho = rho0 exp(-decay * height)."""
+
+    rho0_kgpm3: float = _f(lo=0.0, unit="kg/m^3")
+    decay_per_m: float = _f(lo=0.0, unit="1/m")
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A complete planar vehicle: body, nozzle, propulsion, aerodynamics, atmosphere."""
+
+    name: str
+    body: Body
+    nozzle: Nozzle
+    propulsion: Propulsion
+    aero: Aero
+    atmosphere: Atmosphere
+    gravity_mps2: float = _f(9.80665, lo=0.0, unit="m/s^2")
+    g0_mps2: float = _f(9.80665, lo=0.0, lo_open=True, unit="m/s^2", doc="Isp reference gravity")
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        _check(self, "")
+        if self.propulsion.propellant_mass_kg >= self.body.mass_kg:
+            raise ConfigError(
+                f"propulsion.propellant_mass_kg: {self.propulsion.propellant_mass_kg!r} kg must be "
+                f"below body.mass_kg={self.body.mass_kg!r} kg; allowed [0, {self.body.mass_kg!r})")
+
+    # -- derived quantities (each has a test) --------------------------------------------
+    @property
+    def thrust_N(self) -> float:
+        """Vacuum-free thrust T = |mdot| Isp g0 (N)."""
+        return self.propulsion.mass_flow_kgps * self.propulsion.isp_s * self.g0_mps2
+
+    @property
+    def exhaust_velocity_mps(self) -> float:
+        """Ve = -Isp g0 (m/s, negative: the jet leaves along -x2)."""
+        return -self.propulsion.isp_s * self.g0_mps2
+
+    @property
+    def liftoff_mass_kg(self) -> float:
+        """m1(0) + m2 (kg)."""
+        return self.body.mass_kg + self.nozzle.mass_kg
+
+    @property
+    def thrust_to_weight(self) -> float:
+        """T / ((m1 + m2) g) at lift-off."""
+        return self.thrust_N / (self.liftoff_mass_kg * self.gravity_mps2)
+
+    def body_mass_kg(self, t: float) -> float:
+        """m1(t) = m1(0) - |mdot| min(t, t_burn) (kg), Eq. 2's uniform mass loss."""
+        p = self.propulsion
+        return self.body.mass_kg - p.mass_flow_kgps * min(max(t, 0.0), p.burn_time_s)
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Modelling choices of ``docs/paper-notes.md``; each can be switched on its own.
+
+    ``paper`` is the printed example with errata fixed; ``physical`` the engineering model.
+    """
+
+    thrust_path: str = _f("gimbal", choices=("centroid", "gimbal"),
+                          doc="centroid: at r_c=(L/2, w(L/2)) on body 1 (Eq. 62); gimbal: on the "
+                              "nozzle along x2 through O")
+    geometric_stiffness: str = _f("axial_load", choices=("tip_load", "axial_load", "off"),
+                                  doc="tip_load: -(6T/5L) phi_i(L) phi_j(L) (Eq. 65, erratum 2); "
+                                      "axial_load: -int T(1-x/L) phi_i' phi_j' dx")
+    gravity: str = _f("distributed", choices=("midpoint", "distributed", "off"),
+                      doc="midpoint: weight at L/2 (Eqs. 64-65); distributed: over the mass")
+    aero: str = _f("normal_force", choices=("printed", "normal_force", "off"),
+                   doc="printed: moment qbar As (Lm Cm + 0.0212 L alpha); normal_force: lateral "
+                       "force at center_of_pressure_m")
+    thrust: bool = _f(True, doc="thrust on (|mdot| Ve)")
+    mass_loss: bool = _f(True, doc="m1 decreases at |mdot| until burnout")
+    modal_damping: bool = _f(True, doc="use the vehicle's modal damping ratios")
+    jet_damping: bool = _f(False, doc="pitch damping moment -|mdot| l_e^2 theta1_dot on body 1")
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        _check(self, "model.")
+
+
+PAPER = ModelOptions(thrust_path="centroid", geometric_stiffness="tip_load", gravity="midpoint",
+                     aero="printed", jet_damping=False, name="paper")
+PHYSICAL = ModelOptions(thrust_path="gimbal", geometric_stiffness="axial_load",
+                        gravity="distributed", aero="normal_force", jet_damping=False,
+                        name="physical")
+
+
+def model_options(name_or_options: str | ModelOptions = "paper", **overrides: Any) -> ModelOptions:
+    """Return the named option set (``paper`` or ``physical``) with ``overrides`` applied."""
+    if isinstance(name_or_options, ModelOptions):
+        base = name_or_options
+    elif name_or_options == "paper":
+        base = PAPER
+    elif name_or_options == "physical":
+        base = PHYSICAL
+    else:
+        raise ConfigError(f"model: must be 'paper' or 'physical', got {name_or_options!r}")
+    if not overrides:
+        return base
+    unknown = set(overrides) - {f.name for f in fields(ModelOptions)}
+    if unknown:
+        raise ConfigError(f"model: unknown option(s) {sorted(unknown)}; allowed "
+                          f"{[f.name for f in fields(ModelOptions)]}")
+    return replace(base, **overrides, name=overrides.get("name", f"{base.name}+custom"))
+
+
+def _as_tuple(v: Any) -> tuple:
+    if isinstance(v, (list, tuple)):
+        return tuple(v)
+    return (v,)
+
+
+def _as_int(v: Any, name: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or int(v) != v:
+        raise ConfigError(f"{name}: must be a whole number, got {v!r}")
+    return int(v)
+
+
+T = TypeVar("T")
+
+_NESTED = {"body": Body, "nozzle": Nozzle, "propulsion": Propulsion, "aero": Aero,
+           "atmosphere": Atmosphere}
+
+
+def from_dict(cls: type[T], data: Mapping[str, Any], prefix: str = "") -> T:
+    """Build dataclass ``cls`` from a nested mapping, rejecting unknown or missing keys."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{prefix.rstrip('.') or cls.__name__}: must be a mapping, got {data!r}")
+    names = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; allowed keys of "
+                          f"{prefix.rstrip('.') or cls.__name__}: {sorted(names)}")
+    kwargs: dict[str, Any] = {}
+    for name, f in names.items():
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ConfigError(f"{prefix}{name}: required field is missing")
+            continue
+        v = data[name]
+        sub = _NESTED.get(name) if cls is Vehicle else None
+        kwargs[name] = from_dict(sub, v, f"{prefix}{name}.") if sub else v
+    try:
+        return cls(**kwargs)
+    except TypeError as e:  # pragma: no cover - defensive, from_dict checks keys
+        raise ConfigError(f"{prefix.rstrip('.')}: {e}") from None
+
+
+def to_dict(obj: Any) -> dict[str, Any]:
+    """Plain nested dict of a dataclass (tuples as lists), for YAML/JSON output."""
+    out = dataclasses.asdict(obj)
+
+    def fix(x: Any) -> Any:
+        if isinstance(x, dict):
+            return {k: fix(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [fix(v) for v in x]
+        return x
+
+    return fix(out)
+
+
+def with_overrides(obj: T, overrides: Mapping[str, Any]) -> T:
+    """Return a copy of a (nested) dataclass with dotted ``key=value`` overrides applied.
+
+    An unknown key is an error, never ignored.
+    """
+    data = to_dict(obj)
+    for key, value in overrides.items():
+        parts = key.split(".")
+        node = data
+        for i, part in enumerate(parts):
+            if not isinstance(node, dict) or part not in node:
+                known = sorted(node) if isinstance(node, dict) else []
+                raise ConfigError(f"--set {key}: unknown key {'.'.join(parts[: i + 1])!r}; "
+                                  f"allowed here: {known}")
+            if i == len(parts) - 1:
+                node[part] = value
+            else:
+                node = node[part]
+    return from_dict(type(obj), data)
