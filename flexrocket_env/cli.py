@@ -10,7 +10,7 @@ import argparse
 import importlib
 import json
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from .config import DEFAULT_VEHICLE, ConfigError, load_vehicle, parse_overrides
 

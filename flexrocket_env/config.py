@@ -6,9 +6,10 @@ Layers: the built-in file (``configs/vehicles/NAME.yaml``) or a user YAML path, 
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import yaml
 
@@ -64,7 +65,7 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE,
 
 
 def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
-    """Parse ``key=value`` strings; values are YAML scalars (``2``, ``1e9``, ``true``, ``[1, 2]``)."""
+    """Parse ``key=value`` strings; values are YAML scalars (``2``, ``1e9``, ``[1, 2]``)."""
     out: dict[str, Any] = {}
     for it in items:
         if "=" not in it:

@@ -9,7 +9,7 @@ stop), so the nozzle never passes through the limit.
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray

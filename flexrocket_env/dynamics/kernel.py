@@ -26,36 +26,27 @@ import math
 import numpy as np
 
 from . import layout as ix
-from ._jit import njit, prange
+from ._jit import njit
 from .loads import aero_force, air_data, body_mass, mass_flow, thrust
 
 
 @njit
-def _solve3(a: np.ndarray, b: np.ndarray) -> None:
-    """Solve the 3x3 system a x = b in place (Gaussian elimination, partial pivoting)."""
-    for k in range(3):
-        piv = k
-        for r in range(k + 1, 3):
-            if abs(a[r, k]) > abs(a[piv, k]):
-                piv = r
-        if piv != k:
-            for c in range(3):
-                tmp = a[k, c]
-                a[k, c] = a[piv, c]
-                a[piv, c] = tmp
-            tmp = b[k]
-            b[k] = b[piv]
-            b[piv] = tmp
-        for r in range(k + 1, 3):
-            f = a[r, k] / a[k, k]
-            for c in range(k, 3):
-                a[r, c] -= f * a[k, c]
-            b[r] -= f * b[k]
-    for k in range(2, -1, -1):
-        s = b[k]
-        for c in range(k + 1, 3):
-            s -= a[k, c] * b[c]
-        b[k] = s / a[k, k]
+def _solve_sym3(a00: float, a01: float, a02: float, a11: float, a12: float, a22: float,
+                b0: float, b1: float, b2: float) -> tuple[float, float, float]:
+    """Solve the symmetric positive-definite 3x3 system A x = b by LDL^T (no allocation)."""
+    d0 = a00
+    l10 = a01 / d0
+    l20 = a02 / d0
+    d1 = a11 - l10 * a01
+    l21 = (a12 - l20 * a01) / d1
+    d2 = a22 - l20 * a02 - l21 * l21 * d1
+    z0 = b0
+    z1 = b1 - l10 * z0
+    z2 = b2 - l20 * z0 - l21 * z1
+    x2 = z2 / d2
+    x1 = z1 / d1 - l21 * x2
+    x0 = z0 / d0 - l10 * x1 - l20 * x2
+    return x0, x1, x2
 
 
 @njit
@@ -83,26 +74,26 @@ def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float
     th2, th2d = y[ix.TH2], y[ix.TH2D]
     c1, sn1 = math.cos(th1), math.sin(th1)
     C, S = math.cos(th2), math.sin(th2)
-    o = ix.P0
+    oK = ix.P0  # modal blocks of the parameter vector (layout.offsets)
+    oZ, oB, oG, oMID, oCP, oKG = (ix.P0 + mu, ix.P0 + 2 * mu, ix.P0 + 3 * mu, ix.P0 + 5 * mu,
+                                  ix.P0 + 6 * mu, ix.P0 + 7 * mu)
     q0, qd0 = ix.NQ0, ix.NQ0 + mu
 
-    # Modal integrals of the uniform beam at the current mass (Eqs. 56-58, 63, 27)
-    b = np.empty(mu)
-    gm = np.empty(mu)
-    s2 = 0.0  # Eq. (63): s2 = sum b_i q_i
+    # Modal integrals of the uniform beam at the current mass: b_i = m1 b_hat_i (Eq. 57),
+    # g_i = m1 L g_hat_i (Eq. 58); s2 = sum b_i q_i (Eq. 63)
+    s2 = 0.0
     bqd = 0.0  # sum b_i qdot_i
     qqd = 0.0  # sum q_i qdot_i
     qsq = 0.0  # sum q_i^2
     wmid = 0.0  # w(L/2) = sum phi_i(L/2) q_i
     for i in range(mu):
-        b[i] = m1 * p[o + 2 * mu + i]
-        gm[i] = m1 * Lb * p[o + 3 * mu + i]
+        bi = m1 * p[oB + i]
         qi, qdi = y[q0 + i], y[qd0 + i]
-        s2 += b[i] * qi
-        bqd += b[i] * qdi
+        s2 += bi * qi
+        bqd += bi * qdi
         qqd += qi * qdi
         qsq += qi * qi
-        wmid += p[o + 5 * mu + i] * qi
+        wmid += p[oMID + i] * qi
     s1 = 0.5 * m1 * Lb  # Eq. (63)
     # J1 about O: m1 L^2/3 plus the deformation term int d^2 dm = m1 |q|^2 (Eq. 27)
     J1 = m1 * Lb * Lb / 3.0 + m1 * qsq
@@ -130,47 +121,41 @@ def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float
 
     # Eq. (22)/(62): X1 = velocity terms minus external loads (with the exact
     # d(J1)/dt w = 2 w m1 q.qdot term that the printed Eq. 62 drops)
-    X1 = np.empty(3)
-    X1[0] = -w * w * s1 - 2.0 * w * bqd - fx
-    X1[1] = -w * w * s2 - fy
-    X1[2] = 2.0 * w * m1 * qqd - tz
-    # Eq. (61): M1
-    Mh = np.empty((3, 3))
-    Mh[0, 0], Mh[0, 1], Mh[0, 2] = m1, 0.0, -s2
-    Mh[1, 0], Mh[1, 1], Mh[1, 2] = 0.0, m1, s1
-    Mh[2, 0], Mh[2, 1], Mh[2, 2] = -s2, s1, J1
+    X10 = -w * w * s1 - 2.0 * w * bqd - fx
+    X11 = -w * w * s2 - fy
+    X12 = 2.0 * w * m1 * qqd - tz
+    # Eq. (61): M1 = [[m1, 0, -s2], [0, m1, s1], [-s2, s1, J1]]
+    M00, M01, M02, M11, M12, M22 = m1, 0.0, -s2, m1, s1, J1
 
-    # Eq. (65) with errata 1-2: Z1 = (k_i - m1 w^2) q_i + damping - T Kg q - modal loads
-    Z = np.empty(mu)
+    # Eq. (65) with errata 1-2: Z1_i = (k_i - m1 w^2) q_i + 2 zeta_i sqrt(k_i m1) qdot_i
+    #   - T sum_j Kg_ij q_j - (modal external force).  Z1 is kept in dy's modal-rate slots
+    #   until the back-substitution of Eq. (48).
+    # Eqs. (50)-(51): M1_hat = M1 - A1^T E1^-1 A1, X1_hat = X1 - A1^T E1^-1 Z1, with A1 rows
+    #   (0, b_i, g_i) (Eq. 59) and E1 = m1 I (Eq. 60)
     for i in range(mu):
-        ki = p[o + i]
+        ki = p[oK + i]
         qi = y[q0 + i]
-        zi = (ki - m1 * w * w) * qi + 2.0 * p[o + mu + i] * math.sqrt(ki * m1) * y[qd0 + i]
+        bi = m1 * p[oB + i]
+        gi = m1 * Lb * p[oG + i]
+        zi = (ki - m1 * w * w) * qi + 2.0 * p[oZ + i] * math.sqrt(ki * m1) * y[qd0 + i]
         kgq = 0.0
         for j in range(mu):
-            kgq += p[o + 7 * mu + i * mu + j] * y[q0 + j]
+            kgq += p[oKG + i * mu + j] * y[q0 + j]
         zi -= T * kgq
         if p[ix.O_GRAV] == 0.0:
-            zi -= m1 * gy * p[o + 5 * mu + i]  # weight at L/2 (Eq. 65)
+            zi -= m1 * gy * p[oMID + i]  # weight at L/2 (Eq. 65)
         else:
-            zi -= gy * b[i]  # distributed: int phi_i g_y dm
+            zi -= gy * bi  # distributed: int phi_i g_y dm
         if p[ix.O_AERO] == 0.0:
-            zi -= fay * p[o + 5 * mu + i]  # lateral aero force at L/2 (Eq. 65)
+            zi -= fay * p[oMID + i]  # lateral aero force at L/2 (Eq. 65)
         else:
-            zi -= fay * p[o + 6 * mu + i]  # at the centre of pressure
-        Z[i] = zi
-
-    # Eqs. (50)-(51): M1_hat = M1 - A1^T E1^-1 A1, X1_hat = X1 - A1^T E1^-1 Z1,
-    # with A1 rows (0, b_i, g_i) (Eq. 59) and E1 = m1 I (Eq. 60)
-    Xh = np.empty(3)
-    Xh[0], Xh[1], Xh[2] = X1[0], X1[1], X1[2]
-    for i in range(mu):
-        Mh[1, 1] -= b[i] * b[i] / m1
-        Mh[1, 2] -= b[i] * gm[i] / m1
-        Mh[2, 2] -= gm[i] * gm[i] / m1
-        Xh[1] -= b[i] * Z[i] / m1
-        Xh[2] -= gm[i] * Z[i] / m1
-    Mh[2, 1] = Mh[1, 2]
+            zi -= fay * p[oCP + i]  # at the centre of pressure
+        dy[qd0 + i] = zi
+        M11 -= bi * bi / m1
+        M12 -= bi * gi / m1
+        M22 -= gi * gi / m1
+        X11 -= bi * zi / m1
+        X12 -= gi * zi / m1
 
     # Nozzle, Eqs. (66)-(67) in frame 2; X2p is X2 without the alpha_t term
     w2 = w + th2d
@@ -179,49 +164,36 @@ def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float
     X2p0 = m2 * w2 * w2 * r2 + m2 * g * sa - Fn
     X2p1 = m2 * g * ca
     X2p2 = -m2 * g * r2 * ca
-    c2y = -m2 * r2  # third column of M2 is (0, -m2 r2, J2)
-    # Mn = M2 (prescribed) or M of Eq. (A3) = M2 - M2 Pi mu^-1 Pi^T M2 (torque), mu = J2
-    Myy = m2
-    Myz = c2y
-    Mzz = J2
+    c2y = -m2 * r2  # M2 Pi = third column of M2 = (0, -m2 r2, J2)
     locked = False
     th2dd = u
     if mode == ix.MODE_TORQUE:
         lim = p[ix.TH2LIM]
         locked = (th2 >= lim and th2d >= 0.0) or (th2 <= -lim and th2d <= 0.0)
-        if not locked:
-            Myy = m2 - c2y * c2y / J2
-            Myz = 0.0
-            Mzz = 0.0
-    Mn00 = m2
-    # Xn: Eq. (46) (prescribed) or Eq. (A4) (torque): X = X2p + c (tau - X2p_z)/J2
     if mode == ix.MODE_TORQUE and not locked:
+        # Eq. (A3): M = [U - M2 Pi mu^-1 Pi^t] M2 with Pi = e3, mu = J2 (Eqs. A1-A2)
+        Myy, Myz, Mzz = m2 - c2y * c2y / J2, 0.0, 0.0
+        # Eq. (A4), sign corrected (erratum 3): X = [U - M2 Pi mu^-1 Pi^t] X2 + M2 Pi mu^-1 tau
         f = (u - X2p2) / J2
         Xn0, Xn1, Xn2 = X2p0, X2p1 + c2y * f, X2p2 + J2 * f
     else:
         if mode == ix.MODE_TORQUE:
-            th2dd = 0.0
+            th2dd = 0.0  # on the stop: nozzle locked to the body
+        # Eq. (46): X2 = M2 {0; alpha_t} + X2p with alpha_t = theta2_ddot
+        Myy, Myz, Mzz = m2, c2y, J2
         Xn0, Xn1, Xn2 = X2p0, X2p1 + c2y * th2dd, X2p2 + J2 * th2dd
 
-    # Eq. (53)/(A5): [W^t Mn W + M1_hat] a + (W^t Xn + X1_hat) = 0, W of Eq. (68)
-    # W^t diag-block: rows of W are (C, S), (-S, C); W^t Mn W for Mn = [[m2,0,0],[0,Myy,Myz],
-    # [0,Myz,Mzz]]
-    A = Mh
-    A[0, 0] += Mn00 * C * C + Myy * S * S
-    A[0, 1] += (Mn00 - Myy) * C * S
-    A[1, 0] = A[0, 1]
-    A[1, 1] += Mn00 * S * S + Myy * C * C
-    A[0, 2] += -S * Myz
-    A[2, 0] = A[0, 2]
-    A[1, 2] += C * Myz
-    A[2, 1] = A[1, 2]
-    A[2, 2] += Mzz
-    rhsv = np.empty(3)
-    rhsv[0] = -(C * Xn0 - S * Xn1 + Xh[0])
-    rhsv[1] = -(S * Xn0 + C * Xn1 + Xh[1])
-    rhsv[2] = -(Xn2 + Xh[2])
-    _solve3(A, rhsv)
-    aO1, aO2, al = rhsv[0], rhsv[1], rhsv[2]
+    # Eq. (53)/(A5): [W^t Mn W + M1_hat] a + (W^t Xn + X1_hat) = 0, W of Eq. (68);
+    # Mn = [[m2, 0, 0], [0, Myy, Myz], [0, Myz, Mzz]] in frame 2
+    A00 = M00 + m2 * C * C + Myy * S * S
+    A01 = M01 + (m2 - Myy) * C * S
+    A11 = M11 + m2 * S * S + Myy * C * C
+    A02 = M02 - S * Myz
+    A12 = M12 + C * Myz
+    A22 = M22 + Mzz
+    aO1, aO2, al = _solve_sym3(A00, A01, A02, A11, A12, A22,
+                               -(C * Xn0 - S * Xn1 + X10), -(S * Xn0 + C * Xn1 + X11),
+                               -(Xn2 + X12))
 
     # nozzle rotation equation: tau = Pi^t (M2 W a + X2)  (Eq. 72 = -tau, erratum 4)
     wa1 = -S * aO1 + C * aO2  # y2 component of W a
@@ -234,7 +206,8 @@ def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float
     else:
         tau = hinge + J2 * th2dd
 
-    # Kinematics (Eqs. 35-36, 71) and modal back-substitution (Eq. 48)
+    # Kinematics (Eqs. 35-36, 71) and modal back-substitution (Eq. 48):
+    # qddot = -E1^-1 (A1 a + Z1)
     dy[ix.X] = u1 * c1 - u2 * sn1
     dy[ix.Y] = u1 * sn1 + u2 * c1
     dy[ix.TH1] = w
@@ -244,8 +217,9 @@ def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float
     dy[ix.TH2] = 0.0 if locked else th2d
     dy[ix.TH2D] = th2dd
     for i in range(mu):
+        zi = dy[qd0 + i]
         dy[q0 + i] = y[qd0 + i]
-        dy[qd0 + i] = -(b[i] * aO2 + gm[i] * al + Z[i]) / m1
+        dy[qd0 + i] = -(m1 * p[oB + i] * aO2 + m1 * Lb * p[oG + i] * al + zi) / m1
     return tau
 
 

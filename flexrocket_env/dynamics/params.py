@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, Mapping, TypeVar
+from typing import Any, TypeVar
 
 __all__ = [
     "ConfigError",
@@ -93,7 +94,7 @@ class Body:
     bending_stiffness_Nm2: float = _f(lo=0.0, lo_open=True, unit="N m^2", doc="EI")
     n_modes: int = _f(2, lo=0, hi=40, doc="number of assumed cantilever modes mu (0 = rigid)")
     frequency_source: str = _f("from_ei", choices=("from_ei", "stated"),
-                               doc="modal stiffness from EI, or calibrated to stated_frequencies_hz")
+                               doc="modal stiffness from EI, or calibrated to the stated values")
     stated_frequencies_hz: tuple[float, ...] = _f((), lo=0.0, lo_open=True, unit="Hz",
                                                   doc="initial clamped frequencies (stated source)")
     modal_damping: tuple[float, ...] = _f((0.0,), lo=0.0, hi=1.0,
@@ -142,10 +143,10 @@ class Propulsion:
         _check(self, "propulsion.")
         burned = self.mass_flow_kgps * self.burn_time_s
         if burned > self.propellant_mass_kg * (1.0 + 1e-12):
+            t_max = self.propellant_mass_kg / self.mass_flow_kgps
             raise ConfigError(
                 f"propulsion.burn_time_s: {self.burn_time_s!r} s burns {burned:.6g} kg, more than "
-                f"propellant_mass_kg={self.propellant_mass_kg!r}; allowed [0, "
-                f"{self.propellant_mass_kg / self.mass_flow_kgps if self.mass_flow_kgps else math.inf:.6g}] s")
+                f"propellant_mass_kg={self.propellant_mass_kg!r}; allowed [0, {t_max:.6g}] s")
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,10 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -185,7 +186,7 @@ class Trajectory:
 
 
 def default_step(params: NDArray[np.float64]) -> float:
-    """RK4 step for the vehicle's highest free-flight mode: 0.1 rad of its phase per step.
+    """RK4 step for the vehicle's highest free-flight mode: 0.15 rad of its phase per step.
 
     Taken at the end of the burn, where the frequencies are highest; 10 ms at most.
     """
@@ -194,7 +195,7 @@ def default_step(params: NDArray[np.float64]) -> float:
     fmax = float(max(f.max() if f.size else 0.0, natural_hz(params, tb).max(initial=0.0)))
     if fmax <= 0:
         return 0.01
-    return min(0.01, 0.1 / (2 * np.pi * fmax))
+    return min(0.01, 0.15 / (2 * np.pi * fmax))
 
 
 def simulate(vehicle: Vehicle, options: str | ModelOptions = "paper",
@@ -270,11 +271,13 @@ def simulate(vehicle: Vehicle, options: str | ModelOptions = "paper",
             if done < n_out * m:
                 _diverged(a + done * hs, Ys[done], mu)
             Yseg = Ys[::m]
+            tau_seg = Ts[::m]  # torque at the step starts, from RK4's first stage
         else:
             Yseg = _reference_segment(p, mode, ufun, wind_mps, a, b, y, t_out, rtol, atol)
+            d = np.empty(y.size)
+            tau_seg = np.array([rhs(ti, yi, p, mode, float(ufun(np.array(ti))), wind_mps, d)
+                                for ti, yi in zip(t_out, Yseg)])
         _check_valid(t_out, Yseg, p, mu)
-        tau_seg = np.array([rhs(ti, yi, p, mode, float(ufun(np.array(ti))), wind_mps,
-                                np.empty(y.size)) for ti, yi in zip(t_out, Yseg)])
         keep = slice(0, None) if not ts else slice(1, None)
         ts.append(t_out[keep])
         ys.append(Yseg[keep])
