@@ -24,19 +24,31 @@ SUBCOMMANDS = {
 
 
 def _model_args(ap: argparse.ArgumentParser) -> None:
-    ap.add_argument("--vehicle", default=DEFAULT_VEHICLE,
-                    help=f"built-in vehicle name or YAML path (default {DEFAULT_VEHICLE})")
-    ap.add_argument("--model", default="paper", choices=("paper", "physical"),
-                    help="model option set (docs/paper-notes.md)")
-    ap.add_argument("--set", dest="overrides", action="append", default=[],
-                    metavar="dotted.key=value",
-                    help="override a vehicle field, e.g. body.n_modes=4 (repeatable); "
-                         "model.<option>=... overrides a model option")
+    ap.add_argument(
+        "--vehicle",
+        default=DEFAULT_VEHICLE,
+        help=f"built-in vehicle name or YAML path (default {DEFAULT_VEHICLE})",
+    )
+    ap.add_argument(
+        "--model",
+        default="paper",
+        choices=("paper", "physical"),
+        help="model option set (docs/paper-notes.md)",
+    )
+    ap.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="dotted.key=value",
+        help="override a vehicle field, e.g. body.n_modes=4 (repeatable); "
+        "model.<option>=... overrides a model option",
+    )
 
 
 def _split_overrides(items: list[str]) -> tuple[dict, dict]:
     ov = parse_overrides(items)
-    model = {k[len("model."):]: v for k, v in ov.items() if k.startswith("model.")}
+    model = {k[len("model.") :]: v for k, v in ov.items() if k.startswith("model.")}
     veh = {k: v for k, v in ov.items() if not k.startswith("model.")}
     return veh, model
 
@@ -48,8 +60,12 @@ def simulate_main(argv: Sequence[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="flexrocket simulate", description=simulate_main.__doc__)
     _model_args(ap)
-    ap.add_argument("--gimbal", default="paper", choices=("paper", "zero"),
-                    help="prescribed nozzle profile: Eqs. 69-70, or held at zero")
+    ap.add_argument(
+        "--gimbal",
+        default="paper",
+        choices=("paper", "zero"),
+        help="prescribed nozzle profile: Eqs. 69-70, or held at zero",
+    )
     ap.add_argument("--t-end", type=float, default=70.0, help="end time, s (default 70)")
     ap.add_argument("--dt", type=float, default=None, help="RK4 step, s (default: from modes)")
     ap.add_argument("--output-dt", type=float, default=0.01, help="output spacing, s")
@@ -66,14 +82,23 @@ def simulate_main(argv: Sequence[str] | None = None) -> int:
             model_ov["gravity"] = "off"
         vehicle = load_vehicle(a.vehicle, veh_ov)
         opts = model_options(a.model, **model_ov)
-        traj = simulate(vehicle, opts, a.gimbal, t_end=a.t_end, dt=a.dt,
-                        output_dt=a.output_dt, integrator=a.integrator)
+        traj = simulate(
+            vehicle,
+            opts,
+            a.gimbal,
+            t_end=a.t_end,
+            dt=a.dt,
+            output_dt=a.output_dt,
+            integrator=a.integrator,
+        )
     except (ConfigError, ValueError, SimulationDiverged) as e:
         print(f"flexrocket simulate: error: {e}", file=sys.stderr)
         return 2
     path = traj.to_csv(a.out)
-    print(f"wrote {path} ({traj.t.size} rows, vehicle {vehicle.name}, model {opts.name}, "
-          f"frequencies {vehicle.body.frequency_source})")
+    print(
+        f"wrote {path} ({traj.t.size} rows, vehicle {vehicle.name}, model {opts.name}, "
+        f"frequencies {vehicle.body.frequency_source})"
+    )
     return 0
 
 
@@ -98,19 +123,26 @@ def modes_main(argv: Sequence[str] | None = None) -> int:
         print(f"flexrocket modes: error: {e}", file=sys.stderr)
         return 2
     p = ix.pack(vehicle, opts)
-    out = {"t_s": a.t, "natural_hz": natural_hz(p, a.t).tolist(),
-           "effective_hz": effective_hz(p, a.t).tolist(),
-           "free_flight_hz": free_flight_hz(p, a.t).tolist(),
-           "options": to_dict(opts), "vehicle": vehicle.name,
-           "frequency_source": vehicle.body.frequency_source}
+    out = {
+        "t_s": a.t,
+        "natural_hz": natural_hz(p, a.t).tolist(),
+        "effective_hz": effective_hz(p, a.t).tolist(),
+        "free_flight_hz": free_flight_hz(p, a.t).tolist(),
+        "options": to_dict(opts),
+        "vehicle": vehicle.name,
+        "frequency_source": vehicle.body.frequency_source,
+    }
     if a.json:
         print(json.dumps(out))
     else:
-        print(f"{vehicle.name} at t = {a.t:g} s (model {opts.name}, frequencies "
-              f"{vehicle.body.frequency_source})")
+        print(
+            f"{vehicle.name} at t = {a.t:g} s (model {opts.name}, frequencies "
+            f"{vehicle.body.frequency_source})"
+        )
         print(f"{'mode':>4} {'natural Hz':>12} {'effective Hz':>13} {'free-flight Hz':>15}")
-        for i, (n, e, f) in enumerate(zip(out["natural_hz"], out["effective_hz"],
-                                          out["free_flight_hz"])):
+        for i, (n, e, f) in enumerate(
+            zip(out["natural_hz"], out["effective_hz"], out["free_flight_hz"])
+        ):
             print(f"{i + 1:>4} {n:12.4f} {e:13.4f} {f:15.4f}")
     return 0
 
@@ -119,17 +151,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flexrocket`` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: flexrocket {" + ",".join(SUBCOMMANDS) + "} [options]\n\n"
-              "  simulate   one open-loop flight to CSV\n"
-              "  modes      bending frequencies at a flight time\n"
-              "  reproduce  the paper's numerical example: CSVs, figures, report\n"
-              "  bench      benchmarks (printed figures)\n\n"
-              "flexrocket SUBCOMMAND --help for its options")
+        print(
+            "usage: flexrocket {" + ",".join(SUBCOMMANDS) + "} [options]\n\n"
+            "  simulate   one open-loop flight to CSV\n"
+            "  modes      bending frequencies at a flight time\n"
+            "  reproduce  the paper's numerical example: CSVs, figures, report\n"
+            "  bench      benchmarks (printed figures)\n\n"
+            "flexrocket SUBCOMMAND --help for its options"
+        )
         return 0 if argv else 2
     name, rest = argv[0], argv[1:]
     if name not in SUBCOMMANDS:
-        print(f"flexrocket: unknown subcommand {name!r}; choose from {sorted(SUBCOMMANDS)}",
-              file=sys.stderr)
+        print(
+            f"flexrocket: unknown subcommand {name!r}; choose from {sorted(SUBCOMMANDS)}",
+            file=sys.stderr,
+        )
         return 2
     mod, fn = SUBCOMMANDS[name].split(":")
     return int(getattr(importlib.import_module(mod), fn)(rest) or 0)

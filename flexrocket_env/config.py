@@ -43,8 +43,9 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE,
-                 overrides: Mapping[str, Any] | None = None) -> Vehicle:
+def load_vehicle(
+    name_or_path: str | Path = DEFAULT_VEHICLE, overrides: Mapping[str, Any] | None = None
+) -> Vehicle:
     """Load a built-in vehicle by name, or a vehicle YAML file by path, with overrides."""
     s = str(name_or_path)
     if s.endswith((".yaml", ".yml")) or "/" in s:
@@ -53,8 +54,10 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE,
     else:
         f = _vehicle_dir() / f"{s}.yaml"
         if not f.is_file():
-            raise ConfigError(f"vehicle: unknown vehicle {s!r}; built-in: {builtin_vehicles()} "
-                              "(or give a path to a YAML file)")
+            raise ConfigError(
+                f"vehicle: unknown vehicle {s!r}; built-in: {builtin_vehicles()} "
+                "(or give a path to a YAML file)"
+            )
         data = yaml.safe_load(f.read_text())
         where = f"configs/vehicles/{s}.yaml"
     try:

@@ -8,7 +8,8 @@ Set ``FLEXROCKET_NO_JIT=1`` to force the Python path.
 from __future__ import annotations
 
 import os
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 __all__ = ["njit", "prange", "HAVE_NUMBA"]
 

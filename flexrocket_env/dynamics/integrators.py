@@ -1,4 +1,6 @@
-"""Integrators: fixed-step RK4 (control use, JIT-compiled, batched) and a scipy reference.
+"""Fixed-step RK4 integrators (control use, JIT-compiled, batched).
+
+The reference integrator is scipy's ``solve_ivp`` (DOP853), driven from :mod:`.simulate`.
 
 Fixed-step RK4 takes the input at the three stage times (t, t + h/2, t + h) so that a
 prescribed profile is sampled exactly; the batched step holds the input constant over a
@@ -9,11 +11,7 @@ stop), so the nozzle never passes through the limit.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-
 import numpy as np
-from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from . import layout as ix
 from ._jit import njit, prange
@@ -34,8 +32,19 @@ def _apply_stop(y: np.ndarray, p: np.ndarray) -> None:
 
 
 @njit
-def rk4_step(t: float, y: np.ndarray, p: np.ndarray, mode: int, u0: float, uh: float,
-             u1: float, wind: float, h: float, out: np.ndarray, k: np.ndarray) -> float:
+def rk4_step(
+    t: float,
+    y: np.ndarray,
+    p: np.ndarray,
+    mode: int,
+    u0: float,
+    uh: float,
+    u1: float,
+    wind: float,
+    h: float,
+    out: np.ndarray,
+    k: np.ndarray,
+) -> float:
     """One classical RK4 step of :func:`.kernel.rhs`; ``k`` is (5, n) scratch.
 
     Returns the gimbal torque at the start of the step (N m).
@@ -67,8 +76,17 @@ def _finite(y: np.ndarray) -> bool:
 
 
 @njit
-def rk4_run(t0: float, y0: np.ndarray, p: np.ndarray, mode: int, u_stages: np.ndarray,
-            wind: float, h: float, ys: np.ndarray, taus: np.ndarray) -> int:
+def rk4_run(
+    t0: float,
+    y0: np.ndarray,
+    p: np.ndarray,
+    mode: int,
+    u_stages: np.ndarray,
+    wind: float,
+    h: float,
+    ys: np.ndarray,
+    taus: np.ndarray,
+) -> int:
     """Integrate ``u_stages.shape[0]`` RK4 steps from ``y0``; ``u_stages`` is (nsteps, 3).
 
     Writes the states after each step to ``ys`` (nsteps + 1, n; row 0 = y0) and the torque at
@@ -83,8 +101,9 @@ def rk4_run(t0: float, y0: np.ndarray, p: np.ndarray, mode: int, u_stages: np.nd
     nsteps = u_stages.shape[0]
     for s in range(nsteps):
         t = t0 + s * h
-        taus[s] = rk4_step(t, ys[s], p, mode, u_stages[s, 0], u_stages[s, 1], u_stages[s, 2],
-                           wind, h, ys[s + 1], k)
+        taus[s] = rk4_step(
+            t, ys[s], p, mode, u_stages[s, 0], u_stages[s, 1], u_stages[s, 2], wind, h, ys[s + 1], k
+        )
         if not _finite(ys[s + 1]):
             return s + 1
     taus[nsteps] = rhs(t0 + nsteps * h, ys[nsteps], p, mode, u_stages[nsteps - 1, 2], wind, d)
@@ -92,8 +111,17 @@ def rk4_run(t0: float, y0: np.ndarray, p: np.ndarray, mode: int, u_stages: np.nd
 
 
 @njit(parallel=True)
-def rk4_batch(t: float, Y: np.ndarray, P: np.ndarray, mode: int, U: np.ndarray,
-              wind: np.ndarray, h: float, nsub: int, tau: np.ndarray) -> None:
+def rk4_batch(
+    t: float,
+    Y: np.ndarray,
+    P: np.ndarray,
+    mode: int,
+    U: np.ndarray,
+    wind: np.ndarray,
+    h: float,
+    nsub: int,
+    tau: np.ndarray,
+) -> None:
     """Advance N rockets in place by ``nsub`` RK4 steps of ``h`` with inputs held constant.
 
     Y (N, n), P (N, np), U and wind (N,); ``tau`` (N,) receives the mean gimbal torque over
@@ -112,34 +140,3 @@ def rk4_batch(t: float, Y: np.ndarray, P: np.ndarray, mode: int, U: np.ndarray,
             if not _finite(ynew):
                 break
         tau[r] = acc / nsub
-
-
-def solve_reference(fun: Callable[[float, NDArray[np.float64]], NDArray[np.float64]],
-                    t_span: tuple[float, float], y0: NDArray[np.float64],
-                    t_eval: NDArray[np.float64], *, breakpoints: Sequence[float] = (),
-                    rtol: float = 1e-11, atol: float = 1e-11, method: str = "DOP853",
-                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Reference integration with scipy's ``solve_ivp``, split at ``breakpoints``.
-
-    The integration restarts at every breakpoint (kinks of a prescribed profile, burnout),
-    so the high-order method never steps across a discontinuity (physics notes, erratum 6).
-    ``fun(t, y)`` may return a state derivative for a state re-initialised at a breakpoint:
-    callers pass ``reset(t, y)`` through ``breakpoints`` handling in :mod:`.simulate`.
-    Returns (t, Y) at ``t_eval``.
-    """
-    t0, t1 = t_span
-    cuts = [t0] + sorted(b for b in breakpoints if t0 < b < t1) + [t1]
-    ys = []
-    y = np.array(y0, dtype=float)
-    for a, bnd in zip(cuts[:-1], cuts[1:]):
-        last = bnd == t1
-        mask = (t_eval >= a) & ((t_eval <= bnd) if last else (t_eval < bnd))
-        sol = solve_ivp(fun, (a, bnd), y, method=method, rtol=rtol, atol=atol,
-                        t_eval=t_eval[mask], dense_output=False)
-        if not sol.success:
-            raise RuntimeError(f"solve_ivp failed on [{a}, {bnd}] s: {sol.message}")
-        ys.append(sol.y.T)
-        end = solve_ivp(fun, (a, bnd), y, method=method, rtol=rtol, atol=atol,
-                        t_eval=[bnd]) if sol.t.size == 0 or sol.t[-1] != bnd else sol
-        y = end.y[:, -1].copy()
-    return t_eval, np.concatenate(ys, axis=0)

@@ -31,8 +31,17 @@ from .loads import aero_force, air_data, body_mass, mass_flow, thrust
 
 
 @njit
-def _solve_sym3(a00: float, a01: float, a02: float, a11: float, a12: float, a22: float,
-                b0: float, b1: float, b2: float) -> tuple[float, float, float]:
+def _solve_sym3(
+    a00: float,
+    a01: float,
+    a02: float,
+    a11: float,
+    a12: float,
+    a22: float,
+    b0: float,
+    b1: float,
+    b2: float,
+) -> tuple[float, float, float]:
     """Solve the symmetric positive-definite 3x3 system A x = b by LDL^T (no allocation)."""
     d0 = a00
     l10 = a01 / d0
@@ -50,8 +59,9 @@ def _solve_sym3(a00: float, a01: float, a02: float, a11: float, a12: float, a22:
 
 
 @njit
-def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float,
-        dy: np.ndarray) -> float:
+def rhs(
+    t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float, dy: np.ndarray
+) -> float:
     """State derivative ``dy`` of one rocket; returns the gimbal torque tau (N m).
 
     Parameters
@@ -75,8 +85,14 @@ def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float
     c1, sn1 = math.cos(th1), math.sin(th1)
     C, S = math.cos(th2), math.sin(th2)
     oK = ix.P0  # modal blocks of the parameter vector (layout.offsets)
-    oZ, oB, oG, oMID, oCP, oKG = (ix.P0 + mu, ix.P0 + 2 * mu, ix.P0 + 3 * mu, ix.P0 + 5 * mu,
-                                  ix.P0 + 6 * mu, ix.P0 + 7 * mu)
+    oZ, oB, oG, oMID, oCP, oKG = (
+        ix.P0 + mu,
+        ix.P0 + 2 * mu,
+        ix.P0 + 3 * mu,
+        ix.P0 + 5 * mu,
+        ix.P0 + 6 * mu,
+        ix.P0 + 7 * mu,
+    )
     q0, qd0 = ix.NQ0, ix.NQ0 + mu
 
     # Modal integrals of the uniform beam at the current mass: b_i = m1 b_hat_i (Eq. 57),
@@ -191,9 +207,17 @@ def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float
     A02 = M02 - S * Myz
     A12 = M12 + C * Myz
     A22 = M22 + Mzz
-    aO1, aO2, al = _solve_sym3(A00, A01, A02, A11, A12, A22,
-                               -(C * Xn0 - S * Xn1 + X10), -(S * Xn0 + C * Xn1 + X11),
-                               -(Xn2 + X12))
+    aO1, aO2, al = _solve_sym3(
+        A00,
+        A01,
+        A02,
+        A11,
+        A12,
+        A22,
+        -(C * Xn0 - S * Xn1 + X10),
+        -(S * Xn0 + C * Xn1 + X11),
+        -(Xn2 + X12),
+    )
 
     # nozzle rotation equation: tau = Pi^t (M2 W a + X2)  (Eq. 72 = -tau, erratum 4)
     wa1 = -S * aO1 + C * aO2  # y2 component of W a
@@ -224,8 +248,16 @@ def rhs(t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float
 
 
 @njit(parallel=False)
-def rhs_batch(t: float, Y: np.ndarray, P: np.ndarray, mode: int, U: np.ndarray,
-              wind: np.ndarray, dY: np.ndarray, tau: np.ndarray) -> None:
+def rhs_batch(
+    t: float,
+    Y: np.ndarray,
+    P: np.ndarray,
+    mode: int,
+    U: np.ndarray,
+    wind: np.ndarray,
+    dY: np.ndarray,
+    tau: np.ndarray,
+) -> None:
     """:func:`rhs` for a batch: Y (N, n), P (N, np), U and wind (N,); writes dY and tau."""
     for k in range(Y.shape[0]):
         tau[k] = rhs(t, Y[k], P[k], mode, U[k], wind[k], dY[k])

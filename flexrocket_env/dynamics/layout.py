@@ -26,8 +26,16 @@ from .params import ModelOptions, Vehicle
 # -- state ---------------------------------------------------------------------------------
 X, Y, TH1, U1, U2, W, TH2, TH2D = range(8)
 NQ0 = 8
-STATE_NAMES_RIGID = ("x_m", "y_m", "theta1_rad", "u1_mps", "u2_mps", "theta1_rate_radps",
-                     "theta2_rad", "theta2_rate_radps")
+STATE_NAMES_RIGID = (
+    "x_m",
+    "y_m",
+    "theta1_rad",
+    "u1_mps",
+    "u2_mps",
+    "theta1_rate_radps",
+    "theta2_rad",
+    "theta2_rate_radps",
+)
 
 
 def state_size(mu: int) -> int:
@@ -37,12 +45,16 @@ def state_size(mu: int) -> int:
 
 def state_names(mu: int) -> tuple[str, ...]:
     """Names of the state entries (SI units in the suffix)."""
-    return (STATE_NAMES_RIGID + tuple(f"q{i + 1}_m" for i in range(mu))
-            + tuple(f"q{i + 1}_rate_mps" for i in range(mu)))
+    return (
+        STATE_NAMES_RIGID
+        + tuple(f"q{i + 1}_m" for i in range(mu))
+        + tuple(f"q{i + 1}_rate_mps" for i in range(mu))
+    )
 
 
-def initial_state(mu: int, *, theta1: float = np.pi / 2, theta2: float = 0.0,
-                  theta2_rate: float = 0.0) -> NDArray[np.float64]:
+def initial_state(
+    mu: int, *, theta1: float = np.pi / 2, theta2: float = 0.0, theta2_rate: float = 0.0
+) -> NDArray[np.float64]:
     """At rest on the ground, vertical by default (physics notes, erratum 7)."""
     y = np.zeros(state_size(mu))
     y[TH1] = theta1
@@ -52,8 +64,36 @@ def initial_state(mu: int, *, theta1: float = np.pi / 2, theta2: float = 0.0,
 
 
 # -- parameters ----------------------------------------------------------------------------
-(MU, L, M10, MFLOW, TBURN, THRUST, M2, R2, J2, G, RHO0, DECAY, AS, LM, ASCALE, CX0, CXA, CYA,
- CMA, CMX, XCP, O_THRUST, O_GRAV, O_AERO, JETD, EXIT, TH2LIM, NSCALAR) = range(28)
+(
+    MU,
+    L,
+    M10,
+    MFLOW,
+    TBURN,
+    THRUST,
+    M2,
+    R2,
+    J2,
+    G,
+    RHO0,
+    DECAY,
+    AS,
+    LM,
+    ASCALE,
+    CX0,
+    CXA,
+    CYA,
+    CMA,
+    CMX,
+    XCP,
+    O_THRUST,
+    O_GRAV,
+    O_AERO,
+    JETD,
+    EXIT,
+    TH2LIM,
+    NSCALAR,
+) = range(28)
 P0 = 32  # first modal entry
 
 #: kernel modes
@@ -90,11 +130,17 @@ def modal_stiffness(vehicle: Vehicle) -> NDArray[np.float64]:
     return modes.stiffness_from_ei(b.bending_stiffness_Nm2)
 
 
-def pack(vehicle: Vehicle, options: ModelOptions, *,
-         theta2_limit_rad: float = np.inf) -> NDArray[np.float64]:
+def pack(
+    vehicle: Vehicle, options: ModelOptions, *, theta2_limit_rad: float = np.inf
+) -> NDArray[np.float64]:
     """Pack a vehicle and model options into the kernel's parameter vector."""
-    b, nz, pr, ae, at = (vehicle.body, vehicle.nozzle, vehicle.propulsion, vehicle.aero,
-                         vehicle.atmosphere)
+    b, nz, pr, ae, at = (
+        vehicle.body,
+        vehicle.nozzle,
+        vehicle.propulsion,
+        vehicle.aero,
+        vehicle.atmosphere,
+    )
     mu = b.n_modes
     modes = cantilever_modes(mu, b.length_m)
     p = np.zeros(param_size(mu))
@@ -113,8 +159,13 @@ def pack(vehicle: Vehicle, options: ModelOptions, *,
     p[AS] = ae.reference_area_m2 if options.aero != "off" else 0.0
     p[LM] = ae.moment_length_m
     p[ASCALE] = 180.0 / np.pi if ae.alpha_unit == "deg" else 1.0
-    p[CX0], p[CXA], p[CYA], p[CMA], p[CMX] = (ae.cx0, ae.cx_alpha, ae.cy_alpha, ae.cm_alpha,
-                                              ae.printed_moment_alpha)
+    p[CX0], p[CXA], p[CYA], p[CMA], p[CMX] = (
+        ae.cx0,
+        ae.cx_alpha,
+        ae.cy_alpha,
+        ae.cm_alpha,
+        ae.printed_moment_alpha,
+    )
     p[XCP] = ae.center_of_pressure_m
     p[O_THRUST] = 1.0 if options.thrust_path == "gimbal" else 0.0
     p[O_GRAV] = 1.0 if options.gravity == "distributed" else 0.0

@@ -33,8 +33,13 @@ def cantilever_roots(n: int) -> NDArray[np.float64]:
     roots = np.empty(n)
     for i in range(n):
         c = (2 * i + 1) * math.pi / 2
-        roots[i] = brentq(lambda x: math.cos(x) + 1.0 / math.cosh(x), c - 1.0, c + 1.0,
-                          xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        roots[i] = brentq(
+            lambda x: math.cos(x) + 1.0 / math.cosh(x),
+            c - 1.0,
+            c + 1.0,
+            xtol=1e-15,
+            rtol=4 * np.finfo(float).eps,
+        )
     return roots
 
 
@@ -113,8 +118,14 @@ class CantileverModes:
         if np.any((x < 0) | (x > self.length_m * (1 + 1e-12))):
             raise ValueError(f"x_m: stations must lie in [0, {self.length_m}] m")
         xi = x / self.length_m
-        out = np.stack([mode_shape(lv, xi, deriv) * (lv / self.length_m) ** deriv
-                        for lv in self.lam], axis=-1) if self.n else np.zeros(x.shape + (0,))
+        out = (
+            np.stack(
+                [mode_shape(lv, xi, deriv) * (lv / self.length_m) ** deriv for lv in self.lam],
+                axis=-1,
+            )
+            if self.n
+            else np.zeros(x.shape + (0,))
+        )
         return out
 
     def stiffness_from_ei(self, ei_Nm2: float) -> NDArray[np.float64]:
@@ -131,8 +142,11 @@ def _cantilever_modes(n: int, length_m: float, n_quad: int) -> CantileverModes:
     xi = ((np.arange(panels)[:, None] + (xg[None, :] + 1) / 2) / panels).ravel()
     w = np.tile(wg / (2 * panels), panels)
     phi = np.stack([mode_shape(lv, xi, 0) for lv in lam], axis=-1) if n else np.zeros((xi.size, 0))
-    dphi = (np.stack([mode_shape(lv, xi, 1) * lv for lv in lam], axis=-1)
-            if n else np.zeros((xi.size, 0)))  # d phi / d xi
+    dphi = (
+        np.stack([mode_shape(lv, xi, 1) * lv for lv in lam], axis=-1)
+        if n
+        else np.zeros((xi.size, 0))
+    )  # d phi / d xi
     b_hat = w @ phi
     g_hat = (w * xi) @ phi
     e_hat = phi.T @ (w[:, None] * phi)

@@ -36,8 +36,16 @@ class ConfigError(ValueError):
     """A configuration value is missing, unknown, of the wrong type or out of range."""
 
 
-def _f(default: Any = dataclasses.MISSING, *, lo: float | None = None, hi: float | None = None,
-       lo_open: bool = False, choices: tuple | None = None, unit: str = "", doc: str = "") -> Any:
+def _f(
+    default: Any = dataclasses.MISSING,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    choices: tuple | None = None,
+    unit: str = "",
+    doc: str = "",
+) -> Any:
     meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "unit": unit, "doc": doc}
     if isinstance(default, (list, tuple)):
         return field(default_factory=lambda d=tuple(default): d, metadata=meta)
@@ -93,12 +101,17 @@ class Body:
     mass_kg: float = _f(lo=0.0, lo_open=True, unit="kg", doc="initial mass m1(0), incl. propellant")
     bending_stiffness_Nm2: float = _f(lo=0.0, lo_open=True, unit="N m^2", doc="EI")
     n_modes: int = _f(2, lo=0, hi=40, doc="number of assumed cantilever modes mu (0 = rigid)")
-    frequency_source: str = _f("from_ei", choices=("from_ei", "stated"),
-                               doc="modal stiffness from EI, or calibrated to the stated values")
-    stated_frequencies_hz: tuple[float, ...] = _f((), lo=0.0, lo_open=True, unit="Hz",
-                                                  doc="initial clamped frequencies (stated source)")
-    modal_damping: tuple[float, ...] = _f((0.0,), lo=0.0, hi=1.0,
-                                          doc="damping ratio zeta per mode (one value: all modes)")
+    frequency_source: str = _f(
+        "from_ei",
+        choices=("from_ei", "stated"),
+        doc="modal stiffness from EI, or calibrated to the stated values",
+    )
+    stated_frequencies_hz: tuple[float, ...] = _f(
+        (), lo=0.0, lo_open=True, unit="Hz", doc="initial clamped frequencies (stated source)"
+    )
+    modal_damping: tuple[float, ...] = _f(
+        (0.0,), lo=0.0, hi=1.0, doc="damping ratio zeta per mode (one value: all modes)"
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "n_modes", _as_int(self.n_modes, "body.n_modes"))
@@ -108,10 +121,13 @@ class Body:
         if self.frequency_source == "stated" and len(self.stated_frequencies_hz) < self.n_modes:
             raise ConfigError(
                 f"body.stated_frequencies_hz: needs at least n_modes={self.n_modes} values when "
-                f"frequency_source is 'stated', got {len(self.stated_frequencies_hz)}")
+                f"frequency_source is 'stated', got {len(self.stated_frequencies_hz)}"
+            )
         if len(self.modal_damping) not in (1, max(self.n_modes, 1)):
-            raise ConfigError(f"body.modal_damping: give 1 or n_modes={self.n_modes} values, "
-                              f"got {len(self.modal_damping)}")
+            raise ConfigError(
+                f"body.modal_damping: give 1 or n_modes={self.n_modes} values, "
+                f"got {len(self.modal_damping)}"
+            )
 
     def zeta(self) -> tuple[float, ...]:
         """Damping ratio of each mode (length ``n_modes``)."""
@@ -126,8 +142,9 @@ class Nozzle:
     mass_kg: float = _f(lo=0.0, unit="kg", doc="m2")
     cg_aft_of_gimbal_m: float = _f(lo=0.0, unit="m", doc="r2")
     inertia_about_gimbal_kgm2: float = _f(lo=0.0, lo_open=True, unit="kg m^2", doc="J2 about O")
-    exit_aft_of_gimbal_m: float = _f(1.0, lo=0.0, unit="m", doc="nozzle exit distance aft of O "
-                                     "(jet damping arm only)")
+    exit_aft_of_gimbal_m: float = _f(
+        1.0, lo=0.0, unit="m", doc="nozzle exit distance aft of O (jet damping arm only)"
+    )
 
 
 @dataclass(frozen=True)
@@ -146,7 +163,8 @@ class Propulsion:
             t_max = self.propellant_mass_kg / self.mass_flow_kgps
             raise ConfigError(
                 f"propulsion.burn_time_s: {self.burn_time_s!r} s burns {burned:.6g} kg, more than "
-                f"propellant_mass_kg={self.propellant_mass_kg!r}; allowed [0, {t_max:.6g}] s")
+                f"propellant_mass_kg={self.propellant_mass_kg!r}; allowed [0, {t_max:.6g}] s"
+            )
 
 
 @dataclass(frozen=True)
@@ -155,8 +173,9 @@ class Aero:
 
     reference_area_m2: float = _f(lo=0.0, unit="m^2", doc="A_s")
     moment_length_m: float = _f(lo=0.0, unit="m", doc="L_m")
-    center_of_pressure_m: float = _f(lo=0.0, unit="m", doc="normal-force station from O "
-                                     "('normal_force' moment form only)")
+    center_of_pressure_m: float = _f(
+        lo=0.0, unit="m", doc="normal-force station from O ('normal_force' moment form only)"
+    )
     alpha_unit: str = _f("deg", choices=("deg", "rad"), doc="unit of alpha in the coefficients")
     cx0: float = _f(-0.420, doc="axial coefficient at zero alpha (negative = drag)")
     cx_alpha: float = _f(0.0115, doc="d Cx / d alpha, per alpha_unit")
@@ -192,7 +211,8 @@ class Vehicle:
         if self.propulsion.propellant_mass_kg >= self.body.mass_kg:
             raise ConfigError(
                 f"propulsion.propellant_mass_kg: {self.propulsion.propellant_mass_kg!r} kg must be "
-                f"below body.mass_kg={self.body.mass_kg!r} kg; allowed [0, {self.body.mass_kg!r})")
+                f"below body.mass_kg={self.body.mass_kg!r} kg; allowed [0, {self.body.mass_kg!r})"
+            )
 
     # -- derived quantities (each has a test) --------------------------------------------
     @property
@@ -228,17 +248,29 @@ class ModelOptions:
     ``paper`` is the printed example with errata fixed; ``physical`` the engineering model.
     """
 
-    thrust_path: str = _f("gimbal", choices=("centroid", "gimbal"),
-                          doc="centroid: at r_c=(L/2, w(L/2)) on body 1 (Eq. 62); gimbal: on the "
-                              "nozzle along x2 through O")
-    geometric_stiffness: str = _f("axial_load", choices=("tip_load", "axial_load", "off"),
-                                  doc="tip_load: -(6T/5L) phi_i(L) phi_j(L) (Eq. 65, erratum 2); "
-                                      "axial_load: -int T(1-x/L) phi_i' phi_j' dx")
-    gravity: str = _f("distributed", choices=("midpoint", "distributed", "off"),
-                      doc="midpoint: weight at L/2 (Eqs. 64-65); distributed: over the mass")
-    aero: str = _f("normal_force", choices=("printed", "normal_force", "off"),
-                   doc="printed: moment qbar As (Lm Cm + 0.0212 L alpha); normal_force: lateral "
-                       "force at center_of_pressure_m")
+    thrust_path: str = _f(
+        "gimbal",
+        choices=("centroid", "gimbal"),
+        doc="centroid: at r_c=(L/2, w(L/2)) on body 1 (Eq. 62); gimbal: on the "
+        "nozzle along x2 through O",
+    )
+    geometric_stiffness: str = _f(
+        "axial_load",
+        choices=("tip_load", "axial_load", "off"),
+        doc="tip_load: -(6T/5L) phi_i(L) phi_j(L) (Eq. 65, erratum 2); "
+        "axial_load: -int T(1-x/L) phi_i' phi_j' dx",
+    )
+    gravity: str = _f(
+        "distributed",
+        choices=("midpoint", "distributed", "off"),
+        doc="midpoint: weight at L/2 (Eqs. 64-65); distributed: over the mass",
+    )
+    aero: str = _f(
+        "normal_force",
+        choices=("printed", "normal_force", "off"),
+        doc="printed: moment qbar As (Lm Cm + 0.0212 L alpha); normal_force: lateral "
+        "force at center_of_pressure_m",
+    )
     thrust: bool = _f(True, doc="thrust on (|mdot| Ve)")
     mass_loss: bool = _f(True, doc="m1 decreases at |mdot| until burnout")
     modal_damping: bool = _f(True, doc="use the vehicle's modal damping ratios")
@@ -249,11 +281,22 @@ class ModelOptions:
         _check(self, "model.")
 
 
-PAPER = ModelOptions(thrust_path="centroid", geometric_stiffness="tip_load", gravity="midpoint",
-                     aero="printed", jet_damping=False, name="paper")
-PHYSICAL = ModelOptions(thrust_path="gimbal", geometric_stiffness="axial_load",
-                        gravity="distributed", aero="normal_force", jet_damping=False,
-                        name="physical")
+PAPER = ModelOptions(
+    thrust_path="centroid",
+    geometric_stiffness="tip_load",
+    gravity="midpoint",
+    aero="printed",
+    jet_damping=False,
+    name="paper",
+)
+PHYSICAL = ModelOptions(
+    thrust_path="gimbal",
+    geometric_stiffness="axial_load",
+    gravity="distributed",
+    aero="normal_force",
+    jet_damping=False,
+    name="physical",
+)
 
 
 def model_options(name_or_options: str | ModelOptions = "paper", **overrides: Any) -> ModelOptions:
@@ -270,8 +313,10 @@ def model_options(name_or_options: str | ModelOptions = "paper", **overrides: An
         return base
     unknown = set(overrides) - {f.name for f in fields(ModelOptions)}
     if unknown:
-        raise ConfigError(f"model: unknown option(s) {sorted(unknown)}; allowed "
-                          f"{[f.name for f in fields(ModelOptions)]}")
+        raise ConfigError(
+            f"model: unknown option(s) {sorted(unknown)}; allowed "
+            f"{[f.name for f in fields(ModelOptions)]}"
+        )
     return replace(base, **overrides, name=overrides.get("name", f"{base.name}+custom"))
 
 
@@ -289,8 +334,13 @@ def _as_int(v: Any, name: str) -> int:
 
 T = TypeVar("T")
 
-_NESTED = {"body": Body, "nozzle": Nozzle, "propulsion": Propulsion, "aero": Aero,
-           "atmosphere": Atmosphere}
+_NESTED = {
+    "body": Body,
+    "nozzle": Nozzle,
+    "propulsion": Propulsion,
+    "aero": Aero,
+    "atmosphere": Atmosphere,
+}
 
 
 def from_dict(cls: type[T], data: Mapping[str, Any], prefix: str = "") -> T:
@@ -300,8 +350,10 @@ def from_dict(cls: type[T], data: Mapping[str, Any], prefix: str = "") -> T:
     names = {f.name: f for f in fields(cls)}
     unknown = sorted(set(data) - set(names))
     if unknown:
-        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; allowed keys of "
-                          f"{prefix.rstrip('.') or cls.__name__}: {sorted(names)}")
+        raise ConfigError(
+            f"{prefix}{unknown[0]}: unknown key; allowed keys of "
+            f"{prefix.rstrip('.') or cls.__name__}: {sorted(names)}"
+        )
     kwargs: dict[str, Any] = {}
     for name, f in names.items():
         if name not in data:
@@ -343,8 +395,9 @@ def with_overrides(obj: T, overrides: Mapping[str, Any]) -> T:
         for i, part in enumerate(parts):
             if not isinstance(node, dict) or part not in node:
                 known = sorted(node) if isinstance(node, dict) else []
-                raise ConfigError(f"--set {key}: unknown key {'.'.join(parts[: i + 1])!r}; "
-                                  f"allowed here: {known}")
+                raise ConfigError(
+                    f"--set {key}: unknown key {'.'.join(parts[: i + 1])!r}; allowed here: {known}"
+                )
             if i == len(parts) - 1:
                 node[part] = value
             else:

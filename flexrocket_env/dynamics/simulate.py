@@ -27,15 +27,43 @@ from .loads import air_data, body_mass, thrust
 from .modes import cantilever_modes
 from .params import ModelOptions, Vehicle, model_options, to_dict
 
-__all__ = ["PrescribedGimbal", "TorqueGimbal", "paper_gimbal", "zero_gimbal", "angle_gimbal",
-           "Trajectory", "SimulationDiverged", "simulate", "default_step", "CSV_COLUMNS"]
+__all__ = [
+    "PrescribedGimbal",
+    "TorqueGimbal",
+    "paper_gimbal",
+    "zero_gimbal",
+    "angle_gimbal",
+    "Trajectory",
+    "SimulationDiverged",
+    "simulate",
+    "default_step",
+    "CSV_COLUMNS",
+]
 
 ArrayFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
-CSV_COLUMNS = ("t_s", "x_m", "y_m", "theta1_rad", "theta2_rad", "theta1_rate_radps", "u1_mps",
-               "u2_mps", "q1_m", "q2_m", "tip_defl_m", "mid_defl_m", "mass1_kg", "thrust_N",
-               "qbar_Pa", "alpha_rad", "f1_nat_hz", "f1_eff_hz", "gimbal_torque_Nm",
-               "root_moment_Nm")
+CSV_COLUMNS = (
+    "t_s",
+    "x_m",
+    "y_m",
+    "theta1_rad",
+    "theta2_rad",
+    "theta1_rate_radps",
+    "u1_mps",
+    "u2_mps",
+    "q1_m",
+    "q2_m",
+    "tip_defl_m",
+    "mid_defl_m",
+    "mass1_kg",
+    "thrust_N",
+    "qbar_Pa",
+    "alpha_rad",
+    "f1_nat_hz",
+    "f1_eff_hz",
+    "gimbal_torque_Nm",
+    "root_moment_Nm",
+)
 
 
 class SimulationDiverged(RuntimeError):
@@ -93,8 +121,13 @@ def zero_gimbal() -> PrescribedGimbal:
     return PrescribedGimbal(z, z, z, name="zero")
 
 
-def angle_gimbal(angle: ArrayFn, rate: ArrayFn | None = None, accel: ArrayFn | None = None,
-                 kinks: tuple[float, ...] = (), h: float = 1e-4) -> PrescribedGimbal:
+def angle_gimbal(
+    angle: ArrayFn,
+    rate: ArrayFn | None = None,
+    accel: ArrayFn | None = None,
+    kinks: tuple[float, ...] = (),
+    h: float = 1e-4,
+) -> PrescribedGimbal:
     """A prescribed angle function; missing derivatives by central differences of step h."""
     rate = rate or (lambda t: (angle(np.asarray(t) + h) - angle(np.asarray(t) - h)) / (2 * h))
     accel = accel or (lambda t: (rate(np.asarray(t) + h) - rate(np.asarray(t) - h)) / (2 * h))
@@ -127,7 +160,7 @@ class Trajectory:
             return self._cols
         p, y, mu = self.params, self.states, self.n_modes
         o = ix.offsets(mu)
-        q = y[:, ix.NQ0:ix.NQ0 + mu]
+        q = y[:, ix.NQ0 : ix.NQ0 + mu]
         n = self.t.size
         air = np.array([air_data(y[i], p, self.wind)[:2] for i in range(n)]).reshape(n, 2)
         nat = np.array([natural_hz(p, ti) for ti in self.t]).reshape(n, mu)
@@ -140,17 +173,26 @@ class Trajectory:
         else:
             root = zeros
         c: dict[str, NDArray[np.float64]] = {
-            "t_s": self.t, "x_m": y[:, ix.X], "y_m": y[:, ix.Y], "theta1_rad": y[:, ix.TH1],
-            "theta2_rad": y[:, ix.TH2], "theta1_rate_radps": y[:, ix.W], "u1_mps": y[:, ix.U1],
+            "t_s": self.t,
+            "x_m": y[:, ix.X],
+            "y_m": y[:, ix.Y],
+            "theta1_rad": y[:, ix.TH1],
+            "theta2_rad": y[:, ix.TH2],
+            "theta1_rate_radps": y[:, ix.W],
+            "u1_mps": y[:, ix.U1],
             "u2_mps": y[:, ix.U2],
-            "q1_m": q[:, 0] if mu > 0 else zeros, "q2_m": q[:, 1] if mu > 1 else zeros,
+            "q1_m": q[:, 0] if mu > 0 else zeros,
+            "q2_m": q[:, 1] if mu > 1 else zeros,
             "tip_defl_m": q @ p[o["PHI_TIP"]] if mu else zeros,
             "mid_defl_m": q @ p[o["PHI_MID"]] if mu else zeros,
             "mass1_kg": np.array([body_mass(ti, p) for ti in self.t]),
             "thrust_N": np.array([thrust(ti, p) for ti in self.t]),
-            "qbar_Pa": air[:, 0], "alpha_rad": air[:, 1],
-            "f1_nat_hz": nat[:, 0] if mu else zeros, "f1_eff_hz": eff[:, 0] if mu else zeros,
-            "gimbal_torque_Nm": self.torque, "root_moment_Nm": root,
+            "qbar_Pa": air[:, 0],
+            "alpha_rad": air[:, 1],
+            "f1_nat_hz": nat[:, 0] if mu else zeros,
+            "f1_eff_hz": eff[:, 0] if mu else zeros,
+            "gimbal_torque_Nm": self.torque,
+            "root_moment_Nm": root,
             "theta2_rate_radps": y[:, ix.TH2D],
         }
         for i in range(2, mu):
@@ -176,8 +218,9 @@ class Trajectory:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
         try:
             with os.fdopen(fd, "w") as fh:
-                np.savetxt(fh, data, delimiter=",", header=",".join(names), comments="",
-                           fmt="%.10g")
+                np.savetxt(
+                    fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g"
+                )
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
@@ -198,11 +241,20 @@ def default_step(params: NDArray[np.float64]) -> float:
     return min(0.01, 0.15 / (2 * np.pi * fmax))
 
 
-def simulate(vehicle: Vehicle, options: str | ModelOptions = "paper",
-             gimbal: str | PrescribedGimbal | TorqueGimbal = "paper", *, t_end: float = 70.0,
-             dt: float | None = None, output_dt: float = 0.01, integrator: str = "rk4",
-             y0: NDArray[np.float64] | None = None, wind_mps: float = 0.0,
-             rtol: float = 1e-11, atol: float = 1e-10) -> Trajectory:
+def simulate(
+    vehicle: Vehicle,
+    options: str | ModelOptions = "paper",
+    gimbal: str | PrescribedGimbal | TorqueGimbal = "paper",
+    *,
+    t_end: float = 70.0,
+    dt: float | None = None,
+    output_dt: float = 0.01,
+    integrator: str = "rk4",
+    y0: NDArray[np.float64] | None = None,
+    wind_mps: float = 0.0,
+    rtol: float = 1e-11,
+    atol: float = 1e-10,
+) -> Trajectory:
     """Simulate one flight of ``vehicle`` from ``y0`` (default: vertical, at rest, Y = 0).
 
     Parameters
@@ -234,8 +286,9 @@ def simulate(vehicle: Vehicle, options: str | ModelOptions = "paper",
     if not t_end > 0:
         raise ValueError(f"t_end: must be > 0 s, got {t_end}")
     torque_mode = isinstance(gimbal, TorqueGimbal)
-    p = ix.pack(vehicle, opts, theta2_limit_rad=gimbal.theta2_limit_rad if torque_mode
-                else math.inf)
+    p = ix.pack(
+        vehicle, opts, theta2_limit_rad=gimbal.theta2_limit_rad if torque_mode else math.inf
+    )
     mu = vehicle.body.n_modes
     y = ix.initial_state(mu) if y0 is None else np.array(y0, dtype=float)
     if y.shape != (ix.state_size(mu),):
@@ -275,24 +328,46 @@ def simulate(vehicle: Vehicle, options: str | ModelOptions = "paper",
         else:
             Yseg = _reference_segment(p, mode, ufun, wind_mps, a, b, y, t_out, rtol, atol)
             d = np.empty(y.size)
-            tau_seg = np.array([rhs(ti, yi, p, mode, float(ufun(np.array(ti))), wind_mps, d)
-                                for ti, yi in zip(t_out, Yseg)])
+            tau_seg = np.array(
+                [
+                    rhs(ti, yi, p, mode, float(ufun(np.array(ti))), wind_mps, d)
+                    for ti, yi in zip(t_out, Yseg)
+                ]
+            )
         _check_valid(t_out, Yseg, p, mu)
         keep = slice(0, None) if not ts else slice(1, None)
         ts.append(t_out[keep])
         ys.append(Yseg[keep])
         taus.append(tau_seg[keep])
         y = Yseg[-1].copy()
-    meta = {"vehicle": vehicle.name, "model": to_dict(opts), "gimbal": gimbal.name,
-            "integrator": integrator, "dt_s": h if integrator == "rk4" else None,
-            "frequency_source": vehicle.body.frequency_source, "n_modes": mu,
-            "alpha_unit": vehicle.aero.alpha_unit, "t_end_s": t_end}
-    return Trajectory(np.concatenate(ts), np.concatenate(ys), np.concatenate(taus), p, meta,
-                      wind_mps)
+    meta = {
+        "vehicle": vehicle.name,
+        "model": to_dict(opts),
+        "gimbal": gimbal.name,
+        "integrator": integrator,
+        "dt_s": h if integrator == "rk4" else None,
+        "frequency_source": vehicle.body.frequency_source,
+        "n_modes": mu,
+        "alpha_unit": vehicle.aero.alpha_unit,
+        "t_end_s": t_end,
+    }
+    return Trajectory(
+        np.concatenate(ts), np.concatenate(ys), np.concatenate(taus), p, meta, wind_mps
+    )
 
 
-def _reference_segment(p: NDArray, mode: int, ufun: ArrayFn, wind: float, a: float, b: float,
-                       y: NDArray, t_out: NDArray, rtol: float, atol: float) -> NDArray:
+def _reference_segment(
+    p: NDArray,
+    mode: int,
+    ufun: ArrayFn,
+    wind: float,
+    a: float,
+    b: float,
+    y: NDArray,
+    t_out: NDArray,
+    rtol: float,
+    atol: float,
+) -> NDArray:
     from scipy.integrate import solve_ivp
 
     d = np.empty(y.size)
@@ -317,11 +392,12 @@ def _check_valid(t: NDArray, Y: NDArray, p: NDArray, mu: int) -> None:
     if bad.any():
         _diverged(float(t[bad.argmax()]), Y[bad.argmax()], mu)
     if mu:
-        q = np.abs(Y[:, ix.NQ0:ix.NQ0 + mu])
+        q = np.abs(Y[:, ix.NQ0 : ix.NQ0 + mu])
         over = (q > p[ix.L]).any(axis=1)
         if over.any():
             k = int(over.argmax())
             i = int(q[k].argmax())
             raise SimulationDiverged(
                 f"modal coordinate q{i + 1} = {Y[k, ix.NQ0 + i]:.4g} m exceeds the body length "
-                f"at t = {t[k]:.6g} s: the small-deflection model no longer holds")
+                f"at t = {t[k]:.6g} s: the small-deflection model no longer holds"
+            )
