@@ -146,6 +146,9 @@ class Nozzle:
         1.0, lo=0.0, unit="m", doc="nozzle exit distance aft of O (jet damping arm only)"
     )
 
+    def __post_init__(self) -> None:
+        _check(self, "nozzle.")
+
 
 @dataclass(frozen=True)
 class Propulsion:
@@ -183,6 +186,9 @@ class Aero:
     cm_alpha: float = _f(0.149, doc="d Cm / d alpha, per alpha_unit")
     printed_moment_alpha: float = _f(0.0212, doc="the 0.0212 of Eq. (64): + 0.0212 L alpha")
 
+    def __post_init__(self) -> None:
+        _check(self, "aero.")
+
 
 @dataclass(frozen=True)
 class Atmosphere:
@@ -190,6 +196,9 @@ class Atmosphere:
 
     rho0_kgpm3: float = _f(lo=0.0, unit="kg/m^3")
     decay_per_m: float = _f(lo=0.0, unit="1/m")
+
+    def __post_init__(self) -> None:
+        _check(self, "atmosphere.")
 
 
 @dataclass(frozen=True)

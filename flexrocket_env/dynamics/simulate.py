@@ -306,8 +306,18 @@ def simulate(
     if 0 < vehicle.propulsion.burn_time_s < t_end:
         cuts.add(vehicle.propulsion.burn_time_s)
     cuts_l = sorted(cuts)
+    t_burn = vehicle.propulsion.burn_time_s
     ts, ys, taus = [], [], []
     for a, b in zip(cuts_l[:-1], cuts_l[1:]):
+        # A segment that ends at burnout must see the thrust's left limit at its end: the
+        # kernel's thrust is off for t >= t_burn, so RK4's last stage (at t = b) would take the
+        # final step with thrust off, an O(h) velocity error h T / (6 m) (0.1 m/s at the paper's
+        # burnout with a 10 ms step).  Move the cut-off just past b for this segment only;
+        # m1(t) is unchanged because t <= b in the segment.
+        pseg = p
+        if b == t_burn:
+            pseg = p.copy()
+            pseg[ix.TBURN] = t_burn + 1e-9 * max(1.0, t_burn)
         if not torque_mode:  # restart on the profile (rate jumps at kinks)
             y[ix.TH2] = float(gimbal.angle(np.array(a)))
             y[ix.TH2D] = float(gimbal.rate(np.array(a)))
@@ -320,17 +330,17 @@ def simulate(
             ust = np.column_stack([ufun(tk), ufun(tk + 0.5 * hs), ufun(tk + hs)]).astype(float)
             Ys = np.empty((n_out * m + 1, y.size))
             Ts = np.empty(n_out * m + 1)
-            done = rk4_run(a, y, p, mode, np.ascontiguousarray(ust), wind_mps, hs, Ys, Ts)
+            done = rk4_run(a, y, pseg, mode, np.ascontiguousarray(ust), wind_mps, hs, Ys, Ts)
             if done < n_out * m:
                 _diverged(a + done * hs, Ys[done], mu)
             Yseg = Ys[::m]
             tau_seg = Ts[::m]  # torque at the step starts, from RK4's first stage
         else:
-            Yseg = _reference_segment(p, mode, ufun, wind_mps, a, b, y, t_out, rtol, atol)
+            Yseg = _reference_segment(pseg, mode, ufun, wind_mps, a, b, y, t_out, rtol, atol)
             d = np.empty(y.size)
             tau_seg = np.array(
                 [
-                    rhs(ti, yi, p, mode, float(ufun(np.array(ti))), wind_mps, d)
+                    rhs(ti, yi, pseg, mode, float(ufun(np.array(ti))), wind_mps, d)
                     for ti, yi in zip(t_out, Yseg)
                 ]
             )

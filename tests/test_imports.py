@@ -1,0 +1,33 @@
+"""Layering: flexrocket_env.dynamics never imports gymnasium, torch or control (STYLE.md)."""
+
+from __future__ import annotations
+
+import json
+import pkgutil
+import subprocess
+import sys
+
+import flexrocket_env.dynamics as dyn
+
+FORBIDDEN = ("gymnasium", "torch", "control")
+
+
+def test_dynamics_imports_no_env_or_learning_stack() -> None:
+    modules = sorted(
+        f"flexrocket_env.dynamics.{m.name}" for m in pkgutil.iter_modules(dyn.__path__)
+    )
+    # the modules this suite relies on must be among them (guards against an empty scan)
+    assert {"flexrocket_env.dynamics.kernel", "flexrocket_env.dynamics.dense"} <= set(modules)
+    code = (
+        "import importlib, json, sys\n"
+        f"mods = {modules!r}\n"
+        "for m in ['flexrocket_env.dynamics'] + mods:\n"
+        "    importlib.import_module(m)\n"
+        "print(json.dumps(sorted(k for k in sys.modules)))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    loaded = json.loads(res.stdout.strip().splitlines()[-1])
+    bad = [m for m in loaded if m.split(".")[0] in FORBIDDEN]
+    assert not bad, f"dynamics pulled in {bad}"
+    assert "numpy" in loaded and "flexrocket_env.dynamics.dense" in loaded
