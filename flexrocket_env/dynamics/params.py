@@ -326,7 +326,8 @@ def model_options(name_or_options: str | ModelOptions = "paper", **overrides: An
             f"model: unknown option(s) {sorted(unknown)}; allowed "
             f"{[f.name for f in fields(ModelOptions)]}"
         )
-    return replace(base, **overrides, name=overrides.get("name", f"{base.name}+custom"))
+    overrides.setdefault("name", f"{base.name}+custom")
+    return replace(base, **overrides)
 
 
 def _as_tuple(v: Any) -> tuple:

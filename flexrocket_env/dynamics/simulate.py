@@ -164,7 +164,10 @@ class Trajectory:
         n = self.t.size
         air = np.array([air_data(y[i], p, self.wind)[:2] for i in range(n)]).reshape(n, 2)
         nat = np.array([natural_hz(p, ti) for ti in self.t]).reshape(n, mu)
-        eff = np.array([effective_hz(p, ti) for ti in self.t]).reshape(n, mu)
+        # the sample at burnout holds the state reached with thrust on: report thrust and
+        # effective frequency there as their left limits, consistent with the state
+        tl = np.where(self.t == p[ix.TBURN], np.nextafter(self.t, -np.inf), self.t)
+        eff = np.array([effective_hz(p, ti) for ti in tl]).reshape(n, mu)
         zeros = np.zeros(n)
         if mu:
             lam = cantilever_modes(mu, p[ix.L]).lam
@@ -186,7 +189,7 @@ class Trajectory:
             "tip_defl_m": q @ p[o["PHI_TIP"]] if mu else zeros,
             "mid_defl_m": q @ p[o["PHI_MID"]] if mu else zeros,
             "mass1_kg": np.array([body_mass(ti, p) for ti in self.t]),
-            "thrust_N": np.array([thrust(ti, p) for ti in self.t]),
+            "thrust_N": np.array([thrust(ti, p) for ti in tl]),
             "qbar_Pa": air[:, 0],
             "alpha_rad": air[:, 1],
             "f1_nat_hz": nat[:, 0] if mu else zeros,
@@ -221,6 +224,7 @@ class Trajectory:
                 np.savetxt(
                     fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g"
                 )
+            os.chmod(tmp, 0o644)  # mkstemp creates 0600; a result file is for everyone
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
