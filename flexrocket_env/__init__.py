@@ -1,0 +1,34 @@
+"""flexrocket: variable-mass flexible rocket dynamics (Banerjee) and a Gymnasium env.
+
+Importing the package registers ``flexrocket/FlexRocket-v0`` (single env and native vector
+env) with Gymnasium.  The import stays light: no env module, numba or matplotlib is loaded.
+``flexrocket_env.dynamics`` needs only numpy and scipy: without gymnasium installed the
+package still imports and the dynamics work (tests/test_imports.py blocks gymnasium, torch
+and control and runs a simulation).
+"""
+
+from __future__ import annotations
+
+__all__ = ["ENV_ID"]
+
+ENV_ID = "flexrocket/FlexRocket-v0"
+
+
+def _register() -> None:
+    from gymnasium.envs.registration import register, registry
+
+    if ENV_ID not in registry:
+        register(
+            id=ENV_ID,
+            entry_point="flexrocket_env.envs.flex_rocket_v0:FlexRocketEnv",
+            vector_entry_point="flexrocket_env.envs.vector:FlexRocketVectorEnv",
+            max_episode_steps=3600,
+        )
+
+
+try:
+    import gymnasium  # noqa: F401  (a core dependency; the dynamics layer works without it)
+except ImportError:  # pragma: no cover - exercised by tests/test_imports.py
+    pass
+else:
+    _register()

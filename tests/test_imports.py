@@ -18,11 +18,23 @@ def test_dynamics_imports_no_env_or_learning_stack() -> None:
     )
     # the modules this suite relies on must be among them (guards against an empty scan)
     assert {"flexrocket_env.dynamics.kernel", "flexrocket_env.dynamics.dense"} <= set(modules)
+    # block the forbidden stacks outright: importing them raises, so the dynamics must work
+    # without them (the package __init__ registers the env only when gymnasium imports)
     code = (
-        "import importlib, json, sys\n"
+        "import importlib, importlib.abc, json, sys\n"
+        f"blocked = {FORBIDDEN!r}\n"
+        "class Block(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path, target=None):\n"
+        "        if name.split('.')[0] in blocked:\n"
+        "            raise ModuleNotFoundError(f'blocked: {name}')\n"
+        "sys.meta_path.insert(0, Block())\n"
         f"mods = {modules!r}\n"
         "for m in ['flexrocket_env.dynamics'] + mods:\n"
         "    importlib.import_module(m)\n"
+        "from flexrocket_env.config import load_vehicle\n"
+        "from flexrocket_env.dynamics.simulate import simulate\n"
+        "tr = simulate(load_vehicle('paper_high_flex'), 'paper', 'paper', t_end=0.5)\n"
+        "assert tr['y_m'][-1] > 0\n"
         "print(json.dumps(sorted(k for k in sys.modules)))\n"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

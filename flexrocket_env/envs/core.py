@@ -1,0 +1,114 @@
+"""Batched core of ``FlexRocket-v0``: N rockets as arrays, shared by the single and vector env.
+
+:class:`AscentCore` holds the (N, n) state, the per-rocket packed parameters and episode
+constants drawn at reset, and runs one control step of all rockets in one JIT call
+(:mod:`._kernels`).  The single env is the N = 1 case; the vector env uses N rows.  Neither
+knows any physics: the dynamics are :mod:`flexrocket_env.dynamics`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..config import load_vehicle
+from ..dynamics import layout as ix
+from ..dynamics.modes import cantilever_modes
+from ..dynamics.params import model_options
+from . import _kernels as K
+from .task import AscentTask, sample_episodes, task_constants
+
+__all__ = ["AscentCore"]
+
+#: below this batch size one thread is faster than numba's thread pool
+PARALLEL_MIN_ROWS = 64
+
+
+class AscentCore:
+    """N rockets flying the ascent task.
+
+    Parameters
+    ----------
+    num_envs : number of rockets N.
+    task : the task parameters.
+    """
+
+    def __init__(self, num_envs: int, task: AscentTask) -> None:
+        self.task = task
+        self.num_envs = int(num_envs)
+        self.vehicle = load_vehicle(task.vehicle)
+        self.options = model_options(task.model)
+        self.p0 = ix.pack(
+            self.vehicle, self.options, theta2_limit_rad=np.radians(task.theta2_limit_deg)
+        )
+        self.mu = self.vehicle.body.n_modes
+        self.modes = cantilever_modes(self.mu, self.vehicle.body.length_m)
+        self.C = task_constants(task, self.p0)
+        self.n_state = ix.state_size(self.mu)
+        self.n_obs = (
+            K.n_obs_full(self.mu) if task.observation_mode == "full_state" else K.N_OBS_SENSORS
+        )
+        N = self.num_envs
+        self.Y = np.tile(ix.initial_state(self.mu), (N, 1))
+        self.T = np.zeros(N)
+        self.P = np.tile(self.p0, (N, 1))
+        self.D = np.zeros((N, K.ND0 + 3 * self.mu))
+        self.seeds = np.zeros(N, dtype=np.uint64)
+        self.steps = np.zeros(N, dtype=np.int64)
+        self.obs = np.zeros((N, self.n_obs), dtype=np.float32)
+        self.info = np.zeros((N, K.NI))
+        self.terms = np.zeros((N, K.NR))
+        self.reward = np.zeros(N)
+        self.code = np.zeros(N, dtype=np.int8)
+        self._step = K.step_parallel if N >= PARALLEL_MIN_ROWS else K.step_serial
+
+    def reset_rows(
+        self, rows: Sequence[int] | NDArray[np.integer], rngs: Sequence[np.random.Generator]
+    ) -> None:
+        """Start new episodes in ``rows``, drawing each from ``rngs[row]``."""
+        rows = np.asarray(rows, dtype=np.int64)
+        P, D, seeds = sample_episodes([rngs[r] for r in rows], self.task, self.p0, self.modes)
+        self.P[rows] = P
+        self.D[rows] = D
+        self.seeds[rows] = seeds
+        self.Y[rows] = ix.initial_state(self.mu)
+        self.T[rows] = 0.0
+        self.steps[rows] = 0
+        self.terms[rows] = 0.0
+        self.reward[rows] = 0.0
+        self.code[rows] = K.END_NONE
+        K.observe_rows(
+            rows,
+            self.Y,
+            self.T,
+            self.P,
+            self.D,
+            self.seeds,
+            self.steps,
+            self.C,
+            self.obs,
+            self.info,
+        )
+
+    def step(self, action: NDArray[np.float64]) -> None:
+        """Advance every rocket by one control step; results land in obs/reward/terms/code/info.
+
+        ``action`` (N,) float64, already checked finite; it is clipped to [-1, 1] here.
+        """
+        self._step(
+            action,
+            self.Y,
+            self.T,
+            self.P,
+            self.D,
+            self.seeds,
+            self.steps,
+            self.C,
+            self.obs,
+            self.info,
+            self.terms,
+            self.reward,
+            self.code,
+        )

@@ -1,0 +1,290 @@
+r"""``flexrocket/FlexRocket-v0``: TVC ascent of the flexible, variable-mass rocket.
+
+The env is a thin adapter around :mod:`flexrocket_env.dynamics`: spaces and scaling, actuator,
+sensor model, reward and termination live in :mod:`.core`/:mod:`._kernels` and are shared
+with the vector env (:mod:`.vector`), of which this env is the N = 1 case.
+"""
+
+from __future__ import annotations
+
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from . import _kernels as K
+from .core import AscentCore
+from .task import AscentTask, make_task
+
+__all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict"]
+
+#: (name, unit, scale) of the ``sensors`` observation: obs[i] = value / scale, clipped to +-10
+SENSOR_OBS = (
+    ("attitude_at_sensor", "rad", "pi/2"),
+    ("rate_gyro_at_sensor", "rad/s", "0.1"),
+    ("lateral_accelerometer", "m/s^2", "g0 = 9.80665"),
+    ("altitude", "m", "5e4"),
+    ("speed", "m/s", "2e3"),
+    ("dynamic_pressure", "Pa", "6e4"),
+    ("nozzle_angle", "rad", "theta2_limit"),
+    ("nozzle_rate", "rad/s", "rate_limit"),
+    ("pitch_reference", "rad", "pi/2"),
+    ("pitch_error_measured", "rad", "0.1"),
+    ("time_to_burnout_fraction", "-", "t_burn"),
+)
+
+
+def full_state_names(mu: int) -> tuple[str, ...]:
+    """Names of the ``full_state`` observation entries for ``mu`` modes."""
+    return (
+        ("x", "y", "theta1", "u1", "u2", "theta1_rate", "theta2", "theta2_rate")
+        + tuple(f"q{i + 1}" for i in range(mu))
+        + tuple(f"q{i + 1}_rate" for i in range(mu))
+        + ("pitch_reference", "pitch_error", "time_to_burnout_fraction")
+    )
+
+
+def info_dict(
+    info_row: NDArray[np.float64], terms_row: NDArray[np.float64], code: int
+) -> dict[str, Any]:
+    """The ``info`` of one rocket (diagnostics in SI, reward terms, end reason)."""
+    out: dict[str, Any] = dict(zip(K.INFO_NAMES, info_row.tolist()))
+    out.update(zip(K.REWARD_NAMES, terms_row.tolist()))
+    out["termination_reason"] = K.END_REASONS[code]
+    out["is_success"] = code == K.END_SUCCESS
+    return out
+
+
+class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    r"""
+    ## Description
+    Closed-loop ascent of Banerjee's flexible, variable-mass rocket (default vehicle
+    `paper_high_flex`, `physical` model options: thrust on the gimballed nozzle through the
+    gimbal point, inertia-relieved geometric stiffness, distributed gravity, normal force at
+    the centre of pressure) from lift-off to burnout at 70 s.  The vehicle is aerodynamically
+    unstable (centre of pressure at 0.75 L, ahead of the mass centre) and has two bending
+    modes (free-flight 3.8 and 17.8 Hz at lift-off, 5.8 and 25.7 Hz at burnout) that the
+    nozzle's thrust and inertia excite.  The agent steers the nozzle to follow a pitch program
+    while keeping the aerodynamic load q alpha and the root bending moment inside their limits
+    with the least gimbal effort.  The nozzle is a real actuator: angle stops at
+    +-`theta2_limit_deg` (6 deg), rate limit `rate_limit_degps` (20 deg/s), torque limit
+    `torque_limit_Nm` (20 kN m).  A structural damping ratio `structural_damping` (1 %) is
+    added to every mode (the paper's vehicles have none).
+
+    Pitch program (rad, theta = 90 deg is vertical): vertical rise until `pitch_vertical_s`
+    (5 s); linear pitch-over by `pitch_kick_deg` (3 deg) until `pitch_kick_end_s` (15 s); then
+    a gravity-turn-like turn theta_k + (theta_f - theta_k) s^`pitch_shape` with s = (t - t_k) /
+    (t_burn - t_k), to `pitch_final_deg` (70 deg) at burnout.
+
+    ## Action Space
+    The action space is a `Box(-1, 1, (1,), float32)`; out-of-range actions are clipped to
+    [-1, 1]; an action with NaN or inf raises `ValueError`.  The control step is
+    1/`control_hz` (0.02 s) with the action held constant over `substeps` (4) RK4 steps.
+
+    | Num | `action_mode` | Action | Min | Max | Type (Unit) |
+    | --- | --- | --- | --- | --- | --- |
+    | 0 | `"torque"` | gimbal torque / `torque_limit_Nm` | -1 | 1 | torque (N m) |
+    | 0 | `"angle"` | commanded nozzle angle / `theta2_limit` | -1 | 1 | angle (rad) |
+
+    - `"torque"` (default): tau = action x 20 kN m on the nozzle, the torque-driven order-n
+      algorithm (Appendix, Eqs. A1-A6) integrates the nozzle angle; at the angle stops the
+      nozzle is held (inelastic stop), and its rate is saturated at the rate limit after
+      every RK4 step.
+    - `"angle"`: the nozzle follows the command through a critically damped second-order servo
+      (natural frequency `servo_bandwidth_radps`, 20 rad/s) whose acceleration, computed once
+      per control step and held (prescribed-motion algorithm, Eqs. 35-53), is limited to
+      0.5 x torque limit / J2, to the rate limit at the end of the step, and to the stops.
+      The torque this motion needs is reported in `info["gimbal_torque_Nm"]`.
+
+    ## Observation Space
+    `observation_mode="sensors"` (default): what a flight computer sees, `Box(-10, 10, (11,),
+    float32)`, each entry value / scale clipped to [-10, 10]:
+
+    | Num | Observation | Scale | Typical range | Unit |
+    | --- | --- | --- | --- | --- |
+    | 0 | IMU attitude theta1 + sum phi_i'(x_s) q_i + noise | pi/2 | 0.7 .. 1 | rad |
+    | 1 | gyro theta1_dot + sum phi_i'(x_s) q_i_dot + noise | 0.1 | -1 .. 1 | rad/s |
+    | 2 | lateral specific force along y1 at x_s | 9.80665 | -1 .. 1 | m/s^2 |
+    | 3 | altitude | 5e4 | 0 .. 1 | m |
+    | 4 | speed of the gimbal point | 2e3 | 0 .. 1 | m/s |
+    | 5 | dynamic pressure | 6e4 | 0 .. 1 | Pa |
+    | 6 | nozzle angle theta2 | theta2 limit | -1 .. 1 | rad |
+    | 7 | nozzle rate | rate limit | -1 .. 1 | rad/s |
+    | 8 | pitch program reference | pi/2 | 0.7 .. 1 | rad |
+    | 9 | reference - IMU attitude (unscaled) | 0.1 | -3 .. 3 | rad |
+    | 10 | time to burnout / burn time | t_burn | 0 .. 1 | s |
+
+    The IMU is at x_s = `sensor_station` x L (0.5 L) from the gimbal point.
+    `observation_mode="full_state"`: the true state, `Box(-10, 10, (11 + 2 mu,), float32)`:
+    x / 5e4, y / 5e4 (m), theta1 / (pi/2), u1 / 2e3, u2 / 100 (m/s, body axes),
+    theta1_dot / 0.1 (rad/s), theta2 / limit, theta2_dot / rate limit, q_i / 0.1 (m),
+    q_i_dot / 1 (m/s), then entries 8-10 of the sensor table with the true pitch.
+
+    ## Rewards
+    The reward of a step is ***reward*** *=* *reward_tracking + reward_load +
+    reward_bending + reward_effort + reward_success*, each term in `info`:
+
+    - *reward_tracking* = `w_tracking` exp(-(e / `tracking_scale_deg`)^2), e = true pitch
+      error theta_ref - theta1 (weights 1 and 2 deg);
+    - *reward_load* = -`w_load` (q alpha / `qalpha_limit_Pa_rad`)^2 (0.5, 6000 Pa rad);
+    - *reward_bending* = -`w_bending` (M_root / `bending_limit_Nm`)^2 (0.5, 150 kN m), with
+      M_root = sum_i EI_i phi_i''(0) q_i;
+    - *reward_effort* = -`w_effort` (tau / `torque_limit_Nm`)^2 (0.05), tau the gimbal torque
+      (mean over the step; in angle mode the torque the motion needs);
+    - *reward_success* = `w_success` (100) on the step that reaches burnout, else 0.
+
+    The ratios in the load, bending and effort terms are capped at 10, so the reward is
+    always finite.
+
+    ## Starting State
+    Vertical (theta1 = 90 deg) at rest on the ground, nozzle centred, undeformed (physics
+    notes, erratum 7).  Randomness is in the disturbances and dispersions drawn at reset from
+    `self.np_random` (levels `off`, `nominal` (default), `dispersed`; see
+    :mod:`flexrocket_env.envs.task`): wind profile with a 1-cosine gust near max-q (about
+    33 s), and at `dispersed` EI, modal damping, mass flow, Isp, aerodynamic coefficients and
+    the sensor station; sensor noise at `nominal` and `dispersed`.
+
+    ## Episode End
+    `terminated` is True, with `info["termination_reason"]`, on
+    - `"bending_moment_limit"`: |M_root| > `bending_limit_Nm` (structural failure);
+    - `"aero_load_limit"`: q alpha > `qalpha_limit_Pa_rad`;
+    - `"attitude_error_limit"`: |theta_ref - theta1| > `attitude_error_limit_deg` (15 deg):
+      tumbling;
+    - `"ground_impact"`: height below -1 m;
+    - `"diverged"`: a non-finite state or a modal coordinate beyond the body length (the
+      returned observation is that of the last valid state, never NaN);
+    - `"burnout"`: t reaches the burn time: success, `info["is_success"] = True`.
+    `truncated` comes only from the time limit of the registration (`max_episode_steps=3600`,
+    72 s at 50 Hz, after burnout at the default rate; pass `max_episode_steps` to
+    `gymnasium.make` when you change `control_hz`).
+
+    ## Arguments
+    Every keyword is validated; a bad value raises `ValueError` naming the keyword and the
+    allowed range.  `render_mode` (`None`, `"rgb_array"`, `"human"`) and the fields of
+    :class:`flexrocket_env.envs.task.AscentTask`: `vehicle` (built-in name or YAML path),
+    `model` (`"physical"`, `"paper"`), `action_mode`, `observation_mode`, `dispersion`,
+    `control_hz` (50), `substeps` (4: RK4 step 5 ms, 0.81 rad of the highest free-flight mode
+    per step at burnout), `structural_damping`, `sensor_station`, the actuator limits
+    `theta2_limit_deg`, `rate_limit_degps`, `torque_limit_Nm`, `servo_bandwidth_radps`, the
+    load limits `qalpha_limit_Pa_rad`, `bending_limit_Nm`, `attitude_error_limit_deg`, the pitch
+    program `pitch_*`, the disturbances `wind_speed_mps`, `gust_speed_mps`, `gust_time_s`, and
+    the reward weights `w_*`, `tracking_scale_deg`.
+
+    ```python
+    import gymnasium as gym
+    env = gym.make("flexrocket_env:flexrocket/FlexRocket-v0", action_mode="angle")
+    ```
+
+    ## Version History
+    * v0: initial version.
+
+    ## Example
+    >>> import gymnasium as gym
+    >>> import flexrocket_env
+    >>> env = gym.make("flexrocket/FlexRocket-v0", dispersion="off")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, obs.dtype
+    ((11,), dtype('float32'))
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample() * 0)
+    >>> round(info["time_s"], 2), terminated, truncated
+    (0.02, False, False)
+    >>> total = sum(v for k, v in info.items() if k.startswith("reward_"))
+    >>> bool(abs(total - reward) < 1e-12)
+    True
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode: must be None or one of "
+                f"{self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        self.task: AscentTask = make_task(**kwargs)
+        self.render_mode = render_mode
+        self.core = AscentCore(1, self.task)
+        self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.observation_space = spaces.Box(-10.0, 10.0, (self.core.n_obs,), dtype=np.float32)
+        self._a = np.zeros(1)
+        self._history: list[tuple[float, ...]] = []
+        self._renderer: Any = None
+
+    @property
+    def dt(self) -> float:
+        """Control interval (s)."""
+        return self.task.dt
+
+    def reset(
+        self,
+        *,
+        seed: int | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        c = self.core
+        c.reset_rows([0], [self.np_random])
+        self._history.clear()
+        self._record()
+        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0)
+
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (1,):
+            raise ValueError(f"action: expected shape (1,), got {np.shape(action)}")
+        if not np.isfinite(a[0]):
+            raise ValueError(f"action: must be finite, got {a[0]!r}")
+        self._a[0] = a[0]
+        c = self.core
+        c.step(self._a)
+        code = int(c.code[0])
+        self._record()
+        if self.render_mode == "human":
+            self.render()
+        return (
+            c.obs[0].copy(),
+            float(c.reward[0]),
+            code != K.END_NONE,
+            False,
+            info_dict(c.info[0], c.terms[0], code),
+        )
+
+    def _record(self) -> None:
+        if self.render_mode is not None:
+            i = self.core.info[0]
+            self._history.append((i[K.I_T], i[K.I_TH1], i[K.I_REF], i[K.I_QALPHA], i[K.I_MROOT]))
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode="
+                "'rgb_array' or 'human' to gymnasium.make"
+            )
+            return None
+        if self._renderer is None:
+            from .render import RocketRenderer
+
+            self._renderer = RocketRenderer(
+                self.core.modes, self.core.p0[1], self.core.C[K.C_TH2LIM]
+            )
+        img = self._renderer.frame(
+            self.core.Y[0],
+            self.core.info[0],
+            np.array(self._history),
+            self.task.qalpha_limit_Pa_rad,
+            self.task.bending_limit_Nm,
+        )
+        if self.render_mode == "human":
+            self._renderer.show(img)
+            return None
+        return img
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,258 @@
+"""Task parameters of ``FlexRocket-v0`` (limits, pitch program, reward, disturbances).
+
+One frozen dataclass, :class:`AscentTask`, is the single source of the defaults; every field
+carries its allowed range, and every env keyword argument is a field of it, so a bad keyword
+raises :class:`~flexrocket_env.dynamics.params.ConfigError` (a ``ValueError``) naming the
+keyword and the allowed range.
+
+Dispersion levels (all draws from the env's generator at reset, in the order listed):
+
+========== =====================================================================================
+level      what is drawn
+========== =====================================================================================
+off        nothing: no wind, no gust, no sensor noise, nominal vehicle
+nominal    wind profile: peak speed U(0.5, 1) x ``wind_speed_mps`` with random sign, peak height
+           U(8, 14) km, width 4 km; 1-cosine gust of U(0.5, 1) x ``gust_speed_mps`` (random
+           sign), start U(-3, 3) s around ``gust_time_s`` (near max-q), duration U(2, 4) s;
+           sensor noise (gyro 1e-3 rad/s, attitude 1e-3 rad, accelerometer 0.05 m/s^2, 1 sigma)
+dispersed  as nominal with 1.5 x the wind and gust, 2 x the sensor noise, and per rocket:
+           EI x U(0.85, 1.15) (modal stiffness), modal damping ratio + U(0, 0.02), mass flow
+           x U(0.98, 1.02), Isp x U(0.98, 1.02), normal-force coefficients (cy_alpha,
+           cm_alpha) x U(0.85, 1.15), axial coefficients (cx0, cx_alpha) x U(0.9, 1.1), sensor
+           station + U(-0.03, 0.03) L
+========== =====================================================================================
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..dynamics import layout as ix
+from ..dynamics.modes import CantileverModes, cantilever_modes
+from ..dynamics.params import ConfigError, _check, _f
+from . import _kernels as K
+
+__all__ = ["AscentTask", "make_task", "sample_episodes", "DISPERSION_LEVELS"]
+
+DISPERSION_LEVELS = ("off", "nominal", "dispersed")
+
+
+@dataclass(frozen=True)
+class AscentTask:
+    """All keyword arguments of ``FlexRocket-v0`` except ``render_mode`` (SI unless noted)."""
+
+    vehicle: str = _f("paper_high_flex", doc="built-in vehicle name or vehicle YAML path")
+    model: str = _f("physical", choices=("physical", "paper"), doc="model option set")
+    action_mode: str = _f("torque", choices=("torque", "angle"))
+    observation_mode: str = _f("sensors", choices=("sensors", "full_state"))
+    dispersion: str = _f("nominal", choices=DISPERSION_LEVELS)
+    control_hz: float = _f(50.0, lo=1.0, hi=1000.0, unit="Hz")
+    substeps: int = _f(4, lo=1, hi=1000, doc="RK4 steps per control step")
+    structural_damping: float = _f(
+        0.01,
+        lo=0.0,
+        hi=0.5,
+        doc="damping ratio added to every bending mode (the paper's vehicles have none)",
+    )
+    sensor_station: float = _f(0.5, lo=0.0, hi=1.0, doc="IMU station x_s / L")
+    theta2_limit_deg: float = _f(6.0, lo=0.0, lo_open=True, hi=30.0, unit="deg")
+    rate_limit_degps: float = _f(20.0, lo=0.0, lo_open=True, hi=500.0, unit="deg/s")
+    torque_limit_Nm: float = _f(2.0e4, lo=0.0, lo_open=True, hi=1.0e7, unit="N m")
+    servo_bandwidth_radps: float = _f(
+        20.0,
+        lo=0.0,
+        lo_open=True,
+        hi=500.0,
+        unit="rad/s",
+        doc="angle mode: servo natural frequency",
+    )
+    qalpha_limit_Pa_rad: float = _f(6000.0, lo=0.0, lo_open=True, unit="Pa rad")
+    bending_limit_Nm: float = _f(1.5e5, lo=0.0, lo_open=True, unit="N m")
+    attitude_error_limit_deg: float = _f(15.0, lo=0.0, lo_open=True, hi=180.0, unit="deg")
+    pitch_vertical_s: float = _f(5.0, lo=0.0, unit="s", doc="end of the vertical rise")
+    pitch_kick_end_s: float = _f(15.0, lo=0.0, unit="s", doc="end of the pitch-over")
+    pitch_kick_deg: float = _f(3.0, lo=0.0, hi=45.0, unit="deg")
+    pitch_final_deg: float = _f(70.0, lo=0.0, hi=90.0, unit="deg", doc="pitch at burnout")
+    pitch_shape: float = _f(1.0, lo=0.1, hi=10.0, doc="exponent of the turn after the kick")
+    wind_speed_mps: float = _f(20.0, lo=0.0, hi=200.0, unit="m/s")
+    gust_speed_mps: float = _f(10.0, lo=0.0, hi=100.0, unit="m/s")
+    gust_time_s: float = _f(33.0, lo=0.0, unit="s", doc="centre of the gust start window")
+    w_tracking: float = _f(1.0, lo=0.0)
+    tracking_scale_deg: float = _f(2.0, lo=0.0, lo_open=True, unit="deg")
+    w_load: float = _f(0.5, lo=0.0)
+    w_bending: float = _f(0.5, lo=0.0)
+    w_effort: float = _f(0.05, lo=0.0)
+    w_success: float = _f(100.0, lo=0.0)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.type == "float" and isinstance(v, int) and not isinstance(v, bool):
+                object.__setattr__(self, f.name, float(v))
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)):
+            raise ConfigError(
+                f"substeps: must be a whole number in [1, 1000], got {self.substeps!r}"
+            )
+        object.__setattr__(self, "substeps", int(self.substeps))
+        if not isinstance(self.vehicle, str):
+            raise ConfigError(
+                f"vehicle: must be a built-in name or a YAML path, got {self.vehicle!r}"
+            )
+        _check(self, "")
+        if self.pitch_kick_end_s < self.pitch_vertical_s:
+            raise ConfigError(
+                f"pitch_kick_end_s: {self.pitch_kick_end_s!r} s must be >= "
+                f"pitch_vertical_s={self.pitch_vertical_s!r} s"
+            )
+
+    @property
+    def dt(self) -> float:
+        """Control interval (s)."""
+        return 1.0 / self.control_hz
+
+
+def make_task(**kwargs: Any) -> AscentTask:
+    """Build an :class:`AscentTask`; an unknown keyword is an error naming the allowed ones."""
+    names = [f.name for f in fields(AscentTask)]
+    unknown = sorted(set(kwargs) - set(names))
+    if unknown:
+        raise ConfigError(
+            f"{unknown[0]}: unknown keyword argument of FlexRocket-v0; "
+            f"allowed: {names + ['render_mode']}"
+        )
+    return AscentTask(**kwargs)
+
+
+def task_constants(task: AscentTask, p0: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The packed task-constant vector ``C`` of :mod:`._kernels`."""
+    c = np.zeros(K.NC)
+    tb = float(p0[ix.TBURN])
+    if task.pitch_kick_end_s >= tb:
+        raise ConfigError(
+            f"pitch_kick_end_s: {task.pitch_kick_end_s!r} s must be before burnout at {tb:g} s"
+        )
+    c[K.C_DT] = task.dt
+    c[K.C_H] = task.dt / task.substeps
+    c[K.C_NSUB] = task.substeps
+    c[K.C_ANGLE] = 1.0 if task.action_mode == "angle" else 0.0
+    c[K.C_TAUMAX] = task.torque_limit_Nm
+    c[K.C_TH2LIM] = math.radians(task.theta2_limit_deg)
+    c[K.C_RATELIM] = math.radians(task.rate_limit_degps)
+    c[K.C_WN] = task.servo_bandwidth_radps
+    # servo acceleration limit: half the torque limit over the nozzle inertia, the other half
+    # is left for the hinge reaction (inertial coupling with the body)
+    c[K.C_ACCMAX] = 0.5 * task.torque_limit_Nm / p0[ix.J2]
+    c[K.C_TV] = task.pitch_vertical_s
+    c[K.C_TK] = task.pitch_kick_end_s
+    c[K.C_KICK] = math.radians(task.pitch_kick_deg)
+    c[K.C_THF] = math.radians(task.pitch_final_deg)
+    c[K.C_PSHAPE] = task.pitch_shape
+    c[K.C_TB] = tb
+    c[K.C_QALIM] = task.qalpha_limit_Pa_rad
+    c[K.C_MLIM] = task.bending_limit_Nm
+    c[K.C_ELIM] = math.radians(task.attitude_error_limit_deg)
+    c[K.C_WTRACK] = task.w_tracking
+    c[K.C_ESCALE] = math.radians(task.tracking_scale_deg)
+    c[K.C_WLOAD] = task.w_load
+    c[K.C_WBEND] = task.w_bending
+    c[K.C_WEFF] = task.w_effort
+    c[K.C_WSUCC] = task.w_success
+    c[K.C_FULL] = 1.0 if task.observation_mode == "full_state" else 0.0
+    c[K.C_CLIP] = 10.0
+    return c
+
+
+def n_uniforms(task: AscentTask, mu: int) -> int:
+    """How many U(0, 1) numbers one episode draws (after its noise seed)."""
+    if task.dispersion == "off":
+        return 0
+    return 7 + (6 + mu if task.dispersion == "dispersed" else 0)
+
+
+def sample_episodes(
+    rngs: Sequence[np.random.Generator],
+    task: AscentTask,
+    p0: NDArray[np.float64],
+    modes: CantileverModes,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
+    """Draw the episodes of ``len(rngs)`` rockets, one generator each.
+
+    Each generator gives, in this order, the noise seed (one integer) and
+    :func:`n_uniforms` U(0, 1) numbers in one call; they are mapped to the ranges of the module
+    docstring here, for all rockets at once.  So a seed gives the same episode whatever the
+    batch.  Returns (P rows (R, np): packed vehicles, D rows (R, nd), noise seeds (R,)).
+    """
+    R = len(rngs)
+    mu = int(p0[ix.MU])
+    L = float(p0[ix.L])
+    nu = n_uniforms(task, mu)
+    seeds = np.empty(R, dtype=np.uint64)
+    U = np.empty((R, nu))
+    for j, rng in enumerate(rngs):
+        seeds[j] = rng.integers(0, 2**63 - 1, dtype=np.int64)
+        if nu:
+            U[j] = rng.random(nu)
+    P = np.tile(p0, (R, 1))
+    D = np.zeros((R, K.ND0 + 3 * mu))
+    station = np.full(R, task.sensor_station)
+    if nu:
+        gain = 1.5 if task.dispersion == "dispersed" else 1.0
+        sign = np.where(U[:, 0] < 0.5, 1.0, -1.0)
+        D[:, K.D_WPK] = sign * gain * task.wind_speed_mps * (0.5 + 0.5 * U[:, 1])
+        D[:, K.D_WH] = 8.0e3 + 6.0e3 * U[:, 2]
+        D[:, K.D_WSIG] = 4.0e3
+        sign = np.where(U[:, 3] < 0.5, 1.0, -1.0)
+        D[:, K.D_GAMP] = sign * gain * task.gust_speed_mps * (0.5 + 0.5 * U[:, 4])
+        D[:, K.D_GT0] = task.gust_time_s - 3.0 + 6.0 * U[:, 5]
+        D[:, K.D_GDUR] = 2.0 + 2.0 * U[:, 6]
+        noise = 2.0 if task.dispersion == "dispersed" else 1.0
+        D[:, K.D_NG] = 1e-3 * noise
+        D[:, K.D_NA] = 1e-3 * noise
+        D[:, K.D_NF] = 0.05 * noise
+    if mu:
+        P[:, ix.offsets(mu)["ZETA"]] += task.structural_damping
+    if task.dispersion == "dispersed":
+        u = U[:, 7:]
+        if mu:
+            o = ix.offsets(mu)
+            P[:, o["K"]] *= (0.85 + 0.3 * u[:, 0])[:, None]
+            P[:, o["ZETA"]] += 0.02 * u[:, 1 : 1 + mu]
+        u = u[:, 1 + mu :]
+        flow = 0.98 + 0.04 * u[:, 0]
+        isp = 0.98 + 0.04 * u[:, 1]
+        P[:, ix.MFLOW] *= flow
+        P[:, ix.THRUST] *= flow * isp  # T = |mdot| Isp g0
+        cn = 0.85 + 0.3 * u[:, 2]
+        ca = 0.9 + 0.2 * u[:, 3]
+        P[:, ix.CYA] *= cn
+        P[:, ix.CMA] *= cn
+        P[:, ix.CX0] *= ca
+        P[:, ix.CXA] *= ca
+        station = np.clip(station - 0.03 + 0.06 * u[:, 4], 0.0, 1.0)
+    xs = station * L
+    D[:, K.D_XS] = xs
+    if mu:
+        o = ix.offsets(mu)
+        if task.dispersion == "dispersed":
+            slope, phi = modes.phi(xs, deriv=1), modes.phi(xs)
+        else:
+            slope, phi = _station_shapes(mu, L, float(xs[0]))
+        D[:, K.ND0 : K.ND0 + mu] = slope
+        D[:, K.ND0 + mu : K.ND0 + 2 * mu] = phi
+        # root bending moment per unit q: EI_i phi_i''(0) with EI_i = k_i L^3 / lambda_i^4
+        ei = P[:, o["K"]] * L**3 / modes.lam**4
+        D[:, K.ND0 + 2 * mu : K.ND0 + 3 * mu] = ei * P[:, o["CURV"]]
+    return P, D, seeds
+
+
+@lru_cache(maxsize=32)
+def _station_shapes(mu: int, length_m: float, xs: float) -> tuple[NDArray, NDArray]:
+    modes = cantilever_modes(mu, length_m)
+    return modes.phi(xs, deriv=1), modes.phi(xs)

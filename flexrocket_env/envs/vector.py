@@ -1,0 +1,198 @@
+"""Native vector env of ``FlexRocket-v0``: N rockets stepped in one JIT call.
+
+Seeding rule: ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` (a list of seeds is used as
+given), so sub-env ``i`` follows exactly the trajectory of a single ``FlexRocket-v0`` reset with
+``seed=s + i``; later episodes of a sub-env continue its own generator, as ``reset()`` without
+a seed does in the single env.  Autoreset follows Gymnasium 1.x ``NEXT_STEP``: the step after
+an episode ends resets that sub-env (its action is ignored) and returns the first observation
+with reward 0 and terminated = truncated = False.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from . import _kernels as K
+from .core import AscentCore
+from .task import make_task
+
+__all__ = ["FlexRocketVectorEnv"]
+
+
+class FlexRocketVectorEnv(VectorEnv):
+    """``num_envs`` rockets of :class:`~flexrocket_env.envs.flex_rocket_v0.FlexRocketEnv`.
+
+    Takes the single env's keyword arguments plus ``num_envs`` and ``max_episode_steps``
+    (truncation, from the registration spec).  ``infos`` holds one array per key with its
+    ``_key`` mask (Gymnasium's vector info convention).
+    """
+
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 50,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = 3600,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if (
+            isinstance(num_envs, bool)
+            or not isinstance(num_envs, (int, np.integer))
+            or num_envs < 1
+        ):
+            raise ValueError(f"num_envs: must be a whole number >= 1, got {num_envs!r}")
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, (int, np.integer))
+            or max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps: must be None or a whole number >= 1, got {max_episode_steps!r}"
+            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
+        self.task = make_task(**kwargs)
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = render_mode
+        self.core = AscentCore(self.num_envs, self.task)
+        self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
+        self.single_action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.single_observation_space = spaces.Box(
+            -10.0, 10.0, (self.core.n_obs,), dtype=np.float32
+        )
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        N = self.num_envs
+        self._rngs: list[np.random.Generator] = []
+        self._elapsed = np.zeros(N, dtype=np.int64)
+        self._autoreset = np.zeros(N, dtype=bool)
+        self._mask = np.ones(N, dtype=bool)
+        self._all = np.arange(N)
+        self._renderer: Any = None
+        self._history: list[tuple[float, ...]] = []
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        N = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * N
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(N)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != N:
+                raise ValueError(
+                    f"seed: a list of seeds needs num_envs={N} entries, got {len(seeds)}"
+                )
+        self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+        self.core.reset_rows(self._all, self._rngs)
+        self._elapsed[:] = 0
+        self._autoreset[:] = False
+        self._history.clear()
+        self._record()
+        return self.core.obs.copy(), self._infos(np.zeros(N, dtype=np.int8))
+
+    def step(
+        self, actions: NDArray[np.float32]
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        N = self.num_envs
+        a = np.asarray(actions, dtype=np.float64)
+        if a.size != N or a.ndim > 2:
+            raise ValueError(f"actions: expected shape ({N}, 1) or ({N},), got {a.shape}")
+        a = a.reshape(N)
+        if not np.isfinite(a).all():
+            raise ValueError(
+                f"actions: must be finite, got non-finite values in sub-envs "
+                f"{np.flatnonzero(~np.isfinite(a)).tolist()}"
+            )
+        c = self.core
+        c.step(np.ascontiguousarray(a))
+        self._elapsed += 1
+        code = c.code.copy()
+        terminated = code != K.END_NONE
+        truncated = (
+            self._elapsed >= self.max_episode_steps
+            if self.max_episode_steps
+            else np.zeros(N, dtype=bool)
+        )
+        reward = c.reward.copy()
+        if self._autoreset.any():
+            rows = np.flatnonzero(self._autoreset)
+            c.reset_rows(rows, self._rngs)
+            self._elapsed[rows] = 0
+            reward[rows] = 0.0
+            terminated[rows] = False
+            truncated[rows] = False
+            code[rows] = K.END_NONE
+        self._autoreset = terminated | truncated
+        self._record()
+        return c.obs.copy(), reward, terminated, truncated, self._infos(code)
+
+    def _infos(self, code: NDArray[np.int8]) -> dict[str, Any]:
+        c = self.core
+        out: dict[str, Any] = {}
+        for j, name in enumerate(K.INFO_NAMES):
+            out[name] = c.info[:, j].copy()
+            out["_" + name] = self._mask
+        for j, name in enumerate(K.REWARD_NAMES):
+            out[name] = c.terms[:, j].copy()
+            out["_" + name] = self._mask
+        out["termination_reason"] = np.asarray(K.END_REASONS, dtype=object)[code]
+        out["_termination_reason"] = self._mask
+        out["is_success"] = code == K.END_SUCCESS
+        out["_is_success"] = self._mask
+        return out
+
+    def _record(self) -> None:
+        if self.render_mode is not None:
+            i = self.core.info[0]
+            if i[K.I_T] == 0.0:
+                self._history.clear()
+            self._history.append((i[K.I_T], i[K.I_TH1], i[K.I_REF], i[K.I_QALPHA], i[K.I_MROOT]))
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """Frame of sub-env 0 (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from .render import RocketRenderer
+
+            self._renderer = RocketRenderer(
+                self.core.modes, self.core.p0[1], self.core.C[K.C_TH2LIM]
+            )
+        return self._renderer.frame(
+            self.core.Y[0],
+            self.core.info[0],
+            np.array(self._history),
+            self.task.qalpha_limit_Pa_rad,
+            self.task.bending_limit_Nm,
+        )
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,101 @@
+"""FlexRocket-v0 native vector env: same dynamics as N single envs, Gymnasium 1.x autoreset."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import flexrocket_env  # noqa: F401
+from flexrocket_env.envs.core import PARALLEL_MIN_ROWS
+from flexrocket_env.envs.vector import FlexRocketVectorEnv
+
+ENV_ID = "flexrocket/FlexRocket-v0"
+
+
+def make_vec(n, **kw):
+    return gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+
+
+def test_make_vec_entry_point():
+    env = make_vec(3)
+    assert isinstance(env.unwrapped, FlexRocketVectorEnv)
+    assert env.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert env.unwrapped.max_episode_steps == 3600
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (3, 11) and obs.dtype == np.float32
+    assert env.observation_space.contains(obs)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full((3, 1), np.nan, np.float32))
+
+
+@pytest.mark.parametrize("n", [3, PARALLEL_MIN_ROWS])
+@pytest.mark.parametrize("mode", ["torque", "angle"])
+def test_vector_equals_single_envs(n, mode):
+    """Sub-env i of a vector env reset with seed s is a single env reset with seed s + i,
+    including next-step autoresets (the single envs are reset the step after they end)."""
+    steps, seed, kw = 250, 11, {"action_mode": mode, "dispersion": "dispersed"}
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1.0, 1.0, (steps, n, 1)).astype(np.float32) * 0.3
+    venv = make_vec(n, max_episode_steps=120, **kw)
+    vo, _ = venv.reset(seed=seed)
+    V = [vo]
+    VR, VT, VU = [], [], []
+    for k in range(steps):
+        o, r, te, tr, _ = venv.step(acts[k])
+        V.append(o)
+        VR.append(r)
+        VT.append(te)
+        VU.append(tr)
+    singles = [gym.make(ENV_ID, max_episode_steps=120, **kw) for _ in range(n)]
+    S = np.empty((steps + 1, n, 11), np.float32)
+    SR = np.empty((steps, n))
+    ST = np.empty((steps, n), bool)
+    SU = np.empty((steps, n), bool)
+    for i, env in enumerate(singles):
+        S[0, i], _ = env.reset(seed=seed + i)
+        done = False
+        for k in range(steps):
+            if done:
+                S[k + 1, i], _ = env.reset()
+                SR[k, i], ST[k, i], SU[k, i], done = 0.0, False, False, False
+                continue
+            S[k + 1, i], SR[k, i], ST[k, i], SU[k, i], _ = env.step(acts[k, i])
+            done = ST[k, i] or SU[k, i]
+    assert np.array_equal(np.array(V), S)
+    assert np.array_equal(np.array(VR), SR)
+    assert np.array_equal(np.array(VT), ST)
+    assert np.array_equal(np.array(VU), SU)
+    assert np.array(VT).any() or np.array(VU).any()  # the run did cover autoresets
+
+
+def test_next_step_autoreset_semantics():
+    env = make_vec(2, max_episode_steps=5)
+    env.reset(seed=0)
+    zero = np.zeros((2, 1), np.float32)
+    for _ in range(4):
+        _, _, te, tr, _ = env.step(zero)
+        assert not tr.any()
+    obs, r, te, tr, info = env.step(zero)
+    assert tr.all() and not te.any()
+    obs, r, te, tr, info = env.step(zero)  # the autoreset step
+    assert np.array_equal(r, np.zeros(2)) and not te.any() and not tr.any()
+    assert np.array_equal(info["time_s"], np.zeros(2))
+    assert np.all(info["_time_s"])
+
+
+def test_vector_info_reward_terms_sum():
+    env = make_vec(4)
+    env.reset(seed=1)
+    _, r, _, _, info = env.step(np.full((4, 1), 0.1, np.float32))
+    total = sum(info[k] for k in info if k.startswith("reward_"))
+    np.testing.assert_allclose(total, r, rtol=0, atol=1e-12)
+    assert list(info["termination_reason"]) == [""] * 4
+
+
+def test_vector_kwargs_validated():
+    with pytest.raises(ValueError, match="num_envs"):
+        FlexRocketVectorEnv(num_envs=0)
+    with pytest.raises(ValueError, match="substeps"):
+        make_vec(2, substeps=0)
