@@ -498,8 +498,8 @@ def paper_claims(runs: dict[str, CaseRun], settings: ReproduceSettings) -> list[
             "; ".join(parts),
             (
                 f"yes, with the {rig.options.geometric_stiffness} geometric stiffness "
-                "(erratum 2: the printed sign would stiffen). The derived columns of the "
-                "burnout sample use the thrust-off value, so there the two coincide"
+                "(erratum 2: the printed sign would stiffen). After burnout (no thrust) "
+                "the two coincide"
             )
             if ok
             else "no",
