@@ -12,7 +12,13 @@ import json
 import sys
 from collections.abc import Sequence
 
-from .config import DEFAULT_VEHICLE, ConfigError, load_vehicle, parse_overrides
+from .config import (
+    DEFAULT_VEHICLE,
+    ConfigError,
+    load_vehicle,
+    parse_overrides,
+    write_resolved_config,
+)
 
 #: subcommand -> "module:function" taking argv
 SUBCOMMANDS = {
@@ -55,7 +61,7 @@ def _split_overrides(items: list[str]) -> tuple[dict, dict]:
 
 def simulate_main(argv: Sequence[str] | None = None) -> int:
     """``flexrocket simulate``: one open-loop flight to CSV."""
-    from .dynamics.params import model_options
+    from .dynamics.params import model_options, to_dict
     from .dynamics.simulate import SimulationDiverged, simulate
 
     ap = argparse.ArgumentParser(prog="flexrocket simulate", description=simulate_main.__doc__)
@@ -95,9 +101,18 @@ def simulate_main(argv: Sequence[str] | None = None) -> int:
         print(f"flexrocket simulate: error: {e}", file=sys.stderr)
         return 2
     path = traj.to_csv(a.out)
+    side = write_resolved_config(
+        path.with_suffix(".yaml"),
+        {
+            "command": ["flexrocket", "simulate", *list(argv or sys.argv[1:])],
+            "vehicle": to_dict(vehicle),
+            "model": to_dict(opts),
+            "run": traj.meta,
+        },
+    )
     print(
         f"wrote {path} ({traj.t.size} rows, vehicle {vehicle.name}, model {opts.name}, "
-        f"frequencies {vehicle.body.frequency_source})"
+        f"frequencies {vehicle.body.frequency_source}) and its resolved config {side}"
     )
     return 0
 

@@ -15,7 +15,14 @@ import yaml
 
 from .dynamics.params import ConfigError, Vehicle, from_dict, to_dict, with_overrides
 
-__all__ = ["ConfigError", "builtin_vehicles", "load_vehicle", "parse_overrides", "dump_yaml"]
+__all__ = [
+    "ConfigError",
+    "builtin_vehicles",
+    "load_vehicle",
+    "parse_overrides",
+    "dump_yaml",
+    "write_resolved_config",
+]
 
 DEFAULT_VEHICLE = "paper_high_flex"
 
@@ -82,3 +89,22 @@ def dump_yaml(obj: Any) -> str:
     """YAML text of a dataclass or mapping (for the resolved config beside results)."""
     data = obj if isinstance(obj, Mapping) else to_dict(obj)
     return yaml.safe_dump(data, sort_keys=False)
+
+
+def write_resolved_config(path: str | Path, data: Mapping[str, Any]) -> Path:
+    """Write ``data`` as YAML atomically (temporary file, then rename) and return the path."""
+    import os
+    import tempfile
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(dump_yaml(dict(data)))
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

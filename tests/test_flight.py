@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 from scipy.interpolate import CubicSpline
 
 from flexrocket_env import cli
@@ -142,6 +143,10 @@ def test_cli_simulate_writes_csv(tmp_path, capsys) -> None:
     col = {n: data[:, i] for i, n in enumerate(header)}
     assert col["t_s"][-1] == pytest.approx(2.0)
     assert np.all(np.diff(col["y_m"]) >= 0) and col["y_m"][-1] > 10.0  # climbing
+    # the resolved config is written beside the CSV, with the override applied
+    side = yaml.safe_load(out.with_suffix(".yaml").read_text())
+    assert side["vehicle"]["body"]["n_modes"] == 3
+    assert side["model"]["name"] == "paper" and side["run"]["frequency_source"] == "from_ei"
 
 
 def test_cli_unknown_set_key_exits_2(tmp_path, capsys) -> None:
