@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from .config import (
     DEFAULT_VEHICLE,
     ConfigError,
+    is_3d_vehicle,
     load_vehicle,
     parse_overrides,
     write_resolved_config,
@@ -86,17 +87,26 @@ def simulate_main(argv: Sequence[str] | None = None) -> int:
             model_ov["aero"] = "off"
         if a.no_gravity:
             model_ov["gravity"] = "off"
-        vehicle = load_vehicle(a.vehicle, veh_ov)
         opts = model_options(a.model, **model_ov)
-        traj = simulate(
-            vehicle,
-            opts,
-            a.gimbal,
-            t_end=a.t_end,
-            dt=a.dt,
-            output_dt=a.output_dt,
-            integrator=a.integrator,
-        )
+        if is_3d_vehicle(a.vehicle):
+            from .dynamics.params3d import load_vehicle3d, vehicle3d_to_dict
+            from .dynamics.simulate3d import simulate3d
+
+            vehicle = load_vehicle3d(a.vehicle, veh_ov)
+            vdict = vehicle3d_to_dict(vehicle)
+            freq = vehicle.modes.frequency_source
+            traj = simulate3d(
+                vehicle, opts, a.gimbal, t_end=a.t_end, dt=a.dt or 2e-3,
+                output_dt=a.output_dt, integrator=a.integrator,
+            )  # fmt: skip
+        else:
+            vehicle = load_vehicle(a.vehicle, veh_ov)
+            vdict = to_dict(vehicle)
+            freq = vehicle.body.frequency_source
+            traj = simulate(
+                vehicle, opts, a.gimbal, t_end=a.t_end, dt=a.dt,
+                output_dt=a.output_dt, integrator=a.integrator,
+            )  # fmt: skip
     except (ConfigError, ValueError, SimulationDiverged) as e:
         print(f"flexrocket simulate: error: {e}", file=sys.stderr)
         return 2
@@ -105,14 +115,14 @@ def simulate_main(argv: Sequence[str] | None = None) -> int:
         path.with_suffix(".yaml"),
         {
             "command": ["flexrocket", "simulate", *list(argv or sys.argv[1:])],
-            "vehicle": to_dict(vehicle),
+            "vehicle": vdict,
             "model": to_dict(opts),
             "run": traj.meta,
         },
     )
     print(
         f"wrote {path} ({traj.t.size} rows, vehicle {vehicle.name}, model {opts.name}, "
-        f"frequencies {vehicle.body.frequency_source}) and its resolved config {side}"
+        f"frequencies {freq}) and its resolved config {side}"
     )
     return 0
 
@@ -130,35 +140,44 @@ def modes_main(argv: Sequence[str] | None = None) -> int:
     a = ap.parse_args(argv)
     try:
         veh_ov, model_ov = _split_overrides(a.overrides)
-        vehicle = load_vehicle(a.vehicle, veh_ov)
         opts = model_options(a.model, **model_ov)
         if a.t < 0:
             raise ConfigError(f"--t: must be >= 0 s, got {a.t}")
+        if is_3d_vehicle(a.vehicle):
+            from .dynamics.frequencies3d import frequencies3d
+            from .dynamics.params3d import load_vehicle3d
+
+            vehicle = load_vehicle3d(a.vehicle, veh_ov)
+            freqs = frequencies3d(vehicle, opts, a.t)
+            source = vehicle.modes.frequency_source
+        else:
+            vehicle = load_vehicle(a.vehicle, veh_ov)
+            p = ix.pack(vehicle, opts)
+            freqs = {
+                "natural_hz": natural_hz(p, a.t).tolist(),
+                "effective_hz": effective_hz(p, a.t).tolist(),
+                "free_flight_hz": free_flight_hz(p, a.t).tolist(),
+            }
+            source = vehicle.body.frequency_source
     except (ConfigError, ValueError) as e:
         print(f"flexrocket modes: error: {e}", file=sys.stderr)
         return 2
-    p = ix.pack(vehicle, opts)
     out = {
         "t_s": a.t,
-        "natural_hz": natural_hz(p, a.t).tolist(),
-        "effective_hz": effective_hz(p, a.t).tolist(),
-        "free_flight_hz": free_flight_hz(p, a.t).tolist(),
+        **freqs,
         "options": to_dict(opts),
         "vehicle": vehicle.name,
-        "frequency_source": vehicle.body.frequency_source,
+        "frequency_source": source,
     }
     if a.json:
         print(json.dumps(out))
     else:
-        print(
-            f"{vehicle.name} at t = {a.t:g} s (model {opts.name}, frequencies "
-            f"{vehicle.body.frequency_source})"
-        )
+        print(f"{vehicle.name} at t = {a.t:g} s (model {opts.name}, frequencies {source})")
         print(f"{'mode':>4} {'natural Hz':>12} {'effective Hz':>13} {'free-flight Hz':>15}")
-        for i, (n, e, f) in enumerate(
-            zip(out["natural_hz"], out["effective_hz"], out["free_flight_hz"])
-        ):
-            print(f"{i + 1:>4} {n:12.4f} {e:13.4f} {f:15.4f}")
+        ff = out["free_flight_hz"]
+        for i, (n, e) in enumerate(zip(out["natural_hz"], out["effective_hz"])):
+            f = f"{ff[i]:15.4f}" if i < len(ff) else f"{'-':>15}"
+            print(f"{i + 1:>4} {n:12.4f} {e:13.4f} {f}")
     return 0
 
 
@@ -171,7 +190,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "  simulate   one open-loop flight to CSV\n"
             "  modes      bending frequencies at a flight time\n"
             "  reproduce  the paper's numerical example: CSVs, figures, report\n"
-            "  bench      benchmarks (printed figures)\n\n"
+            "  bench      benchmarks (printed figures)\n"
             "flexrocket SUBCOMMAND --help for its options"
         )
         return 0 if argv else 2

@@ -18,6 +18,7 @@ from .dynamics.params import ConfigError, Vehicle, from_dict, to_dict, with_over
 __all__ = [
     "ConfigError",
     "builtin_vehicles",
+    "is_3d_vehicle",
     "load_vehicle",
     "parse_overrides",
     "dump_yaml",
@@ -32,8 +33,23 @@ def _vehicle_dir() -> Any:
 
 
 def builtin_vehicles() -> list[str]:
-    """Names of the vehicles shipped in ``configs/vehicles``."""
-    return sorted(p.name[:-5] for p in _vehicle_dir().iterdir() if p.name.endswith(".yaml"))
+    """Names of the planar vehicles shipped in ``configs/vehicles`` (3-D ones end in ``_3d``)."""
+    return sorted(
+        p.name[:-5]
+        for p in _vehicle_dir().iterdir()
+        if p.name.endswith(".yaml") and not p.name.endswith("_3d.yaml")
+    )
+
+
+def is_3d_vehicle(name_or_path: str | Path) -> bool:
+    """True for a 3-D vehicle: a built-in ``*_3d`` name, or a YAML file with a ``beam`` section."""
+    s = str(name_or_path)
+    if s.endswith((".yaml", ".yml")) or "/" in s:
+        try:
+            return "beam" in read_yaml(s)
+        except ConfigError:
+            return False
+    return s.endswith("_3d") and (_vehicle_dir() / f"{s}.yaml").is_file()
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
@@ -55,6 +71,11 @@ def load_vehicle(
 ) -> Vehicle:
     """Load a built-in vehicle by name, or a vehicle YAML file by path, with overrides."""
     s = str(name_or_path)
+    if is_3d_vehicle(s):
+        raise ConfigError(
+            f"vehicle: {s!r} is a 3-D vehicle; load it with "
+            "flexrocket_env.dynamics.params3d.load_vehicle3d"
+        )
     if s.endswith((".yaml", ".yml")) or "/" in s:
         data = read_yaml(s)
         where = s

@@ -1,0 +1,459 @@
+"""Offline 3-D simulation: a 3-D vehicle, model options and a two-axis gimbal input in.
+
+>>> from flexrocket_env.dynamics.params3d import load_vehicle3d
+>>> traj = simulate3d(load_vehicle3d("paper_high_flex_3d"), "paper", "paper", t_end=0.5)
+>>> float(traj["y_m"][-1]) > 0
+True
+
+The integration follows :func:`.simulate.simulate`: it is split at the gimbal profile's kinks
+and at burnout (the prescribed angle and rate restart on the profile there, erratum 6);
+``rk4`` uses the same step layout as the planar RK4 (the input sampled at t, t + h/2, t + h),
+``reference`` is scipy's DOP853.  The modal data is re-evaluated at every stage time by the
+vehicle's :class:`.modal3d.ModalSource` (re-solved, interpolated, frozen or closed-form).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import layout3d as lx
+from .kernel3d import rhs3d
+from .kinematics3d import euler_from_dcm, quat_to_dcm
+from .loads import thrust
+from .loads3d import aero3d, air_data3d
+from .modal3d import ModalSource, modal_source
+from .params import ModelOptions, model_options, to_dict
+from .params3d import Vehicle3D
+from .simulate import CSV_COLUMNS, PrescribedGimbal, SimulationDiverged, paper_gimbal
+
+__all__ = [
+    "PrescribedGimbal3D",
+    "TorqueGimbal3D",
+    "gimbal3d_from_planar",
+    "Trajectory3D",
+    "simulate3d",
+    "CSV_COLUMNS_3D",
+]
+
+Vec2Fn = Callable[[float], NDArray[np.float64]]
+
+#: 3-D columns written after the planar :data:`.simulate.CSV_COLUMNS` (pitch plane)
+CSV_COLUMNS_3D = (
+    "z_m",
+    "yaw_rad",
+    "roll_rad",
+    "u3_mps",
+    "omega1_radps",
+    "omega2_radps",
+    "yaw_gimbal_rad",
+    "yaw_gimbal_rate_radps",
+    "theta2_rate_radps",
+    "yaw_gimbal_torque_Nm",
+    "tip_defl_z_m",
+    "mid_defl_z_m",
+    "root_moment_yaw_Nm",
+    "alpha_total_rad",
+    "mass_centre_x_m",
+    "quat0",
+    "quat1",
+    "quat2",
+    "quat3",
+)
+
+
+@dataclass(frozen=True)
+class PrescribedGimbal3D:
+    """Prescribed gimbal angles (yaw d1, pitch d2) with rates and accelerations, each a
+    function of t returning shape (2,) (rad, rad/s, rad/s^2); ``kinks``: rate jumps."""
+
+    angle: Vec2Fn
+    rate: Vec2Fn
+    accel: Vec2Fn
+    kinks: tuple[float, ...] = ()
+    name: str = "prescribed"
+
+
+@dataclass(frozen=True)
+class TorqueGimbal3D:
+    """Gimbal torques (tau_1 about y1, tau_2 about z2; N m) as a function of t, shape (2,)."""
+
+    torque: Vec2Fn
+    angle0: tuple[float, float] = (0.0, 0.0)
+    rate0: tuple[float, float] = (0.0, 0.0)
+    name: str = "torque"
+
+
+def gimbal3d_from_planar(
+    pitch: PrescribedGimbal, yaw: PrescribedGimbal | None = None
+) -> PrescribedGimbal3D:
+    """Two planar profiles as one 3-D profile: ``pitch`` drives d2 (the planar theta2),
+    ``yaw`` (default: zero) drives d1."""
+
+    def pair(a: Callable, b: Callable | None) -> Vec2Fn:
+        return lambda t: np.array(
+            [0.0 if b is None else float(b(np.array(t))), float(a(np.array(t)))]
+        )
+
+    kinks = tuple(sorted(set(pitch.kinks) | set(yaw.kinks if yaw else ())))
+    return PrescribedGimbal3D(
+        pair(pitch.angle, yaw and yaw.angle),
+        pair(pitch.rate, yaw and yaw.rate),
+        pair(pitch.accel, yaw and yaw.accel),
+        kinks,
+        name=pitch.name if yaw is None else f"{pitch.name}+{yaw.name}",
+    )
+
+
+@dataclass
+class Trajectory3D:
+    """A simulated 3-D flight: time, states, gimbal torques (n, 2), modal source, metadata.
+
+    Index it by column name; :meth:`to_csv` writes :data:`.simulate.CSV_COLUMNS` (the pitch
+    plane, same names and meaning as the planar model) first, then :data:`CSV_COLUMNS_3D`,
+    then per-mode columns.
+    """
+
+    t: NDArray[np.float64]
+    states: NDArray[np.float64]
+    torque: NDArray[np.float64]
+    params: NDArray[np.float64]
+    source: ModalSource
+    meta: dict[str, Any] = field(default_factory=dict)
+    wind: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    _cols: dict[str, NDArray[np.float64]] = field(default_factory=dict, repr=False)
+
+    @property
+    def n_modes(self) -> int:
+        """mu (both planes)."""
+        return int(self.params[lx.MU3])
+
+    def columns(self) -> dict[str, NDArray[np.float64]]:
+        """All output columns (SI), computed once."""
+        if self._cols:
+            return self._cols
+        y, p, mu = self.states, self.params, self.n_modes
+        n = mu // 2
+        nt = self.t.size
+        rows = []
+        for i in range(nt):
+            ti, yi = float(self.t[i]), y[i]
+            md = self.source.data(ti)
+            C = quat_to_dcm(yi[lx.QUAT : lx.QUAT + 4])
+            pitch, yaw, roll = euler_from_dcm(C)
+            qbar, al, n2, n3 = air_data3d(C, yi[lx.VEL : lx.VEL + 3], yi[1], p, self.wind)
+            fx = aero3d(qbar, al, n2, n3, p)[0]
+            q = yi[lx.NQ0 : lx.NQ0 + mu]
+            T = thrust(ti, p)
+            nat, eff = _frequencies(md, T, fx, n)
+            tip, mid = md.phi_tip @ q, md.phi_mid @ q
+            root = md.root_moment * q
+            rows.append(
+                [
+                    pitch,
+                    yaw,
+                    roll,
+                    math.atan2(n2 * math.sin(al), math.cos(al)),
+                    al,
+                    md.m1,
+                    T,
+                    qbar,
+                    tip[1],
+                    mid[1],
+                    tip[2],
+                    mid[2],
+                    root[:n].sum(),
+                    root[n:].sum(),
+                    md.x_cm,
+                    *nat,
+                    *eff,
+                ]
+            )
+        r = np.array(rows).reshape(nt, 15 + 4 * n)
+        r[:, 0], r[:, 2] = np.unwrap(r[:, 0]), np.unwrap(r[:, 2])  # continuous pitch, roll
+        z = np.zeros(nt)
+        ix = lx
+        c: dict[str, NDArray[np.float64]] = {
+            "t_s": self.t,
+            "x_m": y[:, ix.POS],
+            "y_m": y[:, ix.POS + 1],
+            "theta1_rad": r[:, 0],
+            "theta2_rad": y[:, ix.GPITCH],
+            "theta1_rate_radps": y[:, ix.OMG + 2],
+            "u1_mps": y[:, ix.VEL],
+            "u2_mps": y[:, ix.VEL + 1],
+            "q1_m": y[:, ix.NQ0] if n > 0 else z,
+            "q2_m": y[:, ix.NQ0 + 1] if n > 1 else z,
+            "tip_defl_m": r[:, 8],
+            "mid_defl_m": r[:, 9],
+            "mass1_kg": r[:, 5],
+            "thrust_N": r[:, 6],
+            "qbar_Pa": r[:, 7],
+            "alpha_rad": r[:, 3],
+            "f1_nat_hz": r[:, 15] if n else z,
+            "f1_eff_hz": r[:, 15 + 2 * n] if n else z,
+            "gimbal_torque_Nm": self.torque[:, 1],
+            "root_moment_Nm": r[:, 12],
+            "z_m": y[:, ix.POS + 2],
+            "yaw_rad": r[:, 1],
+            "roll_rad": r[:, 2],
+            "u3_mps": y[:, ix.VEL + 2],
+            "omega1_radps": y[:, ix.OMG],
+            "omega2_radps": y[:, ix.OMG + 1],
+            "yaw_gimbal_rad": y[:, ix.GYAW],
+            "yaw_gimbal_rate_radps": y[:, ix.GYAWD],
+            "theta2_rate_radps": y[:, ix.GPITCHD],
+            "yaw_gimbal_torque_Nm": self.torque[:, 0],
+            "tip_defl_z_m": r[:, 10],
+            "mid_defl_z_m": r[:, 11],
+            "root_moment_yaw_Nm": r[:, 13],
+            "alpha_total_rad": r[:, 4],
+            "mass_centre_x_m": r[:, 14],
+            "quat0": y[:, ix.QUAT],
+            "quat1": y[:, ix.QUAT + 1],
+            "quat2": y[:, ix.QUAT + 2],
+            "quat3": y[:, ix.QUAT + 3],
+        }
+        names = lx.state_names(mu, n)
+        for k in range(mu):
+            c.setdefault(names[lx.NQ0 + k], y[:, ix.NQ0 + k])
+            c.setdefault(names[lx.NQ0 + mu + k], y[:, ix.NQ0 + mu + k])
+        for k in range(n):
+            for tag, off in (("", 0), ("_yaw", n)):
+                c[f"f{k + 1}{tag}_nat_hz"] = r[:, 15 + off + k]
+                c[f"f{k + 1}{tag}_eff_hz"] = r[:, 15 + 2 * n + off + k]
+        self._cols = c
+        return c
+
+    def __getitem__(self, name: str) -> NDArray[np.float64]:
+        return self.columns()[name]
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the columns to CSV atomically (planar columns first, then the 3-D ones)."""
+        cols = self.columns()
+        first = list(CSV_COLUMNS) + list(CSV_COLUMNS_3D)
+        names = first + [k for k in cols if k not in first]
+        data = np.column_stack([cols[k] for k in names])
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w") as fh:
+                np.savetxt(
+                    fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g"
+                )
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+
+def _frequencies(md, T: float, fx: float, n: int) -> tuple[list[float], list[float]]:
+    """Clamped natural and thrust-softened frequencies per plane (Hz), each (2n,)."""
+    from scipy.linalg import eigh
+
+    nat, eff = [], []
+    for pl in (0, 1):
+        s = slice(pl * n, (pl + 1) * n)
+        K, E = md.K[s, s], md.E[s, s]
+        Ke = K - T * md.kg_thrust[s, s] - fx * md.kg_drag[s, s]
+        for M, out in ((K, nat), (Ke, eff)):
+            lam = eigh(M, E, eigvals_only=True) if n else np.zeros(0)
+            out.extend(np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi))
+    return nat[:n] + nat[n:], eff[:n] + eff[n:]
+
+
+def simulate3d(
+    vehicle3d: Vehicle3D,
+    options: str | ModelOptions = "paper",
+    gimbal: str | PrescribedGimbal3D | TorqueGimbal3D = "paper",
+    t_end: float = 10.0,
+    dt: float = 2e-3,
+    integrator: str = "rk4",
+    *,
+    y0: NDArray[np.float64] | None = None,
+    wind_mps: NDArray[np.float64] | tuple[float, float, float] = (0.0, 0.0, 0.0),
+    output_dt: float = 0.01,
+    modes: str | None = None,
+    source: ModalSource | None = None,
+    rtol: float = 1e-11,
+    atol: float = 1e-10,
+) -> Trajectory3D:
+    """Simulate one 3-D flight from ``y0`` (default: vertical, at rest at the origin).
+
+    Parameters
+    ----------
+    vehicle3d : the vehicle (:func:`.params3d.load_vehicle3d`).
+    options : ``"paper"``, ``"physical"`` or a :class:`.params.ModelOptions`.
+    gimbal : ``"paper"`` (Eqs. 69-70 on the pitch gimbal), ``"zero"``, a
+        :class:`PrescribedGimbal3D` (Eqs. 35-53) or a :class:`TorqueGimbal3D` (A1-A6).
+    t_end : end time (s).
+    dt : RK4 step (s).
+    integrator : ``"rk4"`` (fixed step) or ``"reference"`` (solve_ivp DOP853).
+    y0 : initial state, layout :mod:`.layout3d`.
+    wind_mps : inertial wind (X, Y, Z) (m/s).
+    output_dt : output spacing (s).
+    modes : modal time variation (``resolve``, ``interpolate``, ``frozen``, ``cantilever``);
+        default from the vehicle config.  Ignored if ``source`` is given.
+    rtol, atol : tolerances of the reference integrator.
+
+    Raises
+    ------
+    SimulationDiverged
+        If the state becomes non-finite or a modal coordinate exceeds the body length.
+    """
+    opts = model_options(options) if isinstance(options, str) else options
+    if isinstance(gimbal, str):
+        if gimbal not in ("paper", "zero"):
+            raise ValueError(f"gimbal: must be 'paper', 'zero' or a gimbal object, got {gimbal!r}")
+        z2 = lambda t: np.zeros(2)  # noqa: E731
+        gimbal = (
+            gimbal3d_from_planar(paper_gimbal())
+            if gimbal == "paper"
+            else PrescribedGimbal3D(z2, z2, z2, name="zero")
+        )
+    if integrator not in ("rk4", "reference"):
+        raise ValueError(f"integrator: must be 'rk4' or 'reference', got {integrator!r}")
+    if not t_end > 0:
+        raise ValueError(f"t_end: must be > 0 s, got {t_end}")
+    if not dt > 0:
+        raise ValueError(f"dt: must be > 0 s, got {dt}")
+    src = source or modal_source(vehicle3d, opts, method=modes)
+    p = lx.pack3d(vehicle3d, opts)
+    mu = vehicle3d.n_modes_total
+    torque_mode = isinstance(gimbal, TorqueGimbal3D)
+    y = lx.initial_state(mu) if y0 is None else np.array(y0, dtype=float)
+    if y.shape != (lx.state_size(mu),):
+        raise ValueError(f"y0: must have shape ({lx.state_size(mu)},), got {y.shape}")
+    if torque_mode and y0 is None:
+        y[lx.GYAW : lx.GYAW + 2] = gimbal.angle0
+        y[lx.GYAWD : lx.GYAWD + 2] = gimbal.rate0
+    mode = lx.MODE_TORQUE if torque_mode else lx.MODE_ACCEL
+    ufun = gimbal.torque if torque_mode else gimbal.accel
+    wind = np.asarray(wind_mps, dtype=float).reshape(3)
+
+    cuts = {0.0, float(t_end)}
+    cuts.update(k for k in getattr(gimbal, "kinks", ()) if 0 < k < t_end)
+    if 0 < vehicle3d.propulsion.burn_time_s < t_end:
+        cuts.add(vehicle3d.propulsion.burn_time_s)
+    cl = sorted(cuts)
+    ts, ys, taus = [], [], []
+    d = np.empty(y.size)
+    tq = np.empty(2)
+    wall = time.perf_counter()
+    n_rhs = 0
+    for a, b in zip(cl[:-1], cl[1:]):
+        if not torque_mode:  # restart on the profile (rate jumps at kinks, erratum 6)
+            y[lx.GYAW : lx.GYAW + 2] = gimbal.angle(a)
+            y[lx.GYAWD : lx.GYAWD + 2] = gimbal.rate(a)
+        n_out = max(1, math.ceil((b - a) / output_dt - 1e-9))
+        t_out = np.linspace(a, b, n_out + 1)
+        if integrator == "rk4":
+            m = max(1, math.ceil((b - a) / n_out / dt - 1e-9))
+            hs = (b - a) / (n_out * m)
+            Yseg = np.empty((n_out + 1, y.size))
+            Tseg = np.empty((n_out + 1, 2))
+            Yseg[0] = y
+            yc = y.copy()
+            k1, k2, k3, k4 = (np.empty(y.size) for _ in range(4))
+            for s in range(n_out * m):
+                t = a + s * hs
+                u0, uh, u1 = ufun(t), ufun(t + 0.5 * hs), ufun(t + hs)
+                rhs3d(t, yc, p, src.flat(t), mode, u0, wind, k1, tq)
+                if s % m == 0:
+                    Tseg[s // m] = tq
+                rhs3d(
+                    t + 0.5 * hs,
+                    yc + 0.5 * hs * k1,
+                    p,
+                    src.flat(t + 0.5 * hs),
+                    mode,
+                    uh,
+                    wind,
+                    k2,
+                    tq,
+                )
+                rhs3d(
+                    t + 0.5 * hs,
+                    yc + 0.5 * hs * k2,
+                    p,
+                    src.flat(t + 0.5 * hs),
+                    mode,
+                    uh,
+                    wind,
+                    k3,
+                    tq,
+                )
+                rhs3d(t + hs, yc + hs * k3, p, src.flat(t + hs), mode, u1, wind, k4, tq)
+                n_rhs += 4
+                yc = yc + hs / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                if not np.isfinite(yc).all():
+                    raise SimulationDiverged(f"state became non-finite at t = {t + hs:.6g} s")
+                if (s + 1) % m == 0:
+                    Yseg[(s + 1) // m] = yc
+            rhs3d(b, yc, p, src.flat(b), mode, ufun(b), wind, d, tq)
+            Tseg[-1] = tq
+        else:
+            from scipy.integrate import solve_ivp
+
+            def fun(t: float, yy: NDArray) -> NDArray:
+                nonlocal n_rhs
+                n_rhs += 1
+                rhs3d(t, yy, p, src.flat(t), mode, ufun(t), wind, d, tq)
+                return d.copy()
+
+            sol = solve_ivp(fun, (a, b), y, method="DOP853", t_eval=t_out, rtol=rtol, atol=atol)
+            if not sol.success or sol.y.shape[1] != t_out.size:
+                raise SimulationDiverged(f"reference integration failed on [{a}, {b}] s")
+            Yseg = sol.y.T
+            Tseg = np.empty((t_out.size, 2))
+            for i, (ti, yi) in enumerate(zip(t_out, Yseg)):
+                rhs3d(ti, yi, p, src.flat(ti), mode, ufun(ti), wind, d, tq)
+                Tseg[i] = tq
+        _check_valid(t_out, Yseg, vehicle3d.beam.length_m, mu)
+        keep = slice(0, None) if not ts else slice(1, None)
+        ts.append(t_out[keep])
+        ys.append(Yseg[keep])
+        taus.append(Tseg[keep])
+        y = Yseg[-1].copy()
+    meta = {
+        "vehicle": vehicle3d.name,
+        "model": to_dict(opts),
+        "gimbal": gimbal.name,
+        "integrator": integrator,
+        "dt_s": dt if integrator == "rk4" else None,
+        "modes": src.method,
+        "n_modes": mu,
+        "t_end_s": t_end,
+        "wall_s": time.perf_counter() - wall,
+        "n_rhs": n_rhs,
+        "n_eigensolves": src.n_solves,
+    }
+    return Trajectory3D(
+        np.concatenate(ts), np.concatenate(ys), np.concatenate(taus), p, src, meta, wind
+    )
+
+
+def _check_valid(t: NDArray, Y: NDArray, length: float, mu: int) -> None:
+    bad = ~np.isfinite(Y).all(axis=1)
+    if bad.any():
+        raise SimulationDiverged(f"state became non-finite at t = {t[bad.argmax()]:.6g} s")
+    if mu:
+        q = np.abs(Y[:, lx.NQ0 : lx.NQ0 + mu])
+        over = (q > length).any(axis=1)
+        if over.any():
+            k = int(over.argmax())
+            raise SimulationDiverged(
+                f"a modal coordinate exceeds the body length at t = {t[k]:.6g} s: the "
+                "small-deflection model no longer holds"
+            )
