@@ -92,16 +92,40 @@ def test_burnout_and_nozzle_stop_agree() -> None:
     lim = 0.05
     p = ix.pack(veh, opts, theta2_limit_rad=lim)
     rng = np.random.default_rng(7)
-    for t, th2, th2d in [(75.0, 0.01, 0.1), (30.0, lim, 0.2), (30.0, -lim, -0.1)]:
+    # (t, theta2, rate, torque): on a stop the nozzle is held only while its free motion (the
+    # same state with no stop) would push it further out; the stop pushes, it never pulls
+    cases = [
+        (75.0, 0.01, 0.1, 500.0),
+        (30.0, lim, 0.2, 2.0e5),
+        (30.0, -lim, -0.1, -2.0e5),
+        (30.0, lim, 0.0, -2.0e5),
+        (30.0, -lim, 0.0, 2.0e5),
+        (30.0, lim, 0.0, 2.0e5),
+    ]
+    p_free = p.copy()
+    p_free[ix.TH2LIM] = np.inf
+    outcomes = set()
+    for t, th2, th2d, u in cases:
         y = _random_state(rng, 3)
         y[ix.TH2], y[ix.TH2D] = th2, th2d
+        y[ix.W] *= 1e-3  # modest body rate: the torque, not the hinge inertia, decides
         d_on = np.empty_like(y)
-        tau_on = rhs(t, y, p, ix.MODE_TORQUE, 500.0, 0.0, d_on)
-        d_dense, tau_dense = dense_accelerations(t, y, p, veh, opts, ix.MODE_TORQUE, 500.0)
+        tau_on = rhs(t, y, p, ix.MODE_TORQUE, u, 0.0, d_on)
+        d_dense, tau_dense = dense_accelerations(t, y, p, veh, opts, ix.MODE_TORQUE, u)
         assert np.allclose(d_on, d_dense, rtol=RTOL, atol=RTOL * np.max(np.abs(d_dense)))
-        assert tau_on == tau_dense == 500.0
-        if abs(th2) == lim:
+        assert tau_on == tau_dense == u
+        d_free = np.empty_like(y)
+        rhs(t, y, p_free, ix.MODE_TORQUE, u, 0.0, d_free)
+        held = (th2 >= lim and th2d >= 0 and d_free[ix.TH2D] > 0) or (
+            th2 <= -lim and th2d <= 0 and d_free[ix.TH2D] < 0
+        )
+        if held:
             assert d_dense[ix.TH2] == 0.0 and d_dense[ix.TH2D] == 0.0
+        else:
+            assert np.allclose(d_on, d_free, rtol=0, atol=0)  # the stop plays no part
+        if abs(th2) == lim:
+            outcomes.add(held)
+    assert outcomes == {True, False}  # both the held and the released branch were exercised
 
 
 def test_mass_matrix_is_spd_and_matches_closed_forms(high_flex) -> None:

@@ -260,3 +260,4 @@ def test_render_rgb_array():
 def test_docstring_example_runs():
     res = doctest.testmod(flex_rocket_v0, verbose=False)
     assert res.attempted > 0 and res.failed == 0
+

@@ -171,3 +171,23 @@ def test_cli_modes_json(capsys, high_flex: Vehicle) -> None:
     assert out["frequency_source"] == "from_ei" and out["vehicle"] == "paper_high_flex"
     assert cli.main(["modes", "--t", "-1"]) == 2
     assert "--t" in capsys.readouterr().err
+
+
+def test_torque_driven_nozzle_leaves_its_stop_when_the_torque_reverses(high_flex) -> None:
+    """The angle stop pushes but never pulls: a reversed torque frees the nozzle at once."""
+    lim = 0.02
+
+    def torque(t):
+        return np.where(np.asarray(t) < 1.0, 2000.0, -2000.0)
+
+    g = TorqueGimbal(torque, theta2_limit_rad=lim)
+    tr = simulate(high_flex, PAPER, g, t_end=1.5, dt=1e-3, output_dt=0.01)
+    th2 = tr["theta2_rad"]
+    on_stop = (tr.t > 0.5) & (tr.t <= 1.0)
+    assert np.all(np.abs(th2) <= lim + 1e-15)  # never through the limit
+    # pushed onto the stop and held there most of the time (the oscillating body makes the
+    # nozzle chatter on its inelastic stop)
+    assert np.mean(th2[on_stop] == lim) > 0.5
+    after = (tr.t >= 1.02) & (tr.t <= 1.08)
+    assert np.all(th2[after] < lim - 1e-3)  # released inwards within 20 ms
+    assert np.all(tr["theta2_rate_radps"][after] < 0)

@@ -440,16 +440,19 @@ def dense_accelerations(
     M = _mass_matrix(k, vehicle.nozzle.mass_kg)
     F = _forcing(t, y, m, k, wind)
     th2, th2d = y[ix.TH2], y[ix.TH2D]
-    locked = mode == ix.MODE_TORQUE and (
-        (th2 >= lim and th2d >= 0.0) or (th2 <= -lim and th2d <= 0.0)
-    )
-    if mode == ix.MODE_TORQUE and not locked:
+    locked = False
+    if mode == ix.MODE_TORQUE:
         # all speeds free; the torque is the generalized active force of theta2_dot
-        F[-1] += u
-        zd = np.linalg.solve(M, F)
+        Ff = F.copy()
+        Ff[-1] += u
+        zd = np.linalg.solve(M, Ff)
         tau = float(u)
         dth2 = th2d
-    else:
+        # on a stop the nozzle is held only while its free motion would push it further out
+        locked = (th2 >= lim and th2d >= 0.0 and zd[-1] > 0.0) or (
+            th2 <= -lim and th2d <= 0.0 and zd[-1] < 0.0
+        )
+    if mode == ix.MODE_ACCEL or locked:
         # prescribed theta2_ddot (or held on the stop): solve the other rows, then the
         # theta2 row of Kane's equations is the torque that realises the motion
         th2dd = float(u) if mode == ix.MODE_ACCEL else 0.0

@@ -59,6 +59,61 @@ def _solve_sym3(
 
 
 @njit
+def _base_solve(
+    torque_driven: bool,
+    v: float,
+    M00: float,
+    M01: float,
+    M02: float,
+    M11: float,
+    M12: float,
+    M22: float,
+    X10: float,
+    X11: float,
+    X12: float,
+    m2: float,
+    c2y: float,
+    J2: float,
+    C: float,
+    S: float,
+    X2p0: float,
+    X2p1: float,
+    X2p2: float,
+) -> tuple[float, float, float, float]:
+    """Base accelerations (a_O1, a_O2, alpha1) and hinge term Pi^t (M2 W a + X2p).
+
+    ``torque_driven``: the nozzle is free under the torque ``v`` (Eqs. A3-A5); otherwise its
+    relative acceleration is prescribed, theta2_ddot = ``v`` (Eqs. 46, 53).
+    """
+    if torque_driven:
+        # Eq. (A3): M = [U - M2 Pi mu^-1 Pi^t] M2 with Pi = e3, mu = J2 (Eqs. A1-A2)
+        Myy, Myz, Mzz = m2 - c2y * c2y / J2, 0.0, 0.0
+        # Eq. (A4), sign corrected (erratum 3): X = [U - M2 Pi mu^-1 Pi^t] X2 + M2 Pi mu^-1 tau
+        f = (v - X2p2) / J2
+        Xn0, Xn1, Xn2 = X2p0, X2p1 + c2y * f, X2p2 + J2 * f
+    else:
+        # Eq. (46): X2 = M2 {0; alpha_t} + X2p with alpha_t = theta2_ddot
+        Myy, Myz, Mzz = m2, c2y, J2
+        Xn0, Xn1, Xn2 = X2p0, X2p1 + c2y * v, X2p2 + J2 * v
+    # Eq. (53)/(A5): [W^t Mn W + M1_hat] a + (W^t Xn + X1_hat) = 0, W of Eq. (68);
+    # Mn = [[m2, 0, 0], [0, Myy, Myz], [0, Myz, Mzz]] in frame 2
+    aO1, aO2, al = _solve_sym3(
+        M00 + m2 * C * C + Myy * S * S,
+        M01 + (m2 - Myy) * C * S,
+        M02 - S * Myz,
+        M11 + m2 * S * S + Myy * C * C,
+        M12 + C * Myz,
+        M22 + Mzz,
+        -(C * Xn0 - S * Xn1 + X10),
+        -(S * Xn0 + C * Xn1 + X11),
+        -(Xn2 + X12),
+    )
+    # nozzle rotation equation: Pi^t (M2 W a + X2p), with (W a)_y2 = -S a_O1 + C a_O2
+    hinge = c2y * (-S * aO1 + C * aO2) + J2 * al + X2p2
+    return aO1, aO2, al, hinge
+
+
+@njit
 def rhs(
     t: float, y: np.ndarray, p: np.ndarray, mode: int, u: float, wind: float, dy: np.ndarray
 ) -> float:
@@ -182,53 +237,32 @@ def rhs(
     X2p2 = -m2 * g * r2 * ca
     c2y = -m2 * r2  # M2 Pi = third column of M2 = (0, -m2 r2, J2)
     locked = False
-    th2dd = u
     if mode == ix.MODE_TORQUE:
-        lim = p[ix.TH2LIM]
-        locked = (th2 >= lim and th2d >= 0.0) or (th2 <= -lim and th2d <= 0.0)
-    if mode == ix.MODE_TORQUE and not locked:
-        # Eq. (A3): M = [U - M2 Pi mu^-1 Pi^t] M2 with Pi = e3, mu = J2 (Eqs. A1-A2)
-        Myy, Myz, Mzz = m2 - c2y * c2y / J2, 0.0, 0.0
-        # Eq. (A4), sign corrected (erratum 3): X = [U - M2 Pi mu^-1 Pi^t] X2 + M2 Pi mu^-1 tau
-        f = (u - X2p2) / J2
-        Xn0, Xn1, Xn2 = X2p0, X2p1 + c2y * f, X2p2 + J2 * f
-    else:
-        if mode == ix.MODE_TORQUE:
-            th2dd = 0.0  # on the stop: nozzle locked to the body
-        # Eq. (46): X2 = M2 {0; alpha_t} + X2p with alpha_t = theta2_ddot
-        Myy, Myz, Mzz = m2, c2y, J2
-        Xn0, Xn1, Xn2 = X2p0, X2p1 + c2y * th2dd, X2p2 + J2 * th2dd
-
-    # Eq. (53)/(A5): [W^t Mn W + M1_hat] a + (W^t Xn + X1_hat) = 0, W of Eq. (68);
-    # Mn = [[m2, 0, 0], [0, Myy, Myz], [0, Myz, Mzz]] in frame 2
-    A00 = M00 + m2 * C * C + Myy * S * S
-    A01 = M01 + (m2 - Myy) * C * S
-    A11 = M11 + m2 * S * S + Myy * C * C
-    A02 = M02 - S * Myz
-    A12 = M12 + C * Myz
-    A22 = M22 + Mzz
-    aO1, aO2, al = _solve_sym3(
-        A00,
-        A01,
-        A02,
-        A11,
-        A12,
-        A22,
-        -(C * Xn0 - S * Xn1 + X10),
-        -(S * Xn0 + C * Xn1 + X11),
-        -(Xn2 + X12),
-    )
-
-    # nozzle rotation equation: tau = Pi^t (M2 W a + X2)  (Eq. 72 = -tau, erratum 4)
-    wa1 = -S * aO1 + C * aO2  # y2 component of W a
-    hinge = c2y * wa1 + J2 * al + X2p2  # Pi^t (M2 W a + X2p)
-    if mode == ix.MODE_TORQUE and not locked:
+        aO1, aO2, al, hinge = _base_solve(
+            True, u, M00, M01, M02, M11, M12, M22, X10, X11, X12,
+            m2, c2y, J2, C, S, X2p0, X2p1, X2p2,
+        )  # fmt: skip
         th2dd = (u - hinge) / J2  # Eq. (A6)
-        tau = u
-    elif mode == ix.MODE_TORQUE:
-        tau = u  # actuator torque; the stop reacts the rest
+        lim = p[ix.TH2LIM]
+        # on an angle stop the nozzle locks to the body only while the free motion would
+        # push it further out; a torque that pulls it back frees it at once
+        if (th2 >= lim and th2d >= 0.0 and th2dd > 0.0) or (
+            th2 <= -lim and th2d <= 0.0 and th2dd < 0.0
+        ):
+            locked = True
+            th2dd = 0.0
+            aO1, aO2, al, hinge = _base_solve(
+                False, 0.0, M00, M01, M02, M11, M12, M22, X10, X11, X12,
+                m2, c2y, J2, C, S, X2p0, X2p1, X2p2,
+            )  # fmt: skip
+        tau = u  # the actuator torque; on the stop, the stop reacts the rest
     else:
-        tau = hinge + J2 * th2dd
+        th2dd = u
+        aO1, aO2, al, hinge = _base_solve(
+            False, u, M00, M01, M02, M11, M12, M22, X10, X11, X12,
+            m2, c2y, J2, C, S, X2p0, X2p1, X2p2,
+        )  # fmt: skip
+        tau = hinge + J2 * th2dd  # Eq. (72) = -tau (erratum 4)
 
     # Kinematics (Eqs. 35-36, 71) and modal back-substitution (Eq. 48):
     # qddot = -E1^-1 (A1 a + Z1)
