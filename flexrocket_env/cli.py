@@ -27,6 +27,8 @@ SUBCOMMANDS = {
     "modes": "flexrocket_env.cli:modes_main",
     "reproduce": "scripts.reproduce:main",
     "bench": "scripts.benchmark:main",
+    "evaluate": "scripts.evaluate:main",
+    "design": "scripts.design:main",
 }
 
 
@@ -191,6 +193,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "  modes      bending frequencies at a flight time\n"
             "  reproduce  the paper's numerical example: CSVs, figures, report\n"
             "  bench      benchmarks (printed figures)\n"
+            "  evaluate   fly controllers (pid, lqr, zero, SB3 model) on seeded episodes\n"
+            "  design     autopilot design study: linear models, margins, plots\n\n"
             "flexrocket SUBCOMMAND --help for its options"
         )
         return 0 if argv else 2

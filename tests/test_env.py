@@ -222,7 +222,7 @@ def test_divergence_ends_with_reason_and_finite_obs():
     "kwargs, name",
     [
         ({"control_hz": 0.0}, "control_hz"),
-        ({"substeps": 0}, "substeps"),
+        ({"substeps": -1}, "substeps"),
         ({"substeps": 2.5}, "substeps"),
         ({"action_mode": "force"}, "action_mode"),
         ({"observation_mode": "pixels"}, "observation_mode"),
@@ -261,3 +261,28 @@ def test_docstring_example_runs():
     res = doctest.testmod(flex_rocket_v0, verbose=False)
     assert res.attempted > 0 and res.failed == 0
 
+
+
+def test_automatic_substeps_resolve_the_highest_mode():
+    """substeps=0 (default) picks the RK4 step from the vehicle's highest free-flight mode."""
+    from flexrocket_env.config import load_vehicle
+    from flexrocket_env.dynamics import layout as ix
+    from flexrocket_env.dynamics.frequencies import free_flight_hz
+    from flexrocket_env.dynamics.params import PHYSICAL
+    from flexrocket_env.envs.task import auto_substeps
+
+    for name, expected in (("paper_high_flex", 4), ("paper_low_flex", 23), ("paper_rigid", 2)):
+        p = ix.pack(load_vehicle(name), PHYSICAL)
+        n = auto_substeps(p, 0.02)
+        assert n == expected
+        f = free_flight_hz(p, 70.0)
+        if f.size:  # omega h within 0.85, and one step fewer would exceed it
+            w = 2 * np.pi * f.max()
+            assert w * 0.02 / n <= 0.85 < w * 0.02 / (n - 1)
+    # the stiff rocket, which diverged in 0.26 s with a fixed 4 substeps, now flies level
+    env = gym.make(ENV_ID, vehicle="paper_low_flex", dispersion="off")
+    env.reset(seed=0)
+    for _ in range(50):
+        *_, te, tr, info = env.step(np.zeros(1, dtype=np.float32))
+        assert not te, info["termination_reason"]
+    assert abs(info["root_moment_Nm"]) < 1e4

@@ -98,4 +98,4 @@ def test_vector_kwargs_validated():
     with pytest.raises(ValueError, match="num_envs"):
         FlexRocketVectorEnv(num_envs=0)
     with pytest.raises(ValueError, match="substeps"):
-        make_vec(2, substeps=0)
+        make_vec(2, substeps=-1)

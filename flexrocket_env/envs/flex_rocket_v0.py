@@ -81,7 +81,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Action Space
     The action space is a `Box(-1, 1, (1,), float32)`; out-of-range actions are clipped to
     [-1, 1]; an action with NaN or inf raises `ValueError`.  The control step is
-    1/`control_hz` (0.02 s) with the action held constant over `substeps` (4) RK4 steps.
+    1/`control_hz` (0.02 s) with the action held constant over `substeps` RK4 steps (4 for
+    the default vehicle).
 
     | Num | `action_mode` | Action | Min | Max | Type (Unit) |
     | --- | --- | --- | --- | --- | --- |
@@ -165,12 +166,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     allowed range.  `render_mode` (`None`, `"rgb_array"`, `"human"`) and the fields of
     :class:`flexrocket_env.envs.task.AscentTask`: `vehicle` (built-in name or YAML path),
     `model` (`"physical"`, `"paper"`), `action_mode`, `observation_mode`, `dispersion`,
-    `control_hz` (50), `substeps` (4: RK4 step 5 ms, 0.81 rad of the highest free-flight mode
-    per step at burnout), `structural_damping`, `sensor_station`, the actuator limits
-    `theta2_limit_deg`, `rate_limit_degps`, `torque_limit_Nm`, `servo_bandwidth_radps`, the
-    load limits `qalpha_limit_Pa_rad`, `bending_limit_Nm`, `attitude_error_limit_deg`, the pitch
-    program `pitch_*`, the disturbances `wind_speed_mps`, `gust_speed_mps`, `gust_time_s`, and
-    the reward weights `w_*`, `tracking_scale_deg`.
+    `control_hz` (50), `substeps` (0 = automatic: the fewest RK4 steps per control step, at
+    least 2, with omega_max h <= 0.85 for the vehicle's highest free-flight mode at burnout;
+    4 for `paper_high_flex`, 23 for `paper_low_flex`), `structural_damping`, `sensor_station`,
+    the actuator limits `theta2_limit_deg`, `rate_limit_degps`, `torque_limit_Nm`,
+    `servo_bandwidth_radps`, the load limits `qalpha_limit_Pa_rad`, `bending_limit_Nm`,
+    `attitude_error_limit_deg`, the pitch program `pitch_*`, the disturbances
+    `wind_speed_mps`, `gust_speed_mps`, `gust_time_s`, and the reward weights `w_*`,
+    `tracking_scale_deg`.
 
     ```python
     import gymnasium as gym

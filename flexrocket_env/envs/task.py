@@ -54,7 +54,13 @@ class AscentTask:
     observation_mode: str = _f("sensors", choices=("sensors", "full_state"))
     dispersion: str = _f("nominal", choices=DISPERSION_LEVELS)
     control_hz: float = _f(50.0, lo=1.0, hi=1000.0, unit="Hz")
-    substeps: int = _f(4, lo=1, hi=1000, doc="RK4 steps per control step")
+    substeps: int = _f(
+        0,
+        lo=0,
+        hi=1000,
+        doc="RK4 steps per control step; 0 (default): the fewest (at least 2) with "
+        "omega_max h <= 0.85 for the vehicle's highest free-flight mode at burnout",
+    )
     structural_damping: float = _f(
         0.01,
         lo=0.0,
@@ -98,7 +104,7 @@ class AscentTask:
                 object.__setattr__(self, f.name, float(v))
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)):
             raise ConfigError(
-                f"substeps: must be a whole number in [1, 1000], got {self.substeps!r}"
+                f"substeps: must be a whole number in [0, 1000], got {self.substeps!r}"
             )
         object.__setattr__(self, "substeps", int(self.substeps))
         if not isinstance(self.vehicle, str):
@@ -130,6 +136,21 @@ def make_task(**kwargs: Any) -> AscentTask:
     return AscentTask(**kwargs)
 
 
+def auto_substeps(p0: NDArray[np.float64], dt: float) -> int:
+    """RK4 steps per control interval ``dt`` for the packed vehicle ``p0``.
+
+    The fewest (at least 2) with omega_max h <= 0.85, omega_max the highest free-flight
+    bending frequency at burnout (where it is highest): 4 for ``paper_high_flex`` at 50 Hz
+    (root-moment error 0.3 % against 64 substeps), 23 for ``paper_low_flex``, 2 for the rigid
+    rocket.  RK4 itself is unstable beyond omega h = 2.8.
+    """
+    from ..dynamics.frequencies import free_flight_hz
+
+    f = free_flight_hz(p0, float(p0[ix.TBURN]))
+    w = 2.0 * math.pi * (float(f.max()) if f.size else 0.0)
+    return max(2, math.ceil(w * dt / 0.85 - 1e-9))
+
+
 def task_constants(task: AscentTask, p0: NDArray[np.float64]) -> NDArray[np.float64]:
     """The packed task-constant vector ``C`` of :mod:`._kernels`."""
     c = np.zeros(K.NC)
@@ -139,8 +160,9 @@ def task_constants(task: AscentTask, p0: NDArray[np.float64]) -> NDArray[np.floa
             f"pitch_kick_end_s: {task.pitch_kick_end_s!r} s must be before burnout at {tb:g} s"
         )
     c[K.C_DT] = task.dt
-    c[K.C_H] = task.dt / task.substeps
-    c[K.C_NSUB] = task.substeps
+    nsub = task.substeps or auto_substeps(p0, task.dt)
+    c[K.C_H] = task.dt / nsub
+    c[K.C_NSUB] = nsub
     c[K.C_ANGLE] = 1.0 if task.action_mode == "angle" else 0.0
     c[K.C_TAUMAX] = task.torque_limit_Nm
     c[K.C_TH2LIM] = math.radians(task.theta2_limit_deg)

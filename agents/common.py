@@ -1,0 +1,125 @@
+"""Pieces shared by the classical baselines: config loading, actuator data, the inner servo.
+
+Configs live in ``configs/baselines/NAME.yaml`` (package data, found with
+:mod:`importlib.resources` like the vehicles); they are parsed with ``yaml.safe_load`` and
+validated into frozen dataclasses whose fields carry their allowed ranges
+(:func:`flexrocket_env.dynamics.params._f`), so an unknown key or an out-of-range value raises
+:class:`~flexrocket_env.dynamics.params.ConfigError` naming the field and the range.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import yaml
+
+from flexrocket_env.config import load_vehicle
+from flexrocket_env.dynamics.params import ConfigError
+
+__all__ = ["Actuator", "config_from_mapping", "load_config", "servo_torque"]
+
+T = TypeVar("T")
+
+
+def config_from_mapping(cls: type[T], data: Mapping[str, Any], where: str) -> T:
+    """Build the frozen config dataclass ``cls`` from a mapping; unknown keys are errors."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where}: the top level must be a mapping, got {data!r}")
+    names = [f.name for f in fields(cls)]
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        raise ConfigError(f"{where}: {unknown[0]}: unknown key; allowed keys: {sorted(names)}")
+    kw = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    try:
+        return cls(**kw)
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
+
+
+def load_config(
+    cls: type[T], name_or_path: str | Path, overrides: Mapping[str, Any] | None = None
+) -> T:
+    """Load a baseline config: a built-in name (``pid``, ``lqr``) or a YAML path."""
+    s = str(name_or_path)
+    if s.endswith((".yaml", ".yml")) or "/" in s:
+        p = Path(s)
+        try:
+            text = p.read_text()
+        except OSError as e:
+            raise ConfigError(f"{p}: cannot read ({e.strerror})") from None
+        where = s
+    else:
+        f = resources.files("configs") / "baselines" / f"{s}.yaml"
+        if not f.is_file():
+            raise ConfigError(f"controller config: unknown built-in {s!r}; built-in: pid, lqr")
+        text = f.read_text()
+        where = f"configs/baselines/{s}.yaml"
+    try:
+        data = yaml.safe_load(text) or {}
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{where}: not valid YAML ({e})") from None
+    data = dict(data)
+    data.update(overrides or {})
+    return config_from_mapping(cls, data, where)
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """What a controller needs to scale the env's observation and action (SI).
+
+    Built from the env's task and the vehicle model (:meth:`from_task`), never from the env's
+    private state.
+    """
+
+    action_mode: str
+    observation_mode: str
+    dt: float
+    theta2_limit_rad: float
+    rate_limit_radps: float
+    torque_limit_Nm: float
+    nozzle_inertia_kgm2: float
+    burn_time_s: float
+    n_modes: int
+
+    @classmethod
+    def from_task(cls, task: Any) -> Actuator:
+        """From an :class:`flexrocket_env.envs.task.AscentTask`."""
+        veh = load_vehicle(task.vehicle)
+        return cls(
+            action_mode=task.action_mode,
+            observation_mode=task.observation_mode,
+            dt=task.dt,
+            theta2_limit_rad=math.radians(task.theta2_limit_deg),
+            rate_limit_radps=math.radians(task.rate_limit_degps),
+            torque_limit_Nm=task.torque_limit_Nm,
+            nozzle_inertia_kgm2=veh.nozzle.inertia_about_gimbal_kgm2,
+            burn_time_s=veh.propulsion.burn_time_s,
+            n_modes=veh.body.n_modes,
+        )
+
+
+def check_dt(dt: Any) -> float:
+    """A control interval: finite, > 0 and at most 1 s."""
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)):
+        raise ConfigError(f"dt: must be a number of seconds in (0, 1], got {dt!r}")
+    if not (math.isfinite(dt) and 0.0 < dt <= 1.0):
+        raise ConfigError(f"dt: {dt!r} is out of range, allowed (0, 1] s")
+    return float(dt)
+
+
+def servo_torque(
+    cmd: float, th2: float, th2d: float, act: Actuator, wn: float, zeta: float
+) -> float:
+    """Inner gimbal servo of the torque mode, as a scaled action in [-1, 1].
+
+    tau = J2 wn^2 (cmd - theta2) - 2 zeta J2 wn theta2_dot, clipped to the torque limit.
+    """
+    j2 = act.nozzle_inertia_kgm2
+    tau = j2 * wn * wn * (cmd - th2) - 2.0 * zeta * j2 * wn * th2d
+    return min(max(tau / act.torque_limit_Nm, -1.0), 1.0)

@@ -1,0 +1,305 @@
+"""Gain-scheduled discrete LQR pitch autopilot on the frozen-time linear models (full state).
+
+Design, at each scheduled flight time t_j (``configs/baselines/lqr.yaml``):
+
+1. the linear model of :func:`flexrocket_env.linear.linear_model` at t_j with the commanded
+   nozzle angle as input (the env's angle servo as actuator dynamics), reduced to the design
+   states ``theta1, u2, theta1_rate, theta2, theta2_rate`` and the first ``bending_modes``
+   modal coordinates and rates (u1, the other modes and the positions are left out);
+2. discretised with a zero-order hold at the control rate (``control.c2d(..., "zoh")``) and
+   augmented with the integral of the pitch error, z_{k+1} = z_k + dt (theta1 - theta_ref);
+3. ``control.dlqr`` with the diagonal weights of the config (Bryson's rule: 1 / max^2).
+
+In flight the gains are interpolated linearly in time between the t_j and the command is
+``theta2_cmd = theta2_nom(t) - K [x - x_nom(t); z]``, with ``x_nom`` the nominal trajectory of
+:mod:`flexrocket_env.linear` and theta1 - theta_ref as the attitude deviation.
+
+This controller needs the true state: it runs with ``observation_mode="full_state"``
+(``agents.pid.PIDController`` is the one that flies on the sensors).  ``angle`` mode
+commands the nozzle angle; ``torque`` mode closes the same inner gimbal servo as the PID, and
+the gains are designed on the torque-input model with that servo closed
+(:meth:`LQRController.design_model`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexrocket_env.dynamics import layout as ix
+from flexrocket_env.dynamics.params import ConfigError, _check, _f
+
+from .common import Actuator, check_dt, load_config, servo_torque
+
+__all__ = ["LQRConfig", "LQRController", "design_gain", "lqr_scalar_closed_form"]
+
+
+@dataclass(frozen=True)
+class LQRConfig:
+    """Weights and schedule of the LQR autopilot (``configs/baselines/lqr.yaml``)."""
+
+    schedule_times_s: tuple[float, ...] = _f(
+        (0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0), lo=0.0, unit="s"
+    )
+    bending_modes: int = _f(1, lo=0, hi=10, doc="modes kept in the design model")
+    max_pitch_error_deg: float = _f(1.0, lo=0.0, lo_open=True, unit="deg")
+    max_pitch_integral_deg_s: float = _f(2.0, lo=0.0, lo_open=True, unit="deg s")
+    max_pitch_rate_degps: float = _f(2.0, lo=0.0, lo_open=True, unit="deg/s")
+    max_lateral_velocity_mps: float = _f(50.0, lo=0.0, lo_open=True, unit="m/s")
+    max_modal_deflection_m: float = _f(0.05, lo=0.0, lo_open=True, unit="m")
+    max_modal_rate_mps: float = _f(1.0, lo=0.0, lo_open=True, unit="m/s")
+    max_nozzle_deg: float = _f(1.0, lo=0.0, lo_open=True, unit="deg", doc="R = 1/max^2")
+    integrator_limit_deg_s: float = _f(5.0, lo=0.0, hi=100.0, unit="deg s")
+    servo_wn_radps: float = _f(40.0, lo=0.0, lo_open=True, hi=500.0, unit="rad/s")
+    servo_zeta: float = _f(1.0, lo=0.1, hi=3.0)
+
+    def __post_init__(self) -> None:
+        v = self.schedule_times_s
+        object.__setattr__(
+            self, "schedule_times_s", tuple(v) if isinstance(v, (list, tuple)) else (v,)
+        )
+        if isinstance(self.bending_modes, bool) or int(self.bending_modes) != self.bending_modes:
+            raise ConfigError(
+                f"bending_modes: must be a whole number in [0, 10], got {self.bending_modes!r}"
+            )
+        object.__setattr__(self, "bending_modes", int(self.bending_modes))
+        _check(self, "")
+        if len(self.schedule_times_s) < 1 or any(np.diff(self.schedule_times_s) <= 0):
+            raise ConfigError(
+                f"schedule_times_s: needs increasing times, got {list(self.schedule_times_s)}"
+            )
+
+    @classmethod
+    def load(cls, name_or_path: str = "lqr", **overrides: Any) -> LQRConfig:
+        """Built-in ``lqr`` or a YAML path, with keyword overrides."""
+        return load_config(cls, name_or_path, overrides)
+
+
+def lqr_scalar_closed_form(a: float, b: float, q: float, r: float) -> tuple[float, float]:
+    """(k, p) of the scalar continuous LQR: 2 a p - p^2 b^2 / r + q = 0, k = b p / r."""
+    p = r * (a + math.sqrt(a * a + b * b * q / r)) / (b * b)
+    return b * p / r, p
+
+
+def design_states(mu_design: int, mu: int) -> list[int]:
+    """Indices (in the linear model's states) of the design states."""
+    # linear-model states: th1, u1, u2, w, th2, th2d, q_1..q_mu, qd_1..qd_mu
+    keep = [0, 2, 3, 4, 5]
+    keep += [6 + i for i in range(mu_design)] + [6 + mu + i for i in range(mu_design)]
+    return keep
+
+
+def design_gain(sysc: Any, cfg: LQRConfig, dt: float, mu: int) -> NDArray[np.float64]:
+    """Discrete LQR gain on the design states plus the pitch integral, shape (1, n + 1)."""
+    import control
+
+    md = min(cfg.bending_modes, mu)
+    keep = design_states(md, mu)
+    A = sysc.A[np.ix_(keep, keep)]
+    B = sysc.B[keep, :1]
+    n = len(keep)
+    sd = control.c2d(control.ss(A, B, np.eye(n), np.zeros((n, 1))), dt, method="zoh")
+    Ad = np.zeros((n + 1, n + 1))
+    Ad[:n, :n] = sd.A
+    Ad[n, 0] = dt
+    Ad[n, n] = 1.0
+    Bd = np.vstack([sd.B, [[0.0]]])
+    deg = math.pi / 180.0
+    qd = [
+        1 / (cfg.max_pitch_error_deg * deg) ** 2,
+        1 / cfg.max_lateral_velocity_mps**2,
+        1 / (cfg.max_pitch_rate_degps * deg) ** 2,
+        0.0,
+        0.0,
+    ]
+    qd += [1 / cfg.max_modal_deflection_m**2] * md + [1 / cfg.max_modal_rate_mps**2] * md
+    qd += [1 / (cfg.max_pitch_integral_deg_s * deg) ** 2]
+    Q = np.diag(qd)
+    R = np.array([[1 / (cfg.max_nozzle_deg * deg) ** 2]])
+    K, _S, _E = control.dlqr(Ad, Bd, Q, R)
+    return np.asarray(K, dtype=float)
+
+
+class LQRController:
+    """Gain-scheduled discrete LQR with integral action (see the module docstring).
+
+    Parameters
+    ----------
+    config : weights and schedule.
+    actuator : action/observation mode and limits (:meth:`Actuator.from_task`).
+    dt : control interval (s); must equal the env's.
+    env_kwargs : the env's keyword arguments (vehicle, model, ...) for the linear models.
+    """
+
+    name = "lqr"
+    observation_mode = "full_state"
+
+    def __init__(self, config: LQRConfig, actuator: Actuator, dt: float, **env_kwargs: Any) -> None:
+        from flexrocket_env.linear import nominal_trajectory
+
+        self.config = config
+        self.actuator = actuator
+        self.dt = check_dt(dt)
+        if actuator.observation_mode != "full_state":
+            raise ConfigError(
+                "observation_mode: the LQR autopilot needs observation_mode='full_state', got "
+                f"{actuator.observation_mode!r}"
+            )
+        self.nominal = nominal_trajectory(**env_kwargs)
+        mu = self.nominal.mu
+        self.mu = mu
+        self.md = min(config.bending_modes, mu)
+        # thrust stops at burnout: the last design point is 0.1 s before it; at t = 0 the
+        # vehicle is at rest (lateral velocity a pure integrator, almost unweighted, which
+        # the Riccati solver refuses), so the first design point is 0.5 s after lift-off
+        t_end = float(self.nominal.t[-1]) - 0.1
+        self.times = np.array(sorted({min(max(t, 0.5), t_end) for t in config.schedule_times_s}))
+        gains = []
+        for t in self.times:
+            # rigid design model when no mode is kept (the rigid vehicle, not a truncation)
+            flex = self.md > 0
+            sysc = self.design_model(float(t), flex)
+            gains.append(design_gain(sysc, config, self.dt, mu if flex else 0)[0])
+        self.gains = np.array(gains)  # (n_times, n_design + 1)
+        keep = design_states(self.md, mu)
+        lin_states = [ix.TH1, ix.U1, ix.U2, ix.W, ix.TH2, ix.TH2D] + list(
+            range(ix.NQ0, ix.NQ0 + 2 * mu)
+        )
+        self._kernel_idx = [lin_states[k] for k in keep]
+        self._zlim = math.radians(config.integrator_limit_deg_s)
+        self.reset()
+
+    def design_model(self, t: float, bending: bool) -> Any:
+        """Linear model the gains are designed on, with the command as input.
+
+        ``angle`` mode: the env's angle servo.  ``torque`` mode: the torque-input model with
+        the controller's inner servo closed (continuous form).
+        """
+        from flexrocket_env.linear import linear_model
+
+        if self.actuator.action_mode == "angle":
+            return linear_model(t, bending=bending, input="angle", nominal=self.nominal)
+        import control
+
+        sys = linear_model(t, bending=bending, input="torque", nominal=self.nominal)
+        j2 = self.actuator.nozzle_inertia_kgm2
+        wn, z = self.config.servo_wn_radps, self.config.servo_zeta
+        row = np.zeros(sys.nstates)
+        row[4], row[5] = -j2 * wn * wn, -2 * z * j2 * wn  # theta2, theta2_rate
+        B = sys.B.copy()
+        A = sys.A + np.outer(B[:, 0], row)
+        B[:, 0] *= j2 * wn * wn
+        return control.ss(
+            A,
+            B,
+            sys.C,
+            sys.D,
+            states=sys.state_labels,
+            inputs=["theta2_cmd_rad", "wind_mps"],
+            outputs=sys.output_labels,
+        )
+
+    @classmethod
+    def from_env(cls, env: Any, config: LQRConfig | None = None) -> LQRController:
+        """For a (possibly wrapped) ``FlexRocket-v0`` env with ``observation_mode="full_state"``."""
+        task = env.unwrapped.task
+        kw = {
+            k: getattr(task, k)
+            for k in (
+                "vehicle",
+                "model",
+                "structural_damping",
+                "sensor_station",
+                "servo_bandwidth_radps",
+                "theta2_limit_deg",
+                "control_hz",
+                "substeps",
+            )
+        }
+        return cls(config or LQRConfig.load(), Actuator.from_task(task), task.dt, **kw)
+
+    def reset(self) -> None:
+        """Zero the pitch-error integral."""
+        self.z = 0.0
+        self.last_cmd = 0.0
+
+    def gain_at(self, t: float) -> NDArray[np.float64]:
+        """Interpolated gain row at flight time t (s)."""
+        return np.array([np.interp(t, self.times, col) for col in self.gains.T])
+
+    def state_from_obs(self, obs: NDArray[np.float32]) -> tuple[NDArray[np.float64], float, float]:
+        """(kernel state (8 + 2 mu,), theta_ref, t) from a full_state observation."""
+        act, mu = self.actuator, self.mu
+        o = np.asarray(obs, dtype=float)
+        y = np.empty(ix.state_size(mu))
+        y[ix.X], y[ix.Y] = o[0] * 5e4, o[1] * 5e4
+        y[ix.TH1] = o[2] * 0.5 * math.pi
+        y[ix.U1], y[ix.U2] = o[3] * 2e3, o[4] * 100.0
+        y[ix.W] = o[5] * 0.1
+        y[ix.TH2] = o[6] * act.theta2_limit_rad
+        y[ix.TH2D] = o[7] * act.rate_limit_radps
+        y[ix.NQ0 : ix.NQ0 + mu] = o[8 : 8 + mu] * 0.1
+        y[ix.NQ0 + mu : ix.NQ0 + 2 * mu] = o[8 + mu : 8 + 2 * mu]
+        j = 8 + 2 * mu
+        ref = o[j] * 0.5 * math.pi
+        t = (1.0 - o[j + 2]) * act.burn_time_s
+        return y, ref, t
+
+    def act(
+        self, obs: NDArray[np.float32], info: dict[str, Any] | None = None
+    ) -> NDArray[np.float32]:
+        """Scaled action (shape (1,), float32) for one full_state observation."""
+        act = self.actuator
+        y, ref, t = self.state_from_obs(obs)
+        t = min(max(t, 0.0), float(self.nominal.t[-1]))
+        ynom = self.nominal.state_at(t)
+        dx = y[self._kernel_idx] - ynom[self._kernel_idx]
+        dx[0] = y[ix.TH1] - ref
+        self.z = min(max(self.z + self.dt * dx[0], -self._zlim), self._zlim)
+        k = self.gain_at(t)
+        cmd = ynom[ix.TH2] - float(k[:-1] @ dx) - k[-1] * self.z
+        lim = act.theta2_limit_rad
+        cmd = min(max(cmd, -lim), lim)
+        self.last_cmd = cmd
+        if act.action_mode == "angle":
+            a = cmd / lim
+        else:
+            a = servo_torque(
+                cmd, y[ix.TH2], y[ix.TH2D], act, self.config.servo_wn_radps, self.config.servo_zeta
+            )
+        return np.array([a], dtype=np.float32)
+
+    # -- linear analysis ------------------------------------------------------------------
+    def linear_controller(self, t: float, state_labels: list[str]) -> Any:
+        """Discrete controller from the linear model's states to theta2_cmd at time t.
+
+        The integral of the pitch error is the controller's state; d(cmd) = -K_x dx - K_z z.
+        """
+        import control
+
+        k = self.gain_at(t)
+        mu_sys = (len(state_labels) - 6) // 2
+        md = min(self.md, mu_sys)
+        keep = design_states(md, mu_sys)
+        md0 = self.md
+        kk = np.concatenate([k[:5], k[5 : 5 + md], k[5 + md0 : 5 + md0 + md]])
+        Kx = np.zeros((1, len(state_labels)))
+        Kx[0, keep] = kk
+        dt = self.dt
+        # z_{k+1} = z_k + dt th1_k ; u = -Kz z - Kx x
+        B = np.zeros((1, len(state_labels)))
+        B[0, 0] = dt
+        return control.ss(
+            [[1.0]],
+            B,
+            [[-k[-1]]],
+            -Kx,
+            dt,
+            inputs=list(state_labels),
+            outputs=["theta2_cmd_rad"],
+            name="lqr",
+        )
