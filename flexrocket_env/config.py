@@ -13,6 +13,7 @@ from typing import Any
 
 import yaml
 
+from .atomic import write_atomic
 from .dynamics.params import ConfigError, Vehicle, from_dict, to_dict, with_overrides
 
 __all__ = [
@@ -114,18 +115,4 @@ def dump_yaml(obj: Any) -> str:
 
 def write_resolved_config(path: str | Path, data: Mapping[str, Any]) -> Path:
     """Write ``data`` as YAML atomically (temporary file, then rename) and return the path."""
-    import os
-    import tempfile
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(dump_yaml(dict(data)))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomic(path, dump_yaml(dict(data)))

@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import units
+from .atomic import write_atomic
 from .config import ConfigError, dump_yaml, load_vehicle
 from .dynamics import layout as ix
 from .dynamics.frequencies import effective_hz, free_flight_hz, natural_hz
@@ -1447,15 +1448,7 @@ def check_output_dir(out: str | Path, force: bool = False) -> Path:
 
 
 def _write_text(path: Path, text: str) -> Path:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomic(path, text)
 
 
 def _file_mode() -> int:

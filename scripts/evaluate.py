@@ -22,10 +22,8 @@ import argparse
 import csv
 import io
 import math
-import os
 import shlex
 import sys
-import tempfile
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -33,6 +31,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from flexrocket_env.atomic import write_atomic
 
 __all__ = ["EpisodeResult", "Summary", "build_parser", "evaluate", "main", "make_controller"]
 
@@ -269,20 +269,6 @@ def table_text(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _episode_figure(s: Summary) -> bytes:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -389,7 +375,7 @@ def write_results(out: Path, summaries: list[Summary], meta: dict[str, Any]) -> 
     paths = []
     # data first, the summaries last
     for name in sorted(files, key=lambda n: n.startswith("summary")):
-        _atomic_write(out / name, files[name])
+        write_atomic(out / name, files[name])
         paths.append(out / name)
     return paths
 

@@ -26,16 +26,15 @@ import argparse
 import csv
 import io
 import math
-import os
 import shlex
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from flexrocket_env.atomic import write_atomic
 from flexrocket_env.reproduce import CASES, ReproduceError, ReproduceSettings, reproduce
 
 #: closed-loop figure number -> (file, caption)
@@ -165,20 +164,6 @@ def fly_closed_loop(vehicle: str) -> dict[str, Any]:
     }
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def closed_loop_figures(runs: dict[str, dict[str, Any]]) -> dict[str, bytes]:
     """PNG bytes of the closed-loop Figs. 3-6 and 9."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -286,14 +271,14 @@ def run_closed_loop(out_dir: Path) -> list[Path]:
         files[f"cl_{key}.csv"] = buf.getvalue().encode()
     paths = []
     for name, data in files.items():
-        _write_atomic(out_dir / name, data)
+        write_atomic(out_dir / name, data)
         paths.append(out_dir / name)
     report = out_dir / "report.md"
     text = report.read_text() if report.exists() else ""
     marker = "\n## Closed loop: physical model flown by the PID autopilot"
     if marker in text:
         text = text[: text.index(marker)].rstrip("\n") + "\n"
-    _write_atomic(report, (text + closed_loop_section(runs)).encode())
+    write_atomic(report, (text + closed_loop_section(runs)).encode())
     paths.append(report)
     return paths
 

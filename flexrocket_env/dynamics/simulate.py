@@ -8,9 +8,8 @@ True
 
 from __future__ import annotations
 
+import io
 import math
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..atomic import write_atomic
 from . import layout as ix
 from .frequencies import effective_hz, free_flight_hz, natural_hz
 from .integrators import rk4_run
@@ -216,20 +216,9 @@ class Trajectory:
         cols = self.columns()
         names = list(CSV_COLUMNS) + [k for k in cols if k not in CSV_COLUMNS]
         data = np.column_stack([cols[k] for k in names])
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as fh:
-                np.savetxt(
-                    fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g"
-                )
-            os.chmod(tmp, 0o644)  # mkstemp creates 0600; a result file is for everyone
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        buf = io.StringIO()
+        np.savetxt(buf, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        return write_atomic(path, buf.getvalue())
 
 
 def default_step(params: NDArray[np.float64]) -> float:

@@ -14,9 +14,8 @@ vehicle's :class:`.modal3d.ModalSource` (re-solved, interpolated, frozen or clos
 
 from __future__ import annotations
 
+import io
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..atomic import write_atomic
 from . import layout3d as lx
 from .kernel3d import rhs3d
 from .kinematics3d import euler_from_dcm, quat_to_dcm
@@ -243,19 +243,9 @@ class Trajectory3D:
         first = list(CSV_COLUMNS) + list(CSV_COLUMNS_3D)
         names = first + [k for k in cols if k not in first]
         data = np.column_stack([cols[k] for k in names])
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as fh:
-                np.savetxt(
-                    fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g"
-                )
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        buf = io.StringIO()
+        np.savetxt(buf, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        return write_atomic(path, buf.getvalue())
 
 
 def _frequencies(md, T: float, fx: float, n: int) -> tuple[list[float], list[float]]:
