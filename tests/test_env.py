@@ -262,7 +262,6 @@ def test_docstring_example_runs():
     assert res.attempted > 0 and res.failed == 0
 
 
-
 def test_automatic_substeps_resolve_the_highest_mode():
     """substeps=0 (default) picks the RK4 step from the vehicle's highest free-flight mode."""
     from flexrocket_env.config import load_vehicle

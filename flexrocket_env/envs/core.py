@@ -65,11 +65,20 @@ class AscentCore:
         self._step = K.step_parallel if N >= PARALLEL_MIN_ROWS else K.step_serial
 
     def reset_rows(
-        self, rows: Sequence[int] | NDArray[np.integer], rngs: Sequence[np.random.Generator]
+        self,
+        rows: Sequence[int] | NDArray[np.integer],
+        rngs: Sequence[np.random.Generator],
+        overrides: Sequence[dict[str, float] | None] | None = None,
     ) -> None:
-        """Start new episodes in ``rows``, drawing each from ``rngs[row]``."""
+        """Start new episodes in ``rows``, drawing each from ``rngs[row]``.
+
+        ``overrides``: None, or one ``{episode parameter: value}`` mapping (or None) per row of
+        the batch, indexed by row like ``rngs``; it replaces drawn values
+        (:func:`~flexrocket_env.envs.task.sample_episodes`).
+        """
         rows = np.asarray(rows, dtype=np.int64)
-        P, D, seeds = sample_episodes([rngs[r] for r in rows], self.task, self.p0, self.modes)
+        ov = None if overrides is None else [overrides[r] for r in rows]
+        P, D, seeds = sample_episodes([rngs[r] for r in rows], self.task, self.p0, self.modes, ov)
         self.P[rows] = P
         self.D[rows] = D
         self.seeds[rows] = seeds

@@ -147,6 +147,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     33 s), and at `dispersed` EI, modal damping, mass flow, Isp, aerodynamic coefficients and
     the sensor station; sensor noise at `nominal` and `dispersed`.
 
+    `reset(options={"dispersion": {name: value, ...}})` sets episode parameters explicitly
+    for that episode (a Monte Carlo campaign's per-run draws), overriding the values drawn at
+    the level; the draws are still made, so the generator and the sensor-noise seed advance as
+    without it.  Names and allowed ranges: `flexrocket_env.envs.task.EPISODE_PARAMETERS`
+    (wind and gust, sensor noise, stiffness, mass-flow, Isp and aerodynamic factors, sensor
+    station) and `modal_damping_add_<i>`; an unknown name or an out-of-range value raises
+    `ValueError`.
+
     ## Episode End
     `terminated` is True, with `info["termination_reason"]`, on
     - `"bending_moment_limit"`: |M_root| > `bending_limit_Nm` (structural failure);
@@ -181,7 +189,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ```
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; `reset(options={"dispersion": ...})` added (episodes without it
+      unchanged).
 
     ## Example
     >>> import gymnasium as gym
@@ -229,7 +238,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         c = self.core
-        c.reset_rows([0], [self.np_random])
+        ov = None if options is None else options.get("dispersion")
+        c.reset_rows([0], [self.np_random], None if ov is None else [ov])
         self._history.clear()
         self._record()
         return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0)

@@ -21,6 +21,11 @@ dispersed  as nominal with 1.5 x the wind and gust, 2 x the sensor noise, and pe
            cm_alpha) x U(0.85, 1.15), axial coefficients (cx0, cx_alpha) x U(0.9, 1.1), sensor
            station + U(-0.03, 0.03) L
 ========== =====================================================================================
+
+Explicit episode parameters (additive; a Monte Carlo campaign's per-run draws):
+``reset(options={"dispersion": {name: value}})`` replaces, for that episode, the values drawn
+at the level by the given ones (:data:`EPISODE_PARAMETERS`, checked against their ranges); the
+draws are still made, so the generator and the noise seed advance exactly as without it.
 """
 
 from __future__ import annotations
@@ -39,7 +44,15 @@ from ..dynamics.modes import CantileverModes, cantilever_modes
 from ..dynamics.params import ConfigError, _check, _f
 from . import _kernels as K
 
-__all__ = ["AscentTask", "make_task", "sample_episodes", "DISPERSION_LEVELS"]
+__all__ = [
+    "AscentTask",
+    "make_task",
+    "sample_episodes",
+    "DISPERSION_LEVELS",
+    "EPISODE_PARAMETERS",
+    "check_episode_overrides",
+    "episode_parameter_names",
+]
 
 DISPERSION_LEVELS = ("off", "nominal", "dispersed")
 
@@ -198,18 +211,97 @@ def n_uniforms(task: AscentTask, mu: int) -> int:
     return 7 + (6 + mu if task.dispersion == "dispersed" else 0)
 
 
+#: Episode parameters that ``reset(options={"dispersion": {name: value}})`` sets for that
+#: episode, overriding the values drawn at the env's dispersion level: name -> (lo, hi, unit,
+#: meaning); a bound of None is open.  ``modal_damping_add_<i>`` (mode i = 1 .. mu) is added to
+#: the vehicle's modal damping ratio plus ``structural_damping``; the ``*_factor`` entries
+#: multiply the vehicle's nominal value (mass flow and Isp both scale the thrust).  Parameters
+#: not given keep the level's values (at ``off``: no wind, a wind width and gust duration of 0
+#: (give them with the peaks), no sensor noise, nominal vehicle).
+EPISODE_PARAMETERS: dict[str, tuple[float | None, float | None, str, str]] = {
+    "wind_peak_mps": (-200.0, 200.0, "m/s", "signed peak of the wind profile (+X)"),
+    "wind_peak_height_m": (0.0, 1.0e5, "m", "height of the wind peak"),
+    "wind_width_m": (0.0, 1.0e5, "m", "1-sigma width of the Gaussian profile in height"),
+    "gust_amplitude_mps": (-100.0, 100.0, "m/s", "signed amplitude of the 1-cosine gust"),
+    "gust_start_s": (0.0, 1.0e3, "s", "start time of the gust"),
+    "gust_duration_s": (0.0, 100.0, "s", "duration of the gust (0: no gust)"),
+    "gyro_noise_radps": (0.0, 1.0, "rad/s", "1-sigma rate-gyro noise"),
+    "attitude_noise_rad": (0.0, 1.0, "rad", "1-sigma attitude noise"),
+    "accel_noise_mps2": (0.0, 100.0, "m/s^2", "1-sigma accelerometer noise"),
+    "stiffness_factor": (0.0, 10.0, "-", "EI factor (every modal stiffness), > 0"),
+    "mass_flow_factor": (0.0, 2.0, "-", "mass-flow factor, > 0"),
+    "isp_factor": (0.0, 2.0, "-", "specific-impulse factor, > 0"),
+    "normal_force_factor": (0.0, 10.0, "-", "factor on cy_alpha and cm_alpha"),
+    "axial_force_factor": (0.0, 10.0, "-", "factor on cx0 and cx_alpha"),
+    "sensor_station": (0.0, 1.0, "-", "IMU station x_s / L"),
+}
+_POSITIVE = ("stiffness_factor", "mass_flow_factor", "isp_factor")
+_MODAL_DAMPING = "modal_damping_add_"
+
+
+def episode_parameter_names(mu: int) -> tuple[str, ...]:
+    """Names accepted by ``reset(options={"dispersion": ...})`` for a vehicle of ``mu`` modes."""
+    return tuple(EPISODE_PARAMETERS) + tuple(f"{_MODAL_DAMPING}{i + 1}" for i in range(mu))
+
+
+def parameter_range(name: str) -> tuple[float | None, float | None, bool]:
+    """(lo, hi, lo_open) of an episode parameter (``modal_damping_add_<i>``: [0, 1])."""
+    if name.startswith(_MODAL_DAMPING) and name[len(_MODAL_DAMPING) :].isdigit():
+        return 0.0, 1.0, False
+    if name not in EPISODE_PARAMETERS:
+        raise ConfigError(
+            f"{name}: unknown episode parameter; allowed: {list(EPISODE_PARAMETERS)} and "
+            f"{_MODAL_DAMPING}<i> for mode i = 1 .. n_modes"
+        )
+    lo, hi, _, _ = EPISODE_PARAMETERS[name]
+    return lo, hi, name in _POSITIVE
+
+
+def check_episode_overrides(overrides: Any, mu: int) -> dict[str, float]:
+    """Validate one episode's ``{name: value}`` overrides; errors name the key and the range."""
+    if not isinstance(overrides, dict):
+        raise ConfigError(
+            f"options['dispersion']: must be a mapping of episode parameters, got "
+            f"{type(overrides).__name__}"
+        )
+    names = episode_parameter_names(mu)
+    out = {}
+    for k, v in overrides.items():
+        if k not in names:
+            raise ConfigError(f"options['dispersion']: {k!r}: unknown; allowed: {list(names)}")
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ConfigError(f"options['dispersion']: {k}: must be a number, got {v!r}")
+        lo, hi, lo_open = parameter_range(k)
+        x = float(v)
+        if not (
+            math.isfinite(x)
+            and (lo is None or x > lo or (x == lo and not lo_open))
+            and (hi is None or x <= hi)
+        ):
+            br = "(" if lo_open else "["
+            raise ConfigError(
+                f"options['dispersion']: {k}: {x!r} is out of range, allowed {br}{lo}, {hi}]"
+            )
+        out[k] = x
+    return out
+
+
 def sample_episodes(
     rngs: Sequence[np.random.Generator],
     task: AscentTask,
     p0: NDArray[np.float64],
     modes: CantileverModes,
+    overrides: Sequence[dict[str, float] | None] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
     """Draw the episodes of ``len(rngs)`` rockets, one generator each.
 
     Each generator gives, in this order, the noise seed (one integer) and
     :func:`n_uniforms` U(0, 1) numbers in one call; they are mapped to the ranges of the module
     docstring here, for all rockets at once.  So a seed gives the same episode whatever the
-    batch.  Returns (P rows (R, np): packed vehicles, D rows (R, nd), noise seeds (R,)).
+    batch.  ``overrides`` (one mapping or None per rocket, keys of
+    :func:`episode_parameter_names`) then replace drawn values (the draws are made anyway, so
+    the generator advances the same).  Returns (P rows (R, np): packed vehicles, D rows (R,
+    nd), noise seeds (R,)).
     """
     R = len(rngs)
     mu = int(p0[ix.MU])
@@ -221,51 +313,87 @@ def sample_episodes(
         seeds[j] = rng.integers(0, 2**63 - 1, dtype=np.int64)
         if nu:
             U[j] = rng.random(nu)
-    P = np.tile(p0, (R, 1))
-    D = np.zeros((R, K.ND0 + 3 * mu))
-    station = np.full(R, task.sensor_station)
+    # the episode parameters of every rocket (EPISODE_PARAMETERS), as drawn at the level
+    E = {k: np.zeros(R) for k in episode_parameter_names(mu)}
+    for k in ("stiffness_factor", "mass_flow_factor", "isp_factor"):
+        E[k][:] = 1.0
+    E["normal_force_factor"][:] = 1.0
+    E["axial_force_factor"][:] = 1.0
+    E["sensor_station"][:] = task.sensor_station
     if nu:
         gain = 1.5 if task.dispersion == "dispersed" else 1.0
         sign = np.where(U[:, 0] < 0.5, 1.0, -1.0)
-        D[:, K.D_WPK] = sign * gain * task.wind_speed_mps * (0.5 + 0.5 * U[:, 1])
-        D[:, K.D_WH] = 8.0e3 + 6.0e3 * U[:, 2]
-        D[:, K.D_WSIG] = 4.0e3
+        E["wind_peak_mps"] = sign * gain * task.wind_speed_mps * (0.5 + 0.5 * U[:, 1])
+        E["wind_peak_height_m"] = 8.0e3 + 6.0e3 * U[:, 2]
+        E["wind_width_m"][:] = 4.0e3
         sign = np.where(U[:, 3] < 0.5, 1.0, -1.0)
-        D[:, K.D_GAMP] = sign * gain * task.gust_speed_mps * (0.5 + 0.5 * U[:, 4])
-        D[:, K.D_GT0] = task.gust_time_s - 3.0 + 6.0 * U[:, 5]
-        D[:, K.D_GDUR] = 2.0 + 2.0 * U[:, 6]
+        E["gust_amplitude_mps"] = sign * gain * task.gust_speed_mps * (0.5 + 0.5 * U[:, 4])
+        E["gust_start_s"] = task.gust_time_s - 3.0 + 6.0 * U[:, 5]
+        E["gust_duration_s"] = 2.0 + 2.0 * U[:, 6]
         noise = 2.0 if task.dispersion == "dispersed" else 1.0
-        D[:, K.D_NG] = 1e-3 * noise
-        D[:, K.D_NA] = 1e-3 * noise
-        D[:, K.D_NF] = 0.05 * noise
-    if mu:
-        P[:, ix.offsets(mu)["ZETA"]] += task.structural_damping
+        E["gyro_noise_radps"][:] = 1e-3 * noise
+        E["attitude_noise_rad"][:] = 1e-3 * noise
+        E["accel_noise_mps2"][:] = 0.05 * noise
     if task.dispersion == "dispersed":
         u = U[:, 7:]
         if mu:
-            o = ix.offsets(mu)
-            P[:, o["K"]] *= (0.85 + 0.3 * u[:, 0])[:, None]
-            P[:, o["ZETA"]] += 0.02 * u[:, 1 : 1 + mu]
+            E["stiffness_factor"] = 0.85 + 0.3 * u[:, 0]
+            for i in range(mu):
+                E[f"{_MODAL_DAMPING}{i + 1}"] = 0.02 * u[:, 1 + i]
         u = u[:, 1 + mu :]
-        flow = 0.98 + 0.04 * u[:, 0]
-        isp = 0.98 + 0.04 * u[:, 1]
-        P[:, ix.MFLOW] *= flow
-        P[:, ix.THRUST] *= flow * isp  # T = |mdot| Isp g0
-        cn = 0.85 + 0.3 * u[:, 2]
-        ca = 0.9 + 0.2 * u[:, 3]
-        P[:, ix.CYA] *= cn
-        P[:, ix.CMA] *= cn
-        P[:, ix.CX0] *= ca
-        P[:, ix.CXA] *= ca
-        station = np.clip(station - 0.03 + 0.06 * u[:, 4], 0.0, 1.0)
-    xs = station * L
-    D[:, K.D_XS] = xs
+        E["mass_flow_factor"] = 0.98 + 0.04 * u[:, 0]
+        E["isp_factor"] = 0.98 + 0.04 * u[:, 1]
+        E["normal_force_factor"] = 0.85 + 0.3 * u[:, 2]
+        E["axial_force_factor"] = 0.9 + 0.2 * u[:, 3]
+        E["sensor_station"] = np.clip(E["sensor_station"] - 0.03 + 0.06 * u[:, 4], 0.0, 1.0)
+    moved = np.zeros(R, dtype=bool)  # rockets whose sensor station is overridden
+    if overrides is not None:
+        if len(overrides) != R:
+            raise ConfigError(
+                f"options['dispersion']: needs one entry per reset rocket ({R}), "
+                f"got {len(overrides)}"
+            )
+        for j, ov in enumerate(overrides):
+            if ov is None:
+                continue
+            for k, v in check_episode_overrides(ov, mu).items():
+                E[k][j] = v
+                moved[j] |= k == "sensor_station"
+    # factors of 1 and additions of 0 at the lower levels leave p0 exactly as it is
+    P = np.tile(p0, (R, 1))
+    D = np.zeros((R, K.ND0 + 3 * mu))
+    D[:, K.D_WPK] = E["wind_peak_mps"]
+    D[:, K.D_WH] = E["wind_peak_height_m"]
+    D[:, K.D_WSIG] = E["wind_width_m"]
+    D[:, K.D_GAMP] = E["gust_amplitude_mps"]
+    D[:, K.D_GT0] = E["gust_start_s"]
+    D[:, K.D_GDUR] = E["gust_duration_s"]
+    D[:, K.D_NG] = E["gyro_noise_radps"]
+    D[:, K.D_NA] = E["attitude_noise_rad"]
+    D[:, K.D_NF] = E["accel_noise_mps2"]
     if mu:
         o = ix.offsets(mu)
+        P[:, o["ZETA"]] += task.structural_damping
+        P[:, o["K"]] *= E["stiffness_factor"][:, None]
+        P[:, o["ZETA"]] += np.stack([E[f"{_MODAL_DAMPING}{i + 1}"] for i in range(mu)], axis=1)
+    flow, isp = E["mass_flow_factor"], E["isp_factor"]
+    P[:, ix.MFLOW] *= flow
+    P[:, ix.THRUST] *= flow * isp  # T = |mdot| Isp g0
+    cn, ca = E["normal_force_factor"], E["axial_force_factor"]
+    P[:, ix.CYA] *= cn
+    P[:, ix.CMA] *= cn
+    P[:, ix.CX0] *= ca
+    P[:, ix.CXA] *= ca
+    xs = E["sensor_station"] * L
+    D[:, K.D_XS] = xs
+    if mu:
         if task.dispersion == "dispersed":
             slope, phi = modes.phi(xs, deriv=1), modes.phi(xs)
         else:
-            slope, phi = _station_shapes(mu, L, float(xs[0]))
+            slope, phi = _station_shapes(mu, L, float(task.sensor_station * L))
+            slope, phi = np.tile(slope, (R, 1)), np.tile(phi, (R, 1))
+            if moved.any():
+                slope[moved], phi[moved] = modes.phi(xs[moved], deriv=1), modes.phi(xs[moved])
         D[:, K.ND0 : K.ND0 + mu] = slope
         D[:, K.ND0 + mu : K.ND0 + 2 * mu] = phi
         # root bending moment per unit q: EI_i phi_i''(0) with EI_i = k_i L^3 / lambda_i^4

@@ -6,6 +6,17 @@ given), so sub-env ``i`` follows exactly the trajectory of a single ``FlexRocket
 a seed does in the single env.  Autoreset follows Gymnasium 1.x ``NEXT_STEP``: the step after
 an episode ends resets that sub-env (its action is ignored) and returns the first observation
 with reward 0 and terminated = truncated = False.
+
+Partial reset (Gymnasium 1.1+ convention, as ``SyncVectorEnv``): ``reset(options={"reset_mask":
+mask})`` with a bool array of shape (num_envs,) starts new episodes only in the masked sub-envs
+(each continues its own generator, or is reseeded by ``seed`` with the rule above) and clears
+their pending autoreset; the other sub-envs keep their state.  An adapter to libraries that
+reset in the same step (Stable-Baselines3, ``agents/vec_adapter.py``) uses it right after a
+step that ended episodes.
+
+Explicit episode parameters: ``reset(options={"dispersion": [mapping or None] * num_envs})``
+gives sub-env ``i`` the single env's ``reset(options={"dispersion": mapping_i})`` episode
+(with a ``reset_mask``, only the masked entries are used); autoresets draw as usual.
 """
 
 from __future__ import annotations
@@ -101,13 +112,52 @@ class FlexRocketVectorEnv(VectorEnv):
                 raise ValueError(
                     f"seed: a list of seeds needs num_envs={N} entries, got {len(seeds)}"
                 )
+        mask = None if options is None else options.get("reset_mask")
+        overrides = self._dispersion_option(options)
+        if mask is not None:
+            return self._reset_masked(mask, seeds, overrides)
         self._rngs = [seeding.np_random(s)[0] for s in seeds]
         self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
-        self.core.reset_rows(self._all, self._rngs)
+        self.core.reset_rows(self._all, self._rngs, overrides)
         self._elapsed[:] = 0
         self._autoreset[:] = False
         self._history.clear()
         self._record()
+        return self.core.obs.copy(), self._infos(np.zeros(N, dtype=np.int8))
+
+    def _dispersion_option(self, options: dict[str, Any] | None) -> list[Any] | None:
+        """``options["dispersion"]``: one mapping (or None) per sub-env, as the single env's."""
+        ov = None if options is None else options.get("dispersion")
+        if ov is None:
+            return None
+        if isinstance(ov, dict) or len(ov) != self.num_envs:
+            raise ValueError(
+                f"options['dispersion']: must be a list of num_envs={self.num_envs} mappings "
+                f"(or None), one per sub-env, got {type(ov).__name__}"
+            )
+        return list(ov)
+
+    def _reset_masked(
+        self, mask: Any, seeds: list[int | None], overrides: list[Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """``reset(options={"reset_mask": mask})``: new episodes in the masked sub-envs only."""
+        N = self.num_envs
+        if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (N,):
+            raise ValueError(
+                f"options['reset_mask']: must be a numpy bool array of shape ({N},), got "
+                f"{type(mask).__name__} {getattr(mask, 'dtype', '')} {np.shape(mask)}"
+            )
+        if not mask.any():
+            raise ValueError("options['reset_mask']: must select at least one sub-env")
+        if not self._rngs:
+            raise ValueError("options['reset_mask']: call reset() without a mask first")
+        rows = np.flatnonzero(mask)
+        for r in rows:
+            if seeds[r] is not None:
+                self._rngs[r] = seeding.np_random(seeds[r])[0]
+        self.core.reset_rows(rows, self._rngs, overrides)
+        self._elapsed[rows] = 0
+        self._autoreset[rows] = False
         return self.core.obs.copy(), self._infos(np.zeros(N, dtype=np.int8))
 
     def step(
