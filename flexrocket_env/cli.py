@@ -29,6 +29,8 @@ SUBCOMMANDS = {
     "bench": "scripts.benchmark:main",
     "evaluate": "scripts.evaluate:main",
     "design": "scripts.design:main",
+    "train": "scripts.train:main",
+    "montecarlo": "scripts.montecarlo:main",
 }
 
 
@@ -194,7 +196,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             "  reproduce  the paper's numerical example: CSVs, figures, report\n"
             "  bench      benchmarks (printed figures)\n"
             "  evaluate   fly controllers (pid, lqr, zero, SB3 model) on seeded episodes\n"
-            "  design     autopilot design study: linear models, margins, plots\n\n"
+            "  design     autopilot design study: linear models, margins, plots\n"
+            "  train      train an RL controller (Stable-Baselines3 PPO/SAC/TD3)\n"
+            "  montecarlo Monte Carlo dispersion campaigns (local or on a Dask cluster)\n\n"
             "flexrocket SUBCOMMAND --help for its options"
         )
         return 0 if argv else 2

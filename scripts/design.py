@@ -123,9 +123,9 @@ def design_study(out: Path, env_kwargs: dict[str, Any], n_times: int = 36) -> li
     import flexrocket_env  # noqa: F401
     from agents.lqr import LQRController
     from agents.pid import PIDController
+    from flexrocket_env.atomic import write_atomic
     from flexrocket_env.dynamics.frequencies import free_flight_hz
     from flexrocket_env.linear import elastic_poles, linear_model, nominal_trajectory, select
-    from scripts.evaluate import _atomic_write
 
     out.mkdir(parents=True, exist_ok=True)
     kw = dict(env_kwargs)
@@ -282,7 +282,7 @@ def design_study(out: Path, env_kwargs: dict[str, Any], n_times: int = 36) -> li
 
     paths = []
     for name in sorted(files, key=lambda n: n.startswith("margins")):
-        _atomic_write(out / name, files[name])
+        write_atomic(out / name, files[name])
         paths.append(out / name)
     return paths
 

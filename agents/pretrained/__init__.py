@@ -1,0 +1,1 @@
+"""Shipped trained policies (Stable-Baselines3 zips with their VecNormalize statistics)."""

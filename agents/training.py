@@ -1,0 +1,933 @@
+"""Stable-Baselines3 training of ``FlexRocket-v0`` controllers: configs, envs, callbacks, resume.
+
+Hyperparameters (rl-baselines3-zoo style): ``configs/sb3/ALGO.yml`` holds a ``default:`` block
+and blocks keyed by env id; the resolved hyperparameters are ``default`` updated by the env
+id's block, then by ``--config FILE`` (same format), then by the command line.  Every key is
+validated: it is either a keyword of the SB3 algorithm's constructor or one of the pipeline
+keys :data:`PIPELINE_KEYS`; ``policy_kwargs`` keys are checked against the policy class.
+``learning_rate``/``clip_range`` accept ``lin_X`` (linear decay from X to 0, as in the zoo).
+
+A run directory ``runs/NAME`` holds::
+
+    config.yaml             resolved config, exact command(s), library versions
+    model.zip               final model            vecnormalize.pkl   its VecNormalize stats
+    best_model.zip          best eval mean return  best_vecnormalize.pkl
+    checkpoints/            rl_model_N_steps.zip, rl_model_vecnormalize_N_steps.pkl,
+                            rl_model_replay_buffer_N_steps.pkl (off-policy algorithms)
+    eval/evaluations.npz    eval log (timesteps, returns, lengths, successes)
+    tb/ALGO_1/              TensorBoard events (continued on resume)
+    learning_curve.png      eval return and success rate against env steps
+
+"Solved" (:data:`REWARD_THRESHOLD`): a burn is 3500 control steps (70 s at 50 Hz) with a
+tracking reward of at most 1 per step, plus the success bonus ``w_success`` = 100 at burnout.
+The PD autopilot of tests/test_env.py scores 3360-3540 on nominal/dispersed episodes.  An
+eval mean return of 3300 needs most episodes to reach burnout with tight tracking (a rocket
+lost at 60 s scores < 3000); training stops there (``StopTrainingOnRewardThreshold``).
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import json
+import platform
+import re
+import shlex
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from flexrocket_env import ENV_ID
+from flexrocket_env.atomic import write_atomic
+from flexrocket_env.config import ConfigError, parse_overrides
+
+from .sb3 import ALGOS
+
+__all__ = [
+    "PIPELINE_KEYS",
+    "REWARD_THRESHOLD",
+    "TrainConfig",
+    "load_hyperparams",
+    "resolve_config",
+    "make_vec_env",
+    "train",
+    "resume",
+    "plot_learning_curve",
+    "measure_throughput",
+    "evaluate_controller",
+]
+
+#: eval mean return that counts as solved (see the module docstring)
+REWARD_THRESHOLD = 3300.0
+
+#: keys of a hyperparameter block that configure the pipeline, not the SB3 algorithm
+PIPELINE_KEYS: dict[str, str] = {
+    "policy": "SB3 policy name (MlpPolicy)",
+    "n_timesteps": "total env steps",
+    "n_envs": "parallel training envs",
+    "vec_env": "native (FlexRocketVectorEnv through agents.vec_adapter), subproc or dummy",
+    "normalize": "VecNormalize: false, true, or a mapping of VecNormalize keywords",
+    "env_kwargs": "FlexRocket-v0 keyword arguments (mapping)",
+    "eval_freq": "env steps between evaluations",
+    "n_eval_episodes": "episodes per evaluation",
+    "eval_env_kwargs": "env kwargs of the eval envs on top of env_kwargs (mapping)",
+    "checkpoint_freq": "env steps between checkpoints",
+    "reward_threshold": "eval mean return that stops training (null: never)",
+    "noise_type": "TD3/SAC action noise: normal or ornstein-uhlenbeck",
+    "noise_std": "action noise standard deviation",
+    "torch_threads": "torch.set_num_threads (1 is fastest for small nets on a shared CPU)",
+    "curriculum": "stages [{until: STEPS, env_kwargs: {...}}, ...] of training-env kwargs on "
+    "top of env_kwargs before the target task; evaluation always flies the target task",
+}
+
+_VEC_ENVS = ("native", "subproc", "dummy")
+_NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
+_ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu")
+#: constructor keywords that the pipeline sets itself
+_RESERVED = ("self", "env", "policy", "tensorboard_log", "verbose", "seed", "device")
+_RESERVED += ("_init_setup_model", "action_noise")
+_CKPT_PREFIX = "rl_model"
+
+
+def _config_dir() -> Any:
+    return resources.files("configs") / "sb3"
+
+
+def _algo_class(algo: str) -> type:
+    if algo not in ALGOS:
+        raise ConfigError(f"algo: unknown algorithm {algo!r}; allowed: {sorted(ALGOS)}")
+    return ALGOS[algo]
+
+
+def allowed_keys(algo: str) -> list[str]:
+    """All keys a hyperparameter block of ``algo`` may hold."""
+    cls = _algo_class(algo)
+    sig = inspect.signature(cls.__init__).parameters
+    own = [k for k in sig if k not in _RESERVED and not k.startswith("_")]
+    return sorted(set(own) | set(PIPELINE_KEYS))
+
+
+def _read_yaml_file(path: str | Path) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text())
+    except OSError as e:
+        raise ConfigError(f"{p}: cannot read ({e.strerror})") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{p}: not valid YAML ({e})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: the top level must be a mapping of env id -> hyperparameters")
+    return data
+
+
+def _block(data: Mapping[str, Any], env_id: str, where: str) -> dict[str, Any]:
+    """``default`` updated by the ``env_id`` block (zoo layout)."""
+    for k, v in data.items():
+        if v is not None and not isinstance(v, dict):
+            raise ConfigError(f"{where}: {k}: expected a mapping of hyperparameters")
+    out = dict(data.get("default") or {})
+    out.update(data.get(env_id) or {})
+    return out
+
+
+def load_hyperparams(
+    algo: str, env_id: str = ENV_ID, config: str | Path | None = None
+) -> dict[str, Any]:
+    """Package hyperparameters of ``algo`` for ``env_id``, updated by a user file."""
+    _algo_class(algo)
+    f = _config_dir() / f"{algo}.yml"
+    hp = _block(yaml.safe_load(f.read_text()) or {}, env_id, f"configs/sb3/{algo}.yml")
+    _validate(hp, algo, f"configs/sb3/{algo}.yml")
+    if config is not None:
+        user = _block(_read_yaml_file(config), env_id, str(config))
+        _validate(user, algo, str(config))
+        for k, v in user.items():
+            if isinstance(v, dict) and isinstance(hp.get(k), dict):
+                hp[k] = {**hp[k], **v}
+            else:
+                hp[k] = v
+    return hp
+
+
+def _validate(hp: Mapping[str, Any], algo: str, where: str) -> None:
+    allowed = allowed_keys(algo)
+    for k, v in hp.items():
+        if k not in allowed:
+            raise ConfigError(
+                f"{where}: {k}: unknown hyperparameter for {algo}; allowed: {allowed}"
+            )
+        if k == "vec_env" and v not in _VEC_ENVS:
+            raise ConfigError(f"{where}: vec_env: must be one of {list(_VEC_ENVS)}, got {v!r}")
+        if k == "normalize" and not isinstance(v, (bool, dict)):
+            raise ConfigError(f"{where}: normalize: must be true/false or a mapping, got {v!r}")
+        if k == "normalize" and isinstance(v, dict):
+            bad = sorted(set(v) - set(_NORMALIZE_KEYS))
+            if bad:
+                raise ConfigError(
+                    f"{where}: normalize.{bad[0]}: unknown VecNormalize keyword; "
+                    f"allowed: {list(_NORMALIZE_KEYS)}"
+                )
+        if k in ("env_kwargs", "eval_env_kwargs", "policy_kwargs") and not isinstance(v, dict):
+            raise ConfigError(f"{where}: {k}: must be a mapping, got {v!r}")
+        if k in ("n_timesteps", "n_envs", "eval_freq", "n_eval_episodes", "checkpoint_freq"):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 1 or v != int(v):
+                raise ConfigError(f"{where}: {k}: must be a whole number >= 1, got {v!r}")
+    if "curriculum" in hp:
+        _check_curriculum(hp["curriculum"], hp.get("env_kwargs") or {}, where)
+    if "policy_kwargs" in hp:
+        _check_policy_kwargs(hp["policy_kwargs"], algo, hp.get("policy", "MlpPolicy"), where)
+    if "env_kwargs" in hp:
+        _check_env_kwargs(hp["env_kwargs"], where)
+
+
+def _check_schedules(hp: Mapping[str, Any], where: str) -> None:
+    """SB3 runs a schedule over one learn() call, and every curriculum stage is one."""
+    if hp.get("curriculum"):
+        for k in ("learning_rate", "clip_range", "clip_range_vf"):
+            if isinstance(hp.get(k), str):
+                raise ConfigError(
+                    f"{where}: {k}: {hp[k]!r}: a lin_X schedule would restart at every "
+                    f"curriculum stage; use a constant with a curriculum"
+                )
+
+
+def _check_policy_kwargs(pk: Mapping[str, Any], algo: str, policy: str, where: str) -> None:
+    cls = _algo_class(algo)
+    if policy not in cls.policy_aliases:
+        raise ConfigError(
+            f"{where}: policy: unknown policy {policy!r} for {algo}; "
+            f"allowed: {sorted(cls.policy_aliases)}"
+        )
+    pcls = cls.policy_aliases[policy]
+    names = set()
+    for klass in pcls.__mro__:
+        if "__init__" in vars(klass):
+            names |= set(inspect.signature(klass.__init__).parameters)
+    names -= {"self", "observation_space", "action_space", "lr_schedule", "args", "kwargs"}
+    for k, v in pk.items():
+        if k not in names:
+            raise ConfigError(
+                f"{where}: policy_kwargs.{k}: unknown keyword of {pcls.__name__}; "
+                f"allowed: {sorted(names)}"
+            )
+        if k == "activation_fn" and v not in _ACTIVATIONS:
+            raise ConfigError(
+                f"{where}: policy_kwargs.activation_fn: must be one of {list(_ACTIVATIONS)}, "
+                f"got {v!r}"
+            )
+
+
+def _check_curriculum(stages: Any, base: Mapping[str, Any], where: str) -> None:
+    if not isinstance(stages, list):
+        raise ConfigError(f"{where}: curriculum: must be a list of stages, got {stages!r}")
+    last = 0
+    for i, st in enumerate(stages):
+        if not isinstance(st, dict) or set(st) - {"until", "env_kwargs"} or "until" not in st:
+            raise ConfigError(
+                f"{where}: curriculum[{i}]: must be a mapping with keys until (env steps) and "
+                f"env_kwargs, got {st!r}"
+            )
+        u = st["until"]
+        if isinstance(u, bool) or not isinstance(u, (int, float)) or u != int(u) or u <= last:
+            raise ConfigError(
+                f"{where}: curriculum[{i}].until: must be a whole number > {last}, got {u!r}"
+            )
+        last = int(u)
+        kw = st.get("env_kwargs") or {}
+        if not isinstance(kw, dict):
+            raise ConfigError(f"{where}: curriculum[{i}].env_kwargs: must be a mapping")
+        _check_env_kwargs({**base, **kw}, f"{where}: curriculum[{i}]")
+
+
+def _check_env_kwargs(kw: Mapping[str, Any], where: str) -> None:
+    from flexrocket_env.envs.task import make_task
+
+    task_kw = {k: v for k, v in kw.items() if k != "max_episode_steps"}
+    try:
+        make_task(**task_kw)
+    except (ConfigError, ValueError, TypeError) as e:
+        raise ConfigError(f"{where}: env_kwargs: {e}") from None
+
+
+@dataclass
+class TrainConfig:
+    """A resolved training config (written as ``config.yaml`` beside the model)."""
+
+    algo: str
+    env_id: str
+    seed: int
+    hyperparams: dict[str, Any]
+    commands: list[str] = field(default_factory=list)
+    versions: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        return dict(self.hyperparams.get("env_kwargs") or {})
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "algo": self.algo,
+            "env_id": self.env_id,
+            "seed": self.seed,
+            "env_kwargs": self.env_kwargs,
+            "hyperparams": copy.deepcopy(self.hyperparams),
+            "commands": list(self.commands),
+            "versions": dict(self.versions),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> TrainConfig:
+        return cls(
+            algo=d["algo"],
+            env_id=d["env_id"],
+            seed=int(d["seed"]),
+            hyperparams=dict(d["hyperparams"]),
+            commands=list(d.get("commands", [])),
+            versions=dict(d.get("versions", {})),
+        )
+
+
+def resolve_config(
+    algo: str,
+    *,
+    env_id: str = ENV_ID,
+    config: str | Path | None = None,
+    env_kwargs: Sequence[str] | Mapping[str, Any] = (),
+    hyperparams: Sequence[str] | Mapping[str, Any] = (),
+    timesteps: int | None = None,
+    n_envs: int | None = None,
+    seed: int = 0,
+    command: str | None = None,
+) -> TrainConfig:
+    """Layer package defaults, the ``--config`` file and command-line values; validate."""
+    hp = load_hyperparams(algo, env_id, config)
+    ekw = dict(env_kwargs) if isinstance(env_kwargs, Mapping) else parse_overrides(env_kwargs)
+    hkw = dict(hyperparams) if isinstance(hyperparams, Mapping) else parse_overrides(hyperparams)
+    cli: dict[str, Any] = {}
+    for k, v in hkw.items():  # dotted keys into mappings: policy_kwargs.net_arch=[32, 32]
+        v = _number(v)
+        head, _, tail = k.partition(".")
+        if tail:
+            cli.setdefault(head, dict(hp.get(head) or {}))[tail] = v
+        else:
+            cli[head] = v
+    if ekw:
+        cli["env_kwargs"] = {**dict(hp.get("env_kwargs") or {}), **ekw}
+    if timesteps is not None:
+        cli["n_timesteps"] = timesteps
+    if n_envs is not None:
+        cli["n_envs"] = n_envs
+    _validate(cli, algo, "command line")
+    hp.update(cli)
+    _check_schedules(hp, "resolved config")
+    hp.setdefault("policy", "MlpPolicy")
+    hp.setdefault("n_envs", 1)
+    hp.setdefault("n_timesteps", 100_000)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed: must be a whole number >= 0, got {seed!r}")
+    return TrainConfig(
+        algo=algo,
+        env_id=env_id,
+        seed=seed,
+        hyperparams=hp,
+        commands=[command or shlex.join(["flexrocket", "train", *sys.argv[1:]])],
+        versions=library_versions(),
+    )
+
+
+def _number(v: Any) -> Any:
+    """YAML 1.1 reads ``3e-4`` (no dot) as a string: take it as the number it means."""
+    if isinstance(v, str):
+        try:
+            return float(v)
+        except ValueError:
+            return v
+    return v
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of the libraries a trained model depends on."""
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    import flexrocket_env
+
+    out = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "torch": str(torch.__version__),
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+    }
+    try:
+        from importlib.metadata import version
+
+        out["flexrocket"] = version("flexrocket")
+    except Exception:  # pragma: no cover - not installed
+        out["flexrocket"] = getattr(flexrocket_env, "__version__", "unknown")
+    try:
+        import numba
+
+        out["numba"] = numba.__version__
+    except ImportError:  # pragma: no cover
+        pass
+    return out
+
+
+def save_config(cfg: TrainConfig, path: Path) -> None:
+    write_atomic(path, yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+
+
+# -- envs ------------------------------------------------------------------------------------
+def make_vec_env(
+    env_id: str,
+    n_envs: int,
+    env_kwargs: Mapping[str, Any] | None = None,
+    kind: str = "native",
+    seed: int | None = None,
+) -> Any:
+    """SB3 ``VecEnv`` of ``n_envs`` envs wrapped in ``VecMonitor``; seeded if ``seed`` given."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    from .vec_adapter import make_native_vec_env
+
+    kw = dict(env_kwargs or {})
+    if kind == "native":
+        venv = make_native_vec_env(env_id, n_envs, kw)
+    elif kind in ("subproc", "dummy"):
+        fns = [(lambda: gym.make(env_id, **kw)) for _ in range(n_envs)]
+        venv = SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
+    else:
+        raise ConfigError(f"vec_env: must be one of {list(_VEC_ENVS)}, got {kind!r}")
+    if seed is not None:
+        venv.seed(seed)
+    return VecMonitor(venv)
+
+
+def _normalize_kwargs(hp: Mapping[str, Any]) -> dict[str, Any] | None:
+    norm = hp.get("normalize", False)
+    if norm is False:
+        return None
+    kw = {} if norm is True else dict(norm)
+    kw.setdefault("gamma", hp.get("gamma", 0.99))
+    return kw
+
+
+def _schedule(v: Any) -> Any:
+    """``lin_X`` -> linear schedule X * progress_remaining (zoo convention)."""
+    if isinstance(v, str):
+        m = re.fullmatch(r"lin_([0-9.eE+-]+)", v)
+        if not m:
+            raise ConfigError(f"schedule: expected a number or lin_X, got {v!r}")
+        x0 = float(m.group(1))
+
+        def lin(progress_remaining: float) -> float:
+            return progress_remaining * x0
+
+        return lin
+    return v
+
+
+def _algo_kwargs(cfg: TrainConfig, n_actions: int) -> dict[str, Any]:
+    """SB3 constructor keywords from the resolved hyperparameters."""
+    import torch
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    kw = {k: copy.deepcopy(v) for k, v in cfg.hyperparams.items() if k not in PIPELINE_KEYS}
+    for k in ("learning_rate", "clip_range", "clip_range_vf"):
+        if k in kw:
+            kw[k] = _schedule(kw[k])
+    if isinstance(kw.get("train_freq"), list):
+        kw["train_freq"] = tuple(kw["train_freq"])
+    pk = kw.get("policy_kwargs")
+    if pk and "activation_fn" in pk:
+        pk["activation_fn"] = {
+            "tanh": torch.nn.Tanh,
+            "relu": torch.nn.ReLU,
+            "elu": torch.nn.ELU,
+            "leaky_relu": torch.nn.LeakyReLU,
+            "gelu": torch.nn.GELU,
+        }[pk["activation_fn"]]
+    noise = cfg.hyperparams.get("noise_type")
+    if noise:
+        std = float(cfg.hyperparams.get("noise_std", 0.1)) * np.ones(n_actions)
+        if noise == "normal":
+            kw["action_noise"] = NormalActionNoise(np.zeros(n_actions), std)
+        elif noise == "ornstein-uhlenbeck":
+            kw["action_noise"] = OrnsteinUhlenbeckActionNoise(np.zeros(n_actions), std)
+        else:
+            raise ConfigError(f"noise_type: must be normal or ornstein-uhlenbeck, got {noise!r}")
+    return kw
+
+
+def _stage_kwargs(cfg: TrainConfig, steps: int) -> tuple[dict[str, Any], int]:
+    """(training env kwargs, end of the stage in env steps) of the stage that holds ``steps``."""
+    for st in cfg.hyperparams.get("curriculum") or []:
+        if steps < int(st["until"]):
+            return {**cfg.env_kwargs, **dict(st.get("env_kwargs") or {})}, int(st["until"])
+    return cfg.env_kwargs, int(cfg.hyperparams["n_timesteps"])
+
+
+def _train_env(cfg: TrainConfig, seed: int, steps: int) -> Any:
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    hp = cfg.hyperparams
+    kw, _ = _stage_kwargs(cfg, steps)
+    env = make_vec_env(cfg.env_id, int(hp["n_envs"]), kw, hp.get("vec_env", "native"), seed=seed)
+    nk = _normalize_kwargs(hp)
+    return VecNormalize(env, **nk) if nk is not None else env
+
+
+def _build_envs(cfg: TrainConfig, seed: int, steps: int = 0) -> tuple[Any, Any]:
+    """(training VecEnv, eval VecEnv), both ``VecNormalize`` when configured."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    hp = cfg.hyperparams
+    kind = hp.get("vec_env", "native")
+    ekw = cfg.env_kwargs
+    train_env = _train_env(cfg, seed, steps)
+    n_eval = int(hp.get("n_eval_episodes", 10))
+    eval_kw = {**ekw, **dict(hp.get("eval_env_kwargs") or {})}
+    eval_env = make_vec_env(cfg.env_id, min(n_eval, 10), eval_kw, kind)
+    nk = _normalize_kwargs(hp)
+    if nk is not None:
+        eval_env = VecNormalize(eval_env, **{**nk, "norm_reward": False}, training=False)
+    return train_env, eval_env
+
+
+# -- callbacks -------------------------------------------------------------------------------
+def _callbacks(cfg: TrainConfig, run: Path, eval_env: Any, resumed: bool) -> Any:
+    from stable_baselines3.common.callbacks import (
+        CallbackList,
+        CheckpointCallback,
+        EvalCallback,
+        StopTrainingOnRewardThreshold,
+    )
+
+    hp = cfg.hyperparams
+    eval_seed = cfg.seed + 1_000_000
+    eval_steps = int(hp.get("eval_freq", 50_000))
+    ckpt_steps = int(hp.get("checkpoint_freq", 100_000))
+
+    # SB3 counts eval/checkpoint periods in calls of one learn(); a resume or a curriculum
+    # stage starts a new learn(), so both trigger on multiples of env steps instead.
+    class StepCheckpoint(CheckpointCallback):
+        """CheckpointCallback every ``checkpoint_freq`` env steps of the whole run."""
+
+        def _init_callback(self) -> None:
+            super()._init_callback()
+            self._k = self.model.num_timesteps // ckpt_steps
+
+        def _on_step(self) -> bool:
+            k = self.num_timesteps // ckpt_steps
+            if k > self._k:
+                self._k = k
+                return super()._on_step()  # save_freq=1: saves now
+            return True
+
+    class SeededEvalCallback(EvalCallback):
+        """EvalCallback every ``eval_freq`` env steps of the whole run, on the same seeded
+        episodes every time, continuing an earlier log, saving the VecNormalize stats of the
+        best model beside it."""
+
+        def _init_callback(self) -> None:
+            super()._init_callback()
+            self._k = self.model.num_timesteps // eval_steps
+            npz = run / "eval" / "evaluations.npz"
+            if resumed and npz.is_file():
+                d = np.load(npz)
+                keep = d["timesteps"] <= self.model.num_timesteps
+                self.evaluations_timesteps = d["timesteps"][keep].tolist()
+                self.evaluations_results = d["results"][keep].tolist()
+                self.evaluations_length = d["ep_lengths"][keep].tolist()
+                if "successes" in d:
+                    self.evaluations_successes = d["successes"][keep].tolist()
+                if self.evaluations_results:
+                    self.best_mean_reward = float(max(np.mean(r) for r in self.evaluations_results))
+
+        def _on_step(self) -> bool:
+            k = self.num_timesteps // eval_steps
+            if k > self._k:
+                self._k = k
+                self.eval_env.seed(eval_seed)
+                best = self.best_mean_reward
+                ok = super()._on_step()
+                vn = self.model.get_vec_normalize_env()
+                if self.best_mean_reward > best and vn is not None:
+                    vn.save(str(run / "best_vecnormalize.pkl"))
+                return ok
+            return True
+
+    threshold = hp.get("reward_threshold", REWARD_THRESHOLD)
+    stop = (
+        StopTrainingOnRewardThreshold(reward_threshold=float(threshold), verbose=1)
+        if threshold is not None
+        else None
+    )
+    eval_cb = SeededEvalCallback(
+        eval_env,
+        callback_on_new_best=stop,
+        n_eval_episodes=int(hp.get("n_eval_episodes", 10)),
+        eval_freq=1,  # gated by env steps in _on_step
+        log_path=str(run / "eval"),
+        best_model_save_path=str(run),
+        deterministic=True,
+        verbose=1,
+    )
+    ckpt = StepCheckpoint(
+        save_freq=1,  # gated by env steps in _on_step
+        save_path=str(run / "checkpoints"),
+        name_prefix=_CKPT_PREFIX,
+        save_replay_buffer=cfg.algo in ("sac", "td3"),
+        save_vecnormalize=_normalize_kwargs(hp) is not None,
+    )
+    return CallbackList([ckpt, eval_cb])
+
+
+def _save_checkpoint(model: Any, run: Path) -> Path:
+    """Checkpoint now (model, VecNormalize, replay buffer), named like CheckpointCallback."""
+    d = run / "checkpoints"
+    d.mkdir(parents=True, exist_ok=True)
+    n = model.num_timesteps
+    path = d / f"{_CKPT_PREFIX}_{n}_steps.zip"
+    model.save(path)
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        vn.save(str(d / f"{_CKPT_PREFIX}_vecnormalize_{n}_steps.pkl"))
+    if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
+        model.save_replay_buffer(d / f"{_CKPT_PREFIX}_replay_buffer_{n}_steps.pkl")
+    return path
+
+
+def latest_checkpoint(run: Path) -> tuple[Path, int] | None:
+    """(model .zip, steps) of the newest checkpoint of a run, or None."""
+    best = None
+    for p in (run / "checkpoints").glob(f"{_CKPT_PREFIX}_*_steps.zip"):
+        m = re.fullmatch(rf"{_CKPT_PREFIX}_(\d+)_steps", p.stem)
+        if m and (best is None or int(m.group(1)) > best[1]):
+            best = (p, int(m.group(1)))
+    return best
+
+
+# -- train / resume --------------------------------------------------------------------------
+@dataclass
+class TrainResult:
+    """What a training call did."""
+
+    run: Path
+    model: Any
+    num_timesteps: int
+    wall_s: float
+    env_steps_per_s: float
+    interrupted: bool = False
+
+
+def _learn(
+    model: Any,
+    cfg: TrainConfig,
+    run: Path,
+    eval_env: Any,
+    resumed: bool,
+    progress_bar: bool,
+    on_start: Callable[[Any], None] | None = None,
+) -> TrainResult:
+    from stable_baselines3.common.callbacks import CallbackList
+
+    total = int(cfg.hyperparams["n_timesteps"])
+    start_steps = model.num_timesteps
+
+    t0 = time.perf_counter()
+    interrupted = False
+    first = True
+
+    def _stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    # SIGTERM (and SIGINT, which background jobs ignore) end training with a checkpoint
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        handlers = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        while model.num_timesteps < total:
+            kw, until = _stage_kwargs(cfg, model.num_timesteps)
+            if not first:  # a new curriculum stage: new envs, running statistics kept
+                _switch_env(model, cfg, model.num_timesteps)
+            if cfg.hyperparams.get("curriculum"):
+                print(f"curriculum stage to {until} steps: env_kwargs {kw}", file=sys.stderr)
+            callbacks = CallbackList([_callbacks(cfg, run, eval_env, resumed or not first)])
+            model.learn(
+                total_timesteps=min(until, total) - model.num_timesteps,
+                callback=callbacks,
+                reset_num_timesteps=first and not resumed,
+                tb_log_name=cfg.algo.upper(),
+                progress_bar=progress_bar,
+            )
+            first = False
+            if model.num_timesteps < min(until, total):  # stopped: reward threshold reached
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        for sig, h in handlers.items():
+            signal.signal(sig, h)
+    wall = time.perf_counter() - t0
+    ckpt = _save_checkpoint(model, run)
+    done = model.num_timesteps - start_steps
+    if not interrupted:
+        model.save(run / "model.zip")
+        vn = model.get_vec_normalize_env()
+        if vn is not None:
+            vn.save(str(run / "vecnormalize.pkl"))
+        if (run / "eval" / "evaluations.npz").is_file():
+            try:
+                plot_learning_curve(run)
+            except ImportError:  # matplotlib is optional
+                pass
+    else:
+        print(
+            f"interrupted at {model.num_timesteps} steps; checkpoint {ckpt}; continue with "
+            f"flexrocket train --resume {run}",
+            file=sys.stderr,
+        )
+    return TrainResult(run, model, model.num_timesteps, wall, done / max(wall, 1e-9), interrupted)
+
+
+def _switch_env(model: Any, cfg: TrainConfig, steps: int) -> None:
+    """Give ``model`` the training envs of the stage at ``steps``, keeping VecNormalize stats."""
+    old = model.get_env()
+    new = _train_env(cfg, cfg.seed + steps, steps)
+    vo, vn = model.get_vec_normalize_env(), new
+    if vo is not None and hasattr(vn, "obs_rms"):
+        vn.obs_rms, vn.ret_rms = copy.deepcopy(vo.obs_rms), copy.deepcopy(vo.ret_rms)
+    model.set_env(new, force_reset=True)
+    old.close()
+
+
+def _torch_threads(cfg: TrainConfig) -> None:
+    n = cfg.hyperparams.get("torch_threads")
+    if n:
+        import torch
+
+        torch.set_num_threads(int(n))
+
+
+def train(cfg: TrainConfig, run: str | Path, *, progress_bar: bool = True) -> TrainResult:
+    """Train from scratch into the run directory ``run`` (must not hold a model yet)."""
+    run = Path(run)
+    if (run / "config.yaml").exists():
+        raise ConfigError(
+            f"--out {run}: already holds a run; pass --resume {run} to continue it, or "
+            f"choose another --out"
+        )
+    run.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, run / "config.yaml")
+    _torch_threads(cfg)
+    train_env, eval_env = _build_envs(cfg, cfg.seed)
+    cls = _algo_class(cfg.algo)
+    model = cls(
+        cfg.hyperparams.get("policy", "MlpPolicy"),
+        train_env,
+        seed=cfg.seed,
+        tensorboard_log=str(run / "tb") if _has_tensorboard() else None,
+        verbose=1,
+        device="cpu",
+        **_algo_kwargs(cfg, int(np.prod(train_env.action_space.shape))),
+    )
+    return _learn(model, cfg, run, eval_env, False, progress_bar and _has_progress_bar())
+
+
+def resume(
+    run: str | Path,
+    *,
+    timesteps: int | None = None,
+    command: str | None = None,
+    progress_bar: bool = True,
+) -> TrainResult:
+    """Continue a run from its newest checkpoint up to ``timesteps`` total env steps."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    run = Path(run)
+    if not (run / "config.yaml").is_file():
+        raise ConfigError(f"--resume {run}: no config.yaml, not a training run directory")
+    cfg = TrainConfig.from_dict(yaml.safe_load((run / "config.yaml").read_text()))
+    if timesteps is not None:
+        _validate({"n_timesteps": timesteps}, cfg.algo, "command line")
+        cfg.hyperparams["n_timesteps"] = int(timesteps)
+    cfg.commands.append(command or shlex.join(["flexrocket", "train", *sys.argv[1:]]))
+    cfg.versions = library_versions()
+    ck = latest_checkpoint(run)
+    if ck is None:
+        raise ConfigError(f"--resume {run}: no checkpoint in {run / 'checkpoints'}")
+    path, steps = ck
+    save_config(cfg, run / "config.yaml")
+    _torch_threads(cfg)
+    # new episodes after the restart: the env generators are reseeded from the step count
+    train_env, eval_env = _build_envs(cfg, cfg.seed + steps, steps)
+    vn_path = run / "checkpoints" / f"{_CKPT_PREFIX}_vecnormalize_{steps}_steps.pkl"
+    if isinstance(train_env, VecNormalize):
+        if not vn_path.is_file():
+            raise ConfigError(f"--resume {run}: missing {vn_path}")
+        train_env = VecNormalize.load(str(vn_path), train_env.venv)
+        train_env.training = True
+    cls = _algo_class(cfg.algo)
+    model = cls.load(
+        path,
+        env=train_env,
+        device="cpu",
+        tensorboard_log=str(run / "tb") if _has_tensorboard() else None,
+        **_resume_overrides(cfg),
+    )
+    model.set_random_seed(cfg.seed + steps)
+    rb = run / "checkpoints" / f"{_CKPT_PREFIX}_replay_buffer_{steps}_steps.pkl"
+    if cfg.algo in ("sac", "td3"):
+        if not rb.is_file():
+            raise ConfigError(f"--resume {run}: missing replay buffer {rb}")
+        model.load_replay_buffer(rb)
+    print(f"resuming {run} from {path.name} at {model.num_timesteps} steps", file=sys.stderr)
+    return _learn(model, cfg, run, eval_env, True, progress_bar and _has_progress_bar())
+
+
+def _resume_overrides(cfg: TrainConfig) -> dict[str, Any]:
+    # schedules are not restored from pickled closures reliably across versions: rebuild them
+    kw = _algo_kwargs(cfg, 1)
+    return {k: kw[k] for k in ("learning_rate", "clip_range") if k in kw}
+
+
+def _has_tensorboard() -> bool:
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _has_progress_bar() -> bool:
+    try:
+        import rich  # noqa: F401
+        import tqdm  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+# -- reports ---------------------------------------------------------------------------------
+def plot_learning_curve(run: str | Path, out: str | Path | None = None) -> Path:
+    """PNG of the eval log: mean return (+- std) and success rate against env steps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run = Path(run)
+    d = np.load(run / "eval" / "evaluations.npz")
+    t, r = d["timesteps"], d["results"]
+    out = Path(out) if out else run / "learning_curve.png"
+    fig, ax = plt.subplots(figsize=(7, 4))
+    m, s = r.mean(axis=1), r.std(axis=1)
+    ax.plot(t, m, "C0-o", ms=3, label="eval mean return")
+    ax.fill_between(t, m - s, m + s, color="C0", alpha=0.2)
+    ax.axhline(REWARD_THRESHOLD, color="k", ls="--", lw=0.8, label="solved threshold")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("episode return")
+    if "successes" in d and len(d["successes"]):
+        ax2 = ax.twinx()
+        ax2.plot(t[: len(d["successes"])], d["successes"].mean(axis=1), "C1-s", ms=3)
+        ax2.set_ylabel("success rate", color="C1")
+        ax2.set_ylim(-0.05, 1.05)
+    ax.set_title(f"{run.name}: {r.shape[1]} seeded eval episodes per point")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def measure_throughput(
+    n_envs: int = 8, steps: int = 2000, kinds: Sequence[str] = ("native", "subproc")
+) -> dict[str, float]:
+    """Env steps/s of the training VecEnvs under a PD-like feedback action (no learning)."""
+    out: dict[str, float] = {}
+    for kind in kinds:
+        venv = make_vec_env(ENV_ID, n_envs, {}, kind, seed=0)
+        obs = venv.reset()
+        n = max(steps // n_envs, 1)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            a = np.clip(-10.0 * obs[:, 9:10] + 3.0 * obs[:, 1:2], -1, 1).astype(np.float32)
+            obs, _, _, _ = venv.step(a)
+        out[kind] = n * n_envs / (time.perf_counter() - t0)
+        venv.close()
+    return out
+
+
+def summary(result: TrainResult) -> str:
+    """One-line JSON summary of a training call."""
+    return json.dumps(
+        {
+            "run": str(result.run),
+            "num_timesteps": result.num_timesteps,
+            "wall_s": round(result.wall_s, 1),
+            "env_steps_per_s": round(result.env_steps_per_s, 1),
+            "interrupted": result.interrupted,
+        }
+    )
+
+
+def evaluate_controller(
+    controller: Any,
+    n_episodes: int = 20,
+    seed: int = 0,
+    env_kwargs: Mapping[str, Any] | None = None,
+    env_id: str = ENV_ID,
+) -> dict[str, Any]:
+    """Fly ``n_episodes`` single-env episodes (seeds ``seed .. seed + n - 1``).
+
+    Returns the success rate, the mean and std of the return, the end reasons, the RMS pitch
+    error (deg, over all steps) and the peak
+    q alpha (Pa rad) and root bending moment (N m) over all episodes.  For the report of a
+    training run; ``flexrocket evaluate`` is the comparison tool.
+    """
+    import gymnasium as gym
+
+    env = gym.make(env_id, **dict(env_kwargs or {}))
+    returns, reasons, wins = [], [], []
+    qa = mb = se = 0.0
+    n_steps = 0
+    for k in range(n_episodes):
+        obs, info = env.reset(seed=seed + k)
+        controller.reset()
+        ret = 0.0
+        while True:
+            obs, r, te, tr, info = env.step(controller.act(obs, info))
+            ret += float(r)
+            qa = max(qa, abs(info["qalpha_Pa_rad"])) if "qalpha_Pa_rad" in info else qa
+            mb = max(mb, abs(info["root_moment_Nm"])) if "root_moment_Nm" in info else mb
+            se += float(info.get("pitch_error_rad", 0.0)) ** 2
+            n_steps += 1
+            if te or tr:
+                break
+        returns.append(ret)
+        reasons.append(info["termination_reason"])
+        wins.append(bool(info["is_success"]))
+    env.close()
+    return {
+        "episodes": n_episodes,
+        "success_rate": float(np.mean(wins)),
+        "mean_return": float(np.mean(returns)),
+        "std_return": float(np.std(returns)),
+        "reasons": {r: reasons.count(r) for r in sorted(set(reasons))},
+        "rms_pitch_error_deg": float(np.degrees(np.sqrt(se / max(n_steps, 1)))),
+        "peak_qalpha_Pa_rad": qa,
+        "peak_root_moment_Nm": mb,
+    }
