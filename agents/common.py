@@ -12,14 +12,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
-import yaml
 
-from flexrocket_env.config import load_vehicle
+from flexrocket_env.config import load_vehicle, read_config
 from flexrocket_env.dynamics.params import ConfigError
 
 __all__ = ["Actuator", "config_from_mapping", "load_config", "servo_torque"]
@@ -46,24 +44,7 @@ def load_config(
     cls: type[T], name_or_path: str | Path, overrides: Mapping[str, Any] | None = None
 ) -> T:
     """Load a baseline config: a built-in name (``pid``, ``lqr``) or a YAML path."""
-    s = str(name_or_path)
-    if s.endswith((".yaml", ".yml")) or "/" in s:
-        p = Path(s)
-        try:
-            text = p.read_text()
-        except OSError as e:
-            raise ConfigError(f"{p}: cannot read ({e.strerror})") from None
-        where = s
-    else:
-        f = resources.files("configs") / "baselines" / f"{s}.yaml"
-        if not f.is_file():
-            raise ConfigError(f"controller config: unknown built-in {s!r}; built-in: pid, lqr")
-        text = f.read_text()
-        where = f"configs/baselines/{s}.yaml"
-    try:
-        data = yaml.safe_load(text) or {}
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{where}: not valid YAML ({e})") from None
+    data, where = read_config(name_or_path, "baselines")
     data = dict(data)
     data.update(overrides or {})
     return config_from_mapping(cls, data, where)

@@ -37,7 +37,6 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
-from importlib import resources
 from pathlib import Path
 from statistics import NormalDist
 from typing import Any
@@ -46,6 +45,7 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from flexrocket_env.config import read_config
 from flexrocket_env.dynamics.params import ConfigError, _check, _f
 from flexrocket_env.envs.task import DISPERSION_LEVELS, episode_parameter_names, parameter_range
 
@@ -310,28 +310,7 @@ def dispersion_from_mapping(data: Any, where: str) -> DispersionSpec:
 
 def load_dispersion(name_or_path: str | Path) -> DispersionSpec:
     """A built-in definition (``configs/dispersions/NAME.yaml``, e.g. ``dispersed``) or a path."""
-    s = str(name_or_path)
-    if s.endswith((".yaml", ".yml")) or "/" in s:
-        p = Path(s)
-        try:
-            text = p.read_text()
-        except OSError as e:
-            raise ConfigError(f"{p}: cannot read ({e.strerror})") from None
-        where = s
-    else:
-        d = resources.files("configs") / "dispersions"
-        f = d / f"{s}.yaml"
-        if not f.is_file():
-            names = sorted(x.name[:-5] for x in d.iterdir() if x.name.endswith(".yaml"))
-            raise ConfigError(
-                f"dispersion: unknown built-in {s!r}; built-in: {names} (or a YAML path)"
-            )
-        text = f.read_text()
-        where = f"configs/dispersions/{s}.yaml"
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{where}: not valid YAML ({e})") from None
+    data, where = read_config(name_or_path, "dispersions")
     return dispersion_from_mapping(data, where)
 
 

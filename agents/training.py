@@ -48,7 +48,7 @@ import yaml
 
 from flexrocket_env import ENV_ID
 from flexrocket_env.atomic import write_atomic
-from flexrocket_env.config import ConfigError, parse_overrides
+from flexrocket_env.config import ConfigError, parse_overrides, read_yaml
 
 from .sb3 import ALGOS
 
@@ -116,19 +116,6 @@ def allowed_keys(algo: str) -> list[str]:
     return sorted(set(own) | set(PIPELINE_KEYS))
 
 
-def _read_yaml_file(path: str | Path) -> dict[str, Any]:
-    p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text())
-    except OSError as e:
-        raise ConfigError(f"{p}: cannot read ({e.strerror})") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{p}: not valid YAML ({e})") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{p}: the top level must be a mapping of env id -> hyperparameters")
-    return data
-
-
 def _block(data: Mapping[str, Any], env_id: str, where: str) -> dict[str, Any]:
     """``default`` updated by the ``env_id`` block (zoo layout)."""
     for k, v in data.items():
@@ -148,7 +135,7 @@ def load_hyperparams(
     hp = _block(yaml.safe_load(f.read_text()) or {}, env_id, f"configs/sb3/{algo}.yml")
     _validate(hp, algo, f"configs/sb3/{algo}.yml")
     if config is not None:
-        user = _block(_read_yaml_file(config), env_id, str(config))
+        user = _block(read_yaml(config), env_id, str(config))
         _validate(user, algo, str(config))
         for k, v in user.items():
             if isinstance(v, dict) and isinstance(hp.get(k), dict):

@@ -22,6 +22,8 @@ __all__ = [
     "is_3d_vehicle",
     "load_vehicle",
     "parse_overrides",
+    "read_config",
+    "read_yaml",
     "dump_yaml",
     "write_resolved_config",
 ]
@@ -54,17 +56,49 @@ def is_3d_vehicle(name_or_path: str | Path) -> bool:
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Parse a YAML mapping with ``yaml.safe_load``; errors name the file."""
+    """Parse a YAML mapping with ``yaml.safe_load``; errors name the file.
+
+    An empty file is an empty mapping.
+    """
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text())
+        text = p.read_text()
     except OSError as e:
         raise ConfigError(f"{p}: cannot read ({e.strerror})") from None
+    return _parse_mapping(text, str(p))
+
+
+def _parse_mapping(text: str, where: str) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load(text)
     except yaml.YAMLError as e:
-        raise ConfigError(f"{p}: not valid YAML ({e})") from None
+        raise ConfigError(f"{where}: not valid YAML ({e})") from None
+    if data is None:
+        return {}
     if not isinstance(data, dict):
-        raise ConfigError(f"{p}: the top level must be a mapping")
+        raise ConfigError(f"{where}: the top level must be a mapping")
     return data
+
+
+def read_config(name_or_path: str | Path, kind: str) -> tuple[dict[str, Any], str]:
+    """Parse a built-in config ``configs/KIND/NAME.yaml`` or a YAML file given by path.
+
+    A string ending in ``.yaml``/``.yml`` or containing ``/`` is a path.  Returns the mapping
+    and where it came from (for error messages).  An unknown built-in name is an error that
+    lists the built-in ones.
+    """
+    s = str(name_or_path)
+    if s.endswith((".yaml", ".yml")) or "/" in s:
+        return read_yaml(s), s
+    d = resources.files("configs") / kind
+    f = d / f"{s}.yaml"
+    if not f.is_file():
+        names = sorted(x.name[:-5] for x in d.iterdir() if x.name.endswith(".yaml"))
+        raise ConfigError(
+            f"{kind}: unknown built-in {s!r}; built-in: {names} (or give a path to a YAML file)"
+        )
+    where = f"configs/{kind}/{s}.yaml"
+    return _parse_mapping(f.read_text(), where), where
 
 
 def load_vehicle(
