@@ -3,10 +3,10 @@
 The reference integrator is scipy's ``solve_ivp`` (DOP853), driven from :mod:`.simulate`.
 
 Fixed-step RK4 takes the input at the three stage times (t, t + h/2, t + h) so that a
-prescribed profile is sampled exactly; the batched step holds the input constant over a
-control interval (zero-order hold), as a digital controller does.  After every step a nozzle
-beyond its angle stop is put back on the stop with its outward rate removed (an inelastic
-stop), so the nozzle never passes through the limit.
+prescribed profile is sampled exactly; a digital controller holds it constant over its
+control interval (the env's step kernel calls :func:`rk4_step` with u0 = uh = u1).  After
+every step a nozzle beyond its angle stop is put back on the stop with its outward rate
+removed (an inelastic stop), so the nozzle never passes through the limit.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import layout as ix
-from ._jit import njit, prange
+from ._jit import njit
 from .kernel import rhs
 
 
@@ -108,35 +108,3 @@ def rk4_run(
             return s + 1
     taus[nsteps] = rhs(t0 + nsteps * h, ys[nsteps], p, mode, u_stages[nsteps - 1, 2], wind, d)
     return nsteps
-
-
-@njit(parallel=True)
-def rk4_batch(
-    t: float,
-    Y: np.ndarray,
-    P: np.ndarray,
-    mode: int,
-    U: np.ndarray,
-    wind: np.ndarray,
-    h: float,
-    nsub: int,
-    tau: np.ndarray,
-) -> None:
-    """Advance N rockets in place by ``nsub`` RK4 steps of ``h`` with inputs held constant.
-
-    Y (N, n), P (N, np), U and wind (N,); ``tau`` (N,) receives the mean gimbal torque over
-    the interval (N m), sampled at the step starts.  A rocket whose state becomes non-finite
-    stops advancing (its row holds the non-finite state for the caller to detect).
-    """
-    N, n = Y.shape
-    for r in prange(N):
-        k = np.empty((5, n))
-        ynew = np.empty(n)
-        acc = 0.0
-        for s in range(nsub):
-            acc += rk4_step(t + s * h, Y[r], P[r], mode, U[r], U[r], U[r], wind[r], h, ynew, k)
-            for j in range(n):
-                Y[r, j] = ynew[j]
-            if not _finite(ynew):
-                break
-        tau[r] = acc / nsub

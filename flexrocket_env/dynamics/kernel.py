@@ -16,7 +16,8 @@ about +z (positive turns the nozzle to positive theta2).  Eq. (72) returns ``-ta
 (erratum 4).
 
 Every function works on flat float64 arrays (layouts in :mod:`.layout`) so numba can compile
-it; :func:`rhs_batch` runs the same kernel over many rockets.
+it; batched callers (the env step kernel, ``flexrocket_env/envs/_kernels.py``) loop the
+same function over the rows of a batch.
 """
 
 from __future__ import annotations
@@ -279,19 +280,3 @@ def rhs(
         dy[q0 + i] = y[qd0 + i]
         dy[qd0 + i] = -(m1 * p[oB + i] * aO2 + m1 * Lb * p[oG + i] * al + zi) / m1
     return tau
-
-
-@njit(parallel=False)
-def rhs_batch(
-    t: float,
-    Y: np.ndarray,
-    P: np.ndarray,
-    mode: int,
-    U: np.ndarray,
-    wind: np.ndarray,
-    dY: np.ndarray,
-    tau: np.ndarray,
-) -> None:
-    """:func:`rhs` for a batch: Y (N, n), P (N, np), U and wind (N,); writes dY and tau."""
-    for k in range(Y.shape[0]):
-        tau[k] = rhs(t, Y[k], P[k], mode, U[k], wind[k], dY[k])
