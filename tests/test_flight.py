@@ -191,3 +191,31 @@ def test_torque_driven_nozzle_leaves_its_stop_when_the_torque_reverses(high_flex
     after = (tr.t >= 1.02) & (tr.t <= 1.08)
     assert np.all(th2[after] < lim - 1e-3)  # released inwards within 20 ms
     assert np.all(tr["theta2_rate_radps"][after] < 0)
+
+
+def test_batched_rk4_equals_the_single_rocket_integrator() -> None:
+    """rk4_batch over dispersed rockets = rk4_run of each rocket alone, bit for bit."""
+    from flexrocket_env.dynamics.integrators import rk4_batch, rk4_run
+
+    veh = load_vehicle("paper_high_flex")
+    p0 = ix.pack(veh, PHYSICAL, theta2_limit_rad=0.1)
+    rng = np.random.default_rng(3)
+    N, nsub, h = 5, 20, 1e-3
+    P = np.tile(p0, (N, 1))
+    o = ix.offsets(2)
+    P[:, o["K"]] *= rng.uniform(0.8, 1.2, (N, 1))  # EI dispersed per rocket
+    Y = np.tile(ix.initial_state(2), (N, 1))
+    Y[:, ix.TH2] = rng.uniform(-0.05, 0.05, N)
+    U = rng.uniform(-2000.0, 2000.0, N)
+    wind = rng.uniform(-5.0, 5.0, N)
+    Y0 = Y.copy()
+    tau = np.empty(N)
+    rk4_batch(2.0, Y, P, ix.MODE_TORQUE, U, wind, h, nsub, tau)
+    for r in range(N):
+        ys = np.empty((nsub + 1, Y.shape[1]))
+        ts = np.empty(nsub + 1)
+        ust = np.full((nsub, 3), U[r])
+        assert rk4_run(2.0, Y0[r], P[r], ix.MODE_TORQUE, ust, wind[r], h, ys, ts) == nsub
+        assert np.array_equal(Y[r], ys[-1])
+        assert tau[r] == pytest.approx(ts[:-1].mean(), rel=1e-15)
+    assert len({float(y) for y in Y[:, ix.NQ0]}) == N  # the dispersed rockets really differ

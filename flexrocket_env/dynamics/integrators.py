@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import layout as ix
-from ._jit import njit
+from ._jit import njit, prange
 from .kernel import rhs
 
 
@@ -108,3 +108,39 @@ def rk4_run(
             return s + 1
     taus[nsteps] = rhs(t0 + nsteps * h, ys[nsteps], p, mode, u_stages[nsteps - 1, 2], wind, d)
     return nsteps
+
+
+@njit(parallel=True)
+def rk4_batch(
+    t: float,
+    Y: np.ndarray,
+    P: np.ndarray,
+    mode: int,
+    U: np.ndarray,
+    wind: np.ndarray,
+    h: float,
+    nsub: int,
+    tau: np.ndarray,
+) -> None:
+    """Advance N rockets in place by ``nsub`` RK4 steps of ``h`` with inputs held constant.
+
+    The batched integrator for offline studies (many vehicles or dispersions at one clock,
+    numba threads over the rows); the env's step kernel does the same per row with its own
+    clock per sub-env.
+
+    Y (N, n), P (N, np), U and wind (N,); ``tau`` (N,) receives the mean gimbal torque over
+    the interval (N m), sampled at the step starts.  A rocket whose state becomes non-finite
+    stops advancing (its row holds the non-finite state for the caller to detect).
+    """
+    N, n = Y.shape
+    for r in prange(N):
+        k = np.empty((5, n))
+        ynew = np.empty(n)
+        acc = 0.0
+        for s in range(nsub):
+            acc += rk4_step(t + s * h, Y[r], P[r], mode, U[r], U[r], U[r], wind[r], h, ynew, k)
+            for j in range(n):
+                Y[r, j] = ynew[j]
+            if not _finite(ynew):
+                break
+        tau[r] = acc / nsub
