@@ -26,6 +26,7 @@ from .kernel import rhs
 from .loads import air_data, body_mass, thrust
 from .modes import cantilever_modes
 from .params import ModelOptions, Vehicle, model_options, to_dict
+from .section_loads import bending_moments
 
 __all__ = [
     "PrescribedGimbal",
@@ -148,6 +149,8 @@ class Trajectory:
     params: NDArray[np.float64]
     meta: dict[str, Any] = field(default_factory=dict)
     wind: float = 0.0
+    #: the kernel input at each sample (theta2_ddot, or the torque in torque mode)
+    inputs: NDArray[np.float64] | None = None
     _cols: dict[str, NDArray[np.float64]] = field(default_factory=dict, repr=False)
 
     @property
@@ -198,6 +201,16 @@ class Trajectory:
             "root_moment_Nm": root,
             "theta2_rate_radps": y[:, ix.TH2D],
         }
+        # force-summation bending moments (converged in the modes, unlike root_moment_Nm)
+        L = float(p[ix.L])
+        stations = np.linspace(0.0, L, 21)
+        mode = ix.MODE_TORQUE if self.meta.get("torque_mode") else ix.MODE_ACCEL
+        u = np.zeros(n) if self.inputs is None else self.inputs
+        M = bending_moments(tl, y, p, mode, u, self.wind, stations)
+        kmax = np.abs(M).argmax(axis=1)
+        c["bending_moment_max_Nm"] = M[np.arange(n), kmax]
+        c["bending_moment_max_station_m"] = stations[kmax]
+        c["bending_moment_mid_Nm"] = M[:, 10]
         for i in range(2, mu):
             c[f"q{i + 1}_m"] = q[:, i]
         for i in range(mu):
@@ -300,7 +313,7 @@ def simulate(
         cuts.add(vehicle.propulsion.burn_time_s)
     cuts_l = sorted(cuts)
     t_burn = vehicle.propulsion.burn_time_s
-    ts, ys, taus = [], [], []
+    ts, ys, taus, us = [], [], [], []
     for a, b in zip(cuts_l[:-1], cuts_l[1:]):
         # A segment that ends at burnout must see the thrust's left limit at its end: the
         # kernel's thrust is off for t >= t_burn, so RK4's last stage (at t = b) would take the
@@ -342,6 +355,7 @@ def simulate(
         ts.append(t_out[keep])
         ys.append(Yseg[keep])
         taus.append(tau_seg[keep])
+        us.append(np.asarray(ufun(t_out), dtype=float).reshape(-1)[keep])
         y = Yseg[-1].copy()
     meta = {
         "vehicle": vehicle.name,
@@ -353,9 +367,16 @@ def simulate(
         "n_modes": mu,
         "alpha_unit": vehicle.aero.alpha_unit,
         "t_end_s": t_end,
+        "torque_mode": torque_mode,
     }
     return Trajectory(
-        np.concatenate(ts), np.concatenate(ys), np.concatenate(taus), p, meta, wind_mps
+        np.concatenate(ts),
+        np.concatenate(ys),
+        np.concatenate(taus),
+        p,
+        meta,
+        wind_mps,
+        np.concatenate(us),
     )
 
 
