@@ -24,7 +24,7 @@ the gains are designed on the torque-input model with that servo closed
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -207,19 +207,10 @@ class LQRController:
     def from_env(cls, env: Any, config: LQRConfig | None = None) -> LQRController:
         """For a (possibly wrapped) ``FlexRocket-v0`` env with ``observation_mode="full_state"``."""
         task = env.unwrapped.task
-        kw = {
-            k: getattr(task, k)
-            for k in (
-                "vehicle",
-                "model",
-                "structural_damping",
-                "sensor_station",
-                "servo_bandwidth_radps",
-                "theta2_limit_deg",
-                "control_hz",
-                "substeps",
-            )
-        }
+        # every task field shapes the nominal flight (pitch program, actuator limits, ...);
+        # the nominal is always dispersion-off, in angle mode, from the true state
+        skip = ("dispersion", "action_mode", "observation_mode")
+        kw = {f.name: getattr(task, f.name) for f in fields(task) if f.name not in skip}
         return cls(config or LQRConfig.load(), Actuator.from_task(task), task.dt, **kw)
 
     def reset(self) -> None:

@@ -19,9 +19,8 @@ resumes (``resume=True``) with the batches it lacks.  The metrics are those of
 decimated time history (pitch error, root bending moment / limit).
 
 The controller factory and the per-episode metrics come from :mod:`agents.evaluation`
-(``make_controller``, ``run_episode``, imported when called): reused rather than copied, at
-the price of this one import against the layering (moving those two functions into
-``agents/`` would restore it).
+(``make_controller``, ``run_episode``, imported when called), shared with
+``flexrocket evaluate``.
 
 Needs the ``mc`` extra (``pip install 'flexrocket[mc]'``: pyarrow; dask[distributed] for the
 ``dask`` backend); plots need the ``plot`` extra.

@@ -811,16 +811,18 @@ def _has_progress_bar() -> bool:
 # -- reports ---------------------------------------------------------------------------------
 def plot_learning_curve(run: str | Path, out: str | Path | None = None) -> Path:
     """PNG of the eval log: mean return (+- std) and success rate against env steps."""
-    import matplotlib
+    import io
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     run = Path(run)
     d = np.load(run / "eval" / "evaluations.npz")
     t, r = d["timesteps"], d["results"]
     out = Path(out) if out else run / "learning_curve.png"
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig = Figure(figsize=(7, 4))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
     m, s = r.mean(axis=1), r.std(axis=1)
     ax.plot(t, m, "C0-o", ms=3, label="eval mean return")
     ax.fill_between(t, m - s, m + s, color="C0", alpha=0.2)
@@ -835,9 +837,9 @@ def plot_learning_curve(run: str | Path, out: str | Path | None = None) -> Path:
     ax.set_title(f"{run.name}: {r.shape[1]} seeded eval episodes per point")
     ax.legend(loc="lower right")
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return write_atomic(out, buf.getvalue())
 
 
 def measure_throughput(

@@ -74,6 +74,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if a.episodes < 1:
         print("flexrocket evaluate: error: --episodes: must be >= 1", file=sys.stderr)
         return 2
+    if a.seed < 0:
+        print(f"flexrocket evaluate: error: --seed: must be >= 0, got {a.seed}", file=sys.stderr)
+        return 2
     env_kwargs: dict[str, Any] = {"dispersion": a.dispersion, "action_mode": a.action_mode}
     if a.vehicle:
         env_kwargs["vehicle"] = a.vehicle

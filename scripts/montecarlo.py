@@ -77,6 +77,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     err = "flexrocket montecarlo: error:"
     try:
         if a.replay:
+            if not a.replay[1].isdigit():
+                raise ConfigError(
+                    f"--replay RUN_ID: must be a whole number >= 0, got {a.replay[1]!r}"
+                )
             r = mc.replay(a.replay[0], int(a.replay[1]))
             e = r["result"]
             print(

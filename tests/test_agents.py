@@ -235,3 +235,15 @@ def test_lqr_flies_a_nominal_episode():
     env = gym.make(ENV_ID, action_mode="torque", observation_mode="full_state")
     info = _fly(env, LQRController.from_env(env), 0)
     assert info["termination_reason"] == "burnout"
+
+
+def test_lqr_is_designed_for_the_envs_own_pitch_program():
+    """from_env forwards every task field: a 60 deg final pitch gives a 60 deg nominal."""
+    import gymnasium as gym
+
+    from agents.lqr import LQRController
+
+    env = gym.make("flexrocket/FlexRocket-v0", observation_mode="full_state", pitch_final_deg=60.0)
+    ctrl = LQRController.from_env(env)
+    assert ctrl.nominal.task.pitch_final_deg == 60.0
+    assert abs(np.degrees(ctrl.nominal.y[-1, 2]) - 60.0) < 0.5

@@ -99,3 +99,27 @@ def test_vector_kwargs_validated():
         FlexRocketVectorEnv(num_envs=0)
     with pytest.raises(ValueError, match="substeps"):
         make_vec(2, substeps=-1)
+
+
+def test_reset_without_seed_continues_each_generator():
+    """reset(seed=s) then reset(): sub-env i follows the single env's reset(seed=s+i), reset()."""
+    n = 3
+    vec = make_vec(n, dispersion="dispersed")
+    vec.reset(seed=3)
+    second, _ = vec.reset()
+    for i in range(n):
+        env = gym.make("flexrocket/FlexRocket-v0", dispersion="dispersed").unwrapped
+        env.reset(seed=3 + i)
+        obs, _ = env.reset()
+        assert np.array_equal(second[i], obs)
+
+
+def test_reset_options_are_validated():
+    vec = make_vec(2)
+    with pytest.raises(ValueError, match="unknown key"):
+        vec.reset(seed=0, options={"dispersoin": [None, None]})
+    with pytest.raises(ValueError, match="options\\['dispersion'\\]"):
+        vec.reset(seed=0, options={"dispersion": 5})
+    env = gym.make("flexrocket/FlexRocket-v0")
+    with pytest.raises(ValueError, match="unknown key"):
+        env.reset(seed=0, options={"dispersoin": {}})

@@ -238,6 +238,11 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         c = self.core
+        if options is not None and set(options) - {"dispersion"}:
+            raise ValueError(
+                f"options: unknown key(s) {sorted(set(options) - {'dispersion'})}; "
+                "allowed: ['dispersion']"
+            )
         ov = None if options is None else options.get("dispersion")
         c.reset_rows([0], [self.np_random], None if ov is None else [ov])
         self._history.clear()

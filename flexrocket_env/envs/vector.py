@@ -112,12 +112,22 @@ class FlexRocketVectorEnv(VectorEnv):
                 raise ValueError(
                     f"seed: a list of seeds needs num_envs={N} entries, got {len(seeds)}"
                 )
+        if options is not None and set(options) - {"dispersion", "reset_mask"}:
+            raise ValueError(
+                f"options: unknown key(s) {sorted(set(options) - {'dispersion', 'reset_mask'})}; "
+                "allowed: ['dispersion', 'reset_mask']"
+            )
         mask = None if options is None else options.get("reset_mask")
         overrides = self._dispersion_option(options)
         if mask is not None:
             return self._reset_masked(mask, seeds, overrides)
-        self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+        # like the single env: a sub-env without a new seed continues its own generator
+        old = self._rngs
+        self._rngs = [
+            old[i] if (s is None and old) else seeding.np_random(s)[0] for i, s in enumerate(seeds)
+        ]
+        if seeds[0] is not None or not old:
+            self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
         self.core.reset_rows(self._all, self._rngs, overrides)
         self._elapsed[:] = 0
         self._autoreset[:] = False
@@ -130,7 +140,7 @@ class FlexRocketVectorEnv(VectorEnv):
         ov = None if options is None else options.get("dispersion")
         if ov is None:
             return None
-        if isinstance(ov, dict) or len(ov) != self.num_envs:
+        if not isinstance(ov, (list, tuple)) or len(ov) != self.num_envs:
             raise ValueError(
                 f"options['dispersion']: must be a list of num_envs={self.num_envs} mappings "
                 f"(or None), one per sub-env, got {type(ov).__name__}"
