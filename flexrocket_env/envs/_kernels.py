@@ -170,8 +170,10 @@ def pitch_reference(t: float, C: np.ndarray) -> float:
 @njit
 def wind_speed(height: float, t: float, d: np.ndarray) -> float:
     """Horizontal wind (m/s, +X): Gaussian-in-height profile plus a 1-cosine gust in time."""
-    z = (height - d[D_WH]) / d[D_WSIG] if d[D_WSIG] > 0.0 else 0.0
-    w = d[D_WPK] * math.exp(-0.5 * z * z)
+    w = 0.0  # a width of 0 means no wind profile (as a gust duration of 0 means no gust)
+    if d[D_WSIG] > 0.0:
+        z = (height - d[D_WH]) / d[D_WSIG]
+        w = d[D_WPK] * math.exp(-0.5 * z * z)
     dt = t - d[D_GT0]
     if d[D_GDUR] > 0.0 and 0.0 <= dt < d[D_GDUR]:
         w += d[D_GAMP] * 0.5 * (1.0 - math.cos(2.0 * math.pi * dt / d[D_GDUR]))

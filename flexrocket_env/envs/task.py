@@ -221,7 +221,7 @@ def n_uniforms(task: AscentTask, mu: int) -> int:
 EPISODE_PARAMETERS: dict[str, tuple[float | None, float | None, str, str]] = {
     "wind_peak_mps": (-200.0, 200.0, "m/s", "signed peak of the wind profile (+X)"),
     "wind_peak_height_m": (0.0, 1.0e5, "m", "height of the wind peak"),
-    "wind_width_m": (0.0, 1.0e5, "m", "1-sigma width of the Gaussian profile in height"),
+    "wind_width_m": (0.0, 1.0e5, "m", "1-sigma width of the Gaussian profile (0: no wind)"),
     "gust_amplitude_mps": (-100.0, 100.0, "m/s", "signed amplitude of the 1-cosine gust"),
     "gust_start_s": (0.0, 1.0e3, "s", "start time of the gust"),
     "gust_duration_s": (0.0, 100.0, "s", "duration of the gust (0: no gust)"),
