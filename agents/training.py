@@ -87,6 +87,13 @@ PIPELINE_KEYS: dict[str, str] = {
     "torch_threads": "torch.set_num_threads (1 is fastest for small nets on a shared CPU)",
     "curriculum": "stages [{until: STEPS, env_kwargs: {...}}, ...] of training-env kwargs on "
     "top of env_kwargs before the target task; evaluation always flies the target task",
+    "guide": "pid: clone the PID autopilot into the PPO policy (and its value) before "
+    "learning (agents.guidance); null: off",
+    "bc_steps": "guide: env steps of PID demonstrations per round (default 200000)",
+    "bc_epochs": "guide: epochs of the behaviour-cloning regression (default 20)",
+    "bc_log_std": "guide: log_std of the cloned Gaussian policy (default -3)",
+    "bc_noise": "guide: std of Gaussian noise added to the flown PID actions (default 0)",
+    "bc_dagger": "guide: DAgger rounds flown by the clone and labelled by the PID (default 0)",
 }
 
 _VEC_ENVS = ("native", "subproc", "dummy")
@@ -168,12 +175,36 @@ def _validate(hp: Mapping[str, Any], algo: str, where: str) -> None:
         if k in ("n_timesteps", "n_envs", "eval_freq", "n_eval_episodes", "checkpoint_freq"):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 1 or v != int(v):
                 raise ConfigError(f"{where}: {k}: must be a whole number >= 1, got {v!r}")
+    _check_guide(hp, algo, where)
     if "curriculum" in hp:
         _check_curriculum(hp["curriculum"], hp.get("env_kwargs") or {}, where)
     if "policy_kwargs" in hp:
         _check_policy_kwargs(hp["policy_kwargs"], algo, hp.get("policy", "MlpPolicy"), where)
     if "env_kwargs" in hp:
         _check_env_kwargs(hp["env_kwargs"], where)
+
+
+def _check_guide(hp: Mapping[str, Any], algo: str, where: str) -> None:
+    g = hp.get("guide")
+    if g is not None and g != "pid":
+        raise ConfigError(f"{where}: guide: must be pid or null, got {g!r}")
+    if g == "pid" and algo != "ppo":
+        raise ConfigError(f"{where}: guide: pid: behaviour cloning is implemented for ppo only")
+    for k in ("bc_steps", "bc_epochs"):
+        v = hp.get(k)
+        if k in hp and (
+            isinstance(v, bool) or not isinstance(v, (int, float)) or v < 1 or v != int(v)
+        ):
+            raise ConfigError(f"{where}: {k}: must be a whole number >= 1, got {v!r}")
+    v = hp.get("bc_dagger")
+    if "bc_dagger" in hp and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+        raise ConfigError(f"{where}: bc_dagger: must be a whole number >= 0, got {v!r}")
+    v = hp.get("bc_log_std")
+    if "bc_log_std" in hp and (isinstance(v, bool) or not isinstance(v, (int, float))):
+        raise ConfigError(f"{where}: bc_log_std: must be a number, got {v!r}")
+    v = hp.get("bc_noise")
+    if "bc_noise" in hp and (isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0):
+        raise ConfigError(f"{where}: bc_noise: must be a number >= 0, got {v!r}")
 
 
 def _check_schedules(hp: Mapping[str, Any], where: str) -> None:
@@ -731,7 +762,39 @@ def train(cfg: TrainConfig, run: str | Path, *, progress_bar: bool = True) -> Tr
         device="cpu",
         **_algo_kwargs(cfg, int(np.prod(train_env.action_space.shape))),
     )
+    if cfg.hyperparams.get("guide") == "pid":
+        _guide(model, cfg, run, train_env)
     return _learn(model, cfg, run, eval_env, False, progress_bar and _has_progress_bar())
+
+
+def _guide(model: Any, cfg: TrainConfig, run: Path, train_env: Any) -> None:
+    """Behaviour cloning of the PID (agents.guidance); saves ``bc_model.zip`` beside."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from .guidance import pretrain_from_pid
+
+    hp = cfg.hyperparams
+    vn = train_env if isinstance(train_env, VecNormalize) else None
+    t0 = time.perf_counter()
+    stats = pretrain_from_pid(
+        model,
+        vn,
+        cfg.env_kwargs,
+        steps=int(hp.get("bc_steps", 200_000)),
+        n_envs=max(int(hp["n_envs"]), 16),
+        seed=cfg.seed + 2_000_000,
+        epochs=int(hp.get("bc_epochs", 20)),
+        log_std=float(hp.get("bc_log_std", -3.0)),
+        dagger=int(hp.get("bc_dagger", 0)),
+        noise=float(hp.get("bc_noise", 0.0)),
+        gamma=float(hp.get("gamma", 0.99)),
+        log=lambda m: print(m, file=sys.stderr),
+    )
+    stats["wall_s"] = time.perf_counter() - t0
+    model.save(run / "bc_model.zip")
+    if vn is not None:
+        vn.save(str(run / "bc_model_vecnormalize.pkl"))
+    write_atomic(run / "bc_stats.json", json.dumps(stats, indent=1))
 
 
 def resume(

@@ -1,6 +1,11 @@
 # PPO hyperparameters for FlexRocket-v0 (rl-baselines3-zoo layout: a `default:` block, then
 # blocks keyed by env id that update it).  Keys: the keywords of stable_baselines3.PPO plus the
 # pipeline keys of agents.training.PIPELINE_KEYS.  `flexrocket train --algo ppo --help`.
+# Optional PID guidance (agents/guidance.py, off unless set): `guide: pid` clones the PID
+# autopilot into the policy and value before learning; `bc_steps` (PID demonstration env
+# steps, default 200000), `bc_noise` (std of noise on the flown PID actions, DART-style;
+# 0.02 worked best), `bc_epochs` (20), `bc_log_std` (-3), `bc_dagger` (DAgger rounds, 0).
+# The cloned policy is saved as RUN/bc_model.zip (+ bc_model_vecnormalize.pkl).
 default:
   policy: MlpPolicy
   n_timesteps: 1000000
