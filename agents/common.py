@@ -94,13 +94,12 @@ def check_dt(dt: Any) -> float:
     return float(dt)
 
 
-def servo_torque(
-    cmd: float, th2: float, th2d: float, act: Actuator, wn: float, zeta: float
-) -> float:
+def servo_torque(cmd: Any, th2: Any, th2d: Any, act: Actuator, wn: float, zeta: float) -> Any:
     """Inner gimbal servo of the torque mode, as a scaled action in [-1, 1].
 
     tau = J2 wn^2 (cmd - theta2) - 2 zeta J2 wn theta2_dot, clipped to the torque limit.
+    Scalars or arrays (one row per rocket, as in :mod:`agents.pid_batch`).
     """
     j2 = act.nozzle_inertia_kgm2
     tau = j2 * wn * wn * (cmd - th2) - 2.0 * zeta * j2 * wn * th2d
-    return min(max(tau / act.torque_limit_Nm, -1.0), 1.0)
+    return np.minimum(np.maximum(tau / act.torque_limit_Nm, -1.0), 1.0)

@@ -13,14 +13,14 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .common import Actuator
+from .common import Actuator, servo_torque
 from .pid import PIDConfig, PIDController, _Biquad
 
 __all__ = ["BatchPID"]
 
 
-class _BatchBiquad:
-    """:class:`agents.pid._Biquad` over N rows (direct form II transposed)."""
+class _BatchBiquad(_Biquad):
+    """:class:`agents.pid._Biquad` over N rows: the same recursion (inherited), array states."""
 
     def __init__(self, scalar: _Biquad, n: int) -> None:
         self.b, self.a = scalar.b, scalar.a
@@ -28,6 +28,7 @@ class _BatchBiquad:
         self.s2 = np.zeros(n)
 
     def reset_rows(self, rows: NDArray[np.bool_], x0: NDArray[np.float64]) -> None:
+        """Steady state of a constant input ``x0`` in the rows selected by ``rows``."""
         b0, b1, b2 = self.b
         _, a1, a2 = self.a
         dc = (b0 + b1 + b2) / (1.0 + a1 + a2)
@@ -35,14 +36,6 @@ class _BatchBiquad:
         y = dc * x
         self.s2[rows] = b2 * x - a2 * y
         self.s1[rows] = b1 * x - a1 * y + self.s2[rows]
-
-    def __call__(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        b0, b1, b2 = self.b
-        _, a1, a2 = self.a
-        y = b0 * x + self.s1
-        self.s1 = b1 * x - a1 * y + self.s2
-        self.s2 = b2 * x - a2 * y
-        return y
 
 
 class BatchPID:
@@ -118,8 +111,5 @@ class BatchPID:
         else:
             th2 = o[:, 6] * lim
             th2d = o[:, 7] * act.rate_limit_radps
-            j2, wn, zeta = act.nozzle_inertia_kgm2, cfg.servo_wn_radps, cfg.servo_zeta
-            # agents.common.servo_torque: tau = J2 wn^2 (cmd - th2) - 2 zeta J2 wn th2_dot
-            tau = j2 * wn * wn * (cmd - th2) - 2.0 * zeta * j2 * wn * th2d
-            a = np.minimum(np.maximum(tau / act.torque_limit_Nm, -1.0), 1.0)
+            a = servo_torque(cmd, th2, th2d, act, cfg.servo_wn_radps, cfg.servo_zeta)
         return a.astype(np.float32).reshape(self.n, 1)
