@@ -17,7 +17,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from flexrocket_env.config import load_vehicle, read_config
+from flexrocket_env.config import is_3d_vehicle, load_vehicle, read_config
 from flexrocket_env.dynamics.params import ConfigError
 
 __all__ = ["Actuator", "config_from_mapping", "load_config", "servo_torque"]
@@ -70,8 +70,16 @@ class Actuator:
 
     @classmethod
     def from_task(cls, task: Any) -> Actuator:
-        """From an :class:`flexrocket_env.envs.task.AscentTask`."""
-        veh = load_vehicle(task.vehicle)
+        """From an :class:`flexrocket_env.envs.task.AscentTask` (or the 3-D task: then
+        ``n_modes`` counts the modes of one lateral plane)."""
+        if is_3d_vehicle(task.vehicle):
+            from flexrocket_env.dynamics.params3d import load_vehicle3d
+
+            v3 = load_vehicle3d(task.vehicle)
+            nozzle, prop, n_modes = v3.nozzle, v3.propulsion, v3.modes.n_modes
+        else:
+            veh = load_vehicle(task.vehicle)
+            nozzle, prop, n_modes = veh.nozzle, veh.propulsion, veh.body.n_modes
         return cls(
             action_mode=task.action_mode,
             observation_mode=task.observation_mode,
@@ -79,9 +87,9 @@ class Actuator:
             theta2_limit_rad=math.radians(task.theta2_limit_deg),
             rate_limit_radps=math.radians(task.rate_limit_degps),
             torque_limit_Nm=task.torque_limit_Nm,
-            nozzle_inertia_kgm2=veh.nozzle.inertia_about_gimbal_kgm2,
-            burn_time_s=veh.propulsion.burn_time_s,
-            n_modes=veh.body.n_modes,
+            nozzle_inertia_kgm2=nozzle.inertia_about_gimbal_kgm2,
+            burn_time_s=prop.burn_time_s,
+            n_modes=n_modes,
         )
 
 

@@ -1,7 +1,8 @@
 """flexrocket: variable-mass flexible rocket dynamics (Banerjee) and a Gymnasium env.
 
-Importing the package registers ``flexrocket/FlexRocket-v0`` (single env and native vector
-env) with Gymnasium.  The import stays light: no env module, numba or matplotlib is loaded.
+Importing the package registers ``flexrocket/FlexRocket-v0`` and ``flexrocket/FlexRocket3D-v0``
+(single env and native vector env each) with Gymnasium.  The import stays light: no env
+module, numba or matplotlib is loaded.
 ``flexrocket_env.dynamics`` needs only numpy and scipy: without gymnasium installed the
 package still imports and the dynamics work (tests/test_imports.py blocks gymnasium, torch
 and control and runs a simulation).
@@ -9,9 +10,10 @@ and control and runs a simulation).
 
 from __future__ import annotations
 
-__all__ = ["ENV_ID"]
+__all__ = ["ENV_ID", "ENV_ID_3D"]
 
 ENV_ID = "flexrocket/FlexRocket-v0"
+ENV_ID_3D = "flexrocket/FlexRocket3D-v0"
 
 
 def _register() -> None:
@@ -22,6 +24,13 @@ def _register() -> None:
             id=ENV_ID,
             entry_point="flexrocket_env.envs.flex_rocket_v0:FlexRocketEnv",
             vector_entry_point="flexrocket_env.envs.vector:FlexRocketVectorEnv",
+            max_episode_steps=3600,
+        )
+    if ENV_ID_3D not in registry:
+        register(
+            id=ENV_ID_3D,
+            entry_point="flexrocket_env.envs.flex_rocket3d_v0:FlexRocket3DEnv",
+            vector_entry_point="flexrocket_env.envs.vector3d:FlexRocket3DVectorEnv",
             max_episode_steps=3600,
         )
 

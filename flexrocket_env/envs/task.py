@@ -239,39 +239,49 @@ _POSITIVE = ("stiffness_factor", "mass_flow_factor", "isp_factor")
 _MODAL_DAMPING = "modal_damping_add_"
 
 
-def episode_parameter_names(mu: int) -> tuple[str, ...]:
-    """Names accepted by ``reset(options={"dispersion": ...})`` for a vehicle of ``mu`` modes."""
-    return tuple(EPISODE_PARAMETERS) + tuple(f"{_MODAL_DAMPING}{i + 1}" for i in range(mu))
+def episode_parameter_names(
+    mu: int, table: dict[str, tuple[Any, ...]] | None = None
+) -> tuple[str, ...]:
+    """Names accepted by ``reset(options={"dispersion": ...})`` for a vehicle of ``mu`` modes
+    (``table``: the env's parameter table, default :data:`EPISODE_PARAMETERS`)."""
+    table = EPISODE_PARAMETERS if table is None else table
+    return tuple(table) + tuple(f"{_MODAL_DAMPING}{i + 1}" for i in range(mu))
 
 
-def parameter_range(name: str) -> tuple[float | None, float | None, bool]:
+def parameter_range(
+    name: str, table: dict[str, tuple[Any, ...]] | None = None
+) -> tuple[float | None, float | None, bool]:
     """(lo, hi, lo_open) of an episode parameter (``modal_damping_add_<i>``: [0, 1])."""
+    table = EPISODE_PARAMETERS if table is None else table
     if name.startswith(_MODAL_DAMPING) and name[len(_MODAL_DAMPING) :].isdigit():
         return 0.0, 1.0, False
-    if name not in EPISODE_PARAMETERS:
+    if name not in table:
         raise ConfigError(
-            f"{name}: unknown episode parameter; allowed: {list(EPISODE_PARAMETERS)} and "
+            f"{name}: unknown episode parameter; allowed: {list(table)} and "
             f"{_MODAL_DAMPING}<i> for mode i = 1 .. n_modes"
         )
-    lo, hi, _, _ = EPISODE_PARAMETERS[name]
+    lo, hi, _, _ = table[name]
     return lo, hi, name in _POSITIVE
 
 
-def check_episode_overrides(overrides: Any, mu: int) -> dict[str, float]:
-    """Validate one episode's ``{name: value}`` overrides; errors name the key and the range."""
+def check_episode_overrides(
+    overrides: Any, mu: int, table: dict[str, tuple[Any, ...]] | None = None
+) -> dict[str, float]:
+    """Validate one episode's ``{name: value}`` overrides; errors name the key and the range
+    (``table``: the env's parameter table, default :data:`EPISODE_PARAMETERS`)."""
     if not isinstance(overrides, dict):
         raise ConfigError(
             f"options['dispersion']: must be a mapping of episode parameters, got "
             f"{type(overrides).__name__}"
         )
-    names = episode_parameter_names(mu)
+    names = episode_parameter_names(mu, table)
     out = {}
     for k, v in overrides.items():
         if k not in names:
             raise ConfigError(f"options['dispersion']: {k!r}: unknown; allowed: {list(names)}")
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
             raise ConfigError(f"options['dispersion']: {k}: must be a number, got {v!r}")
-        lo, hi, lo_open = parameter_range(k)
+        lo, hi, lo_open = parameter_range(k, table)
         x = float(v)
         if not (
             math.isfinite(x)

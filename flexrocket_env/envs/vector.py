@@ -50,6 +50,11 @@ class FlexRocketVectorEnv(VectorEnv):
         "render_fps": 50,
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
+    #: what differs between the planar and the 3-D vector env (:mod:`.vector3d`)
+    _make_task = staticmethod(make_task)
+    _core_class: Any = AscentCore
+    _n_actions = 1
+    _info_names = K.INFO_NAMES
 
     def __init__(
         self,
@@ -73,14 +78,17 @@ class FlexRocketVectorEnv(VectorEnv):
                 f"max_episode_steps: must be None or a whole number >= 1, got {max_episode_steps!r}"
             )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
-        self.task = make_task(**kwargs)
+            raise ValueError(
+                f"render_mode: must be None or one of {self.metadata['render_modes']}, got "
+                f"{render_mode!r}"
+            )
+        self.task = self._make_task(**kwargs)
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
-        self.core = AscentCore(self.num_envs, self.task)
+        self.core = self._core_class(self.num_envs, self.task)
         self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
-        self.single_action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (self._n_actions,), dtype=np.float32)
         self.single_observation_space = spaces.Box(
             -10.0, 10.0, (self.core.n_obs,), dtype=np.float32
         )
@@ -179,15 +187,19 @@ class FlexRocketVectorEnv(VectorEnv):
         NDArray[np.bool_],
         dict[str, Any],
     ]:
-        N = self.num_envs
+        N, m = self.num_envs, self._n_actions
         a = np.asarray(actions, dtype=np.float64)
-        if a.size != N or a.ndim > 2:
-            raise ValueError(f"actions: expected shape ({N}, 1) or ({N},), got {a.shape}")
-        a = a.reshape(N)
-        if not np.isfinite(a).all():
+        if m == 1:
+            if a.size != N or a.ndim > 2:
+                raise ValueError(f"actions: expected shape ({N}, 1) or ({N},), got {a.shape}")
+            a = a.reshape(N)
+        elif a.shape != (N, m):
+            raise ValueError(f"actions: expected shape ({N}, {m}), got {a.shape}")
+        bad = ~np.isfinite(a.reshape(N, -1)).all(axis=1)
+        if bad.any():
             raise ValueError(
                 f"actions: must be finite, got non-finite values in sub-envs "
-                f"{np.flatnonzero(~np.isfinite(a)).tolist()}"
+                f"{np.flatnonzero(bad).tolist()}"
             )
         c = self.core
         c.step(np.ascontiguousarray(a))
@@ -215,7 +227,7 @@ class FlexRocketVectorEnv(VectorEnv):
     def _infos(self, code: NDArray[np.int8]) -> dict[str, Any]:
         c = self.core
         out: dict[str, Any] = {}
-        for j, name in enumerate(K.INFO_NAMES):
+        for j, name in enumerate(self._info_names):
             out[name] = c.info[:, j].copy()
             out["_" + name] = self._mask
         for j, name in enumerate(K.REWARD_NAMES):

@@ -1,0 +1,220 @@
+"""Task parameters and episode draws of ``FlexRocket3D-v0``.
+
+The task is :class:`~flexrocket_env.envs.task.AscentTask` (same keywords, ranges and meaning;
+the default vehicle is ``paper_high_flex_3d``), flown in 3-D: the pitch program lies in the
+X-Y plane with zero yaw, the gimbal limits (stops, rate, torque) hold on each of the two axes,
+and the wind and gust blow horizontally from a random azimuth, so they load the rocket in
+both lateral planes.
+
+Dispersion levels (all draws from the env's generator at reset, in the order listed):
+
+========== =====================================================================================
+level      what is drawn
+========== =====================================================================================
+off        nothing: no wind, no gust, no sensor noise, nominal vehicle
+nominal    wind profile: azimuth U(0, 360) deg, peak speed U(0.5, 1) x ``wind_speed_mps``, peak
+           height U(8, 14) km, width 4 km; 1-cosine gust: azimuth U(0, 360) deg, amplitude
+           U(0.5, 1) x ``gust_speed_mps``, start U(-3, 3) s around ``gust_time_s``, duration
+           U(2, 4) s; sensor noise (gyro 1e-3 rad/s, attitude 1e-3 rad, accelerometer
+           0.05 m/s^2, 1 sigma, on every axis)
+dispersed  as nominal with 1.5 x the wind and gust, 2 x the sensor noise, and per rocket: EI x
+           U(0.85, 1.15) (modal stiffness and root moment), modal damping ratio + U(0, 0.02)
+           per mode, mass flow x U(0.98, 1.02), Isp x U(0.98, 1.02), normal-force
+           coefficients (cy_alpha, cm_alpha) x U(0.85, 1.15), axial coefficients (cx0,
+           cx_alpha) x U(0.9, 1.1)
+========== =====================================================================================
+
+Azimuth psi: the wind blows along (cos psi, 0, sin psi) in the inertial frame (X downrange,
+Y up, Z = X x Y), so psi = 0 is the planar env's +X wind and psi = 90 deg a pure crosswind.
+Unlike the planar env the sensor station is not dispersed (the table of station shapes is
+built once per env).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..dynamics import layout as ix
+from ..dynamics import layout3d as lx
+from ..dynamics.params import ConfigError, _f
+from . import _kernels3d as K3
+from .task import (
+    AscentTask,
+    check_episode_overrides,
+    episode_parameter_names,
+    task_constants,
+)
+
+__all__ = [
+    "AscentTask3D",
+    "make_task3d",
+    "sample_episodes3d",
+    "EPISODE_PARAMETERS_3D",
+    "task_constants3d",
+]
+
+
+@dataclass(frozen=True)
+class AscentTask3D(AscentTask):
+    """All keyword arguments of ``FlexRocket3D-v0`` except ``render_mode`` (SI unless noted);
+    the fields and ranges of :class:`~flexrocket_env.envs.task.AscentTask`."""
+
+    vehicle: str = _f("paper_high_flex_3d", doc="built-in 3-D vehicle name or 3-D YAML path")
+
+
+def make_task3d(**kwargs: Any) -> AscentTask3D:
+    """Build an :class:`AscentTask3D`; an unknown keyword is an error naming the allowed ones."""
+    names = [f.name for f in fields(AscentTask3D)]
+    unknown = sorted(set(kwargs) - set(names))
+    if unknown:
+        raise ConfigError(
+            f"{unknown[0]}: unknown keyword argument of FlexRocket3D-v0; "
+            f"allowed: {names + ['render_mode']}"
+        )
+    return AscentTask3D(**kwargs)
+
+
+def auto_substeps3d(free_flight_hz_max: float, dt: float) -> int:
+    """RK4 steps per control interval: the planar rule (:func:`.task.auto_substeps`), the
+    fewest (at least 2) with omega_max h <= 0.85, omega_max the highest free-flight bending
+    frequency at burnout (:func:`~flexrocket_env.dynamics.frequencies3d.frequencies3d`)."""
+    w = 2.0 * math.pi * free_flight_hz_max
+    return max(2, math.ceil(w * dt / 0.85 - 1e-9))
+
+
+def task_constants3d(
+    task: AscentTask3D, p3: NDArray[np.float64], free_flight_hz_max: float, n_table: int
+) -> NDArray[np.float64]:
+    """The planar task constants (:func:`.task.task_constants`, same indices) then the 3-D
+    ones of :mod:`._kernels3d`."""
+    nsub = task.substeps or auto_substeps3d(free_flight_hz_max, task.dt)
+    c2 = task_constants(replace(task, substeps=nsub), p3)
+    c = np.zeros(K3.NC3)
+    c[: c2.size] = c2
+    c[K3.X_NT] = n_table
+    c[K3.X_XS] = task.sensor_station * p3[ix.L]
+    return c
+
+
+#: Episode parameters of ``reset(options={"dispersion": {name: value}})`` (as
+#: :data:`.task.EPISODE_PARAMETERS`): name -> (lo, hi, unit, meaning)
+EPISODE_PARAMETERS_3D: dict[str, tuple[float | None, float | None, str, str]] = {
+    "wind_peak_mps": (-200.0, 200.0, "m/s", "signed peak of the wind profile (along psi)"),
+    "wind_azimuth_rad": (-10.0, 10.0, "rad", "wind direction psi: (cos psi, 0, sin psi)"),
+    "wind_peak_height_m": (0.0, 1.0e5, "m", "height of the wind peak"),
+    "wind_width_m": (0.0, 1.0e5, "m", "1-sigma width of the Gaussian profile (0: no wind)"),
+    "gust_amplitude_mps": (-100.0, 100.0, "m/s", "signed amplitude of the 1-cosine gust"),
+    "gust_azimuth_rad": (-10.0, 10.0, "rad", "gust direction psi"),
+    "gust_start_s": (0.0, 1.0e3, "s", "start time of the gust"),
+    "gust_duration_s": (0.0, 100.0, "s", "duration of the gust (0: no gust)"),
+    "gyro_noise_radps": (0.0, 1.0, "rad/s", "1-sigma rate-gyro noise (each axis)"),
+    "attitude_noise_rad": (0.0, 1.0, "rad", "1-sigma attitude noise (each axis)"),
+    "accel_noise_mps2": (0.0, 100.0, "m/s^2", "1-sigma accelerometer noise (each axis)"),
+    "stiffness_factor": (0.0, 10.0, "-", "EI factor (modal stiffness, root moment), > 0"),
+    "mass_flow_factor": (0.0, 2.0, "-", "mass-flow factor, > 0"),
+    "isp_factor": (0.0, 2.0, "-", "specific-impulse factor, > 0"),
+    "normal_force_factor": (0.0, 10.0, "-", "factor on cy_alpha and cm_alpha"),
+    "axial_force_factor": (0.0, 10.0, "-", "factor on cx0 and cx_alpha"),
+}
+
+
+def n_uniforms3d(task: AscentTask, mu: int) -> int:
+    """How many U(0, 1) numbers one episode draws (after its noise seed)."""
+    if task.dispersion == "off":
+        return 0
+    return 7 + (5 + mu if task.dispersion == "dispersed" else 0)
+
+
+def sample_episodes3d(
+    rngs: Sequence[np.random.Generator],
+    task: AscentTask3D,
+    p3: NDArray[np.float64],
+    overrides: Sequence[dict[str, float] | None] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
+    """Draw the episodes of ``len(rngs)`` rockets, one generator each (the rule of
+    :func:`.task.sample_episodes`: noise seed, then :func:`n_uniforms3d` uniforms in one
+    call; overrides replace drawn values).  Returns (P rows, D rows (R, ND3 + mu), seeds)."""
+    R = len(rngs)
+    mu = int(p3[lx.MU3])
+    nu = n_uniforms3d(task, mu)
+    seeds = np.empty(R, dtype=np.uint64)
+    U = np.empty((R, nu))
+    for j, rng in enumerate(rngs):
+        seeds[j] = rng.integers(0, 2**63 - 1, dtype=np.int64)
+        if nu:
+            U[j] = rng.random(nu)
+    E = {k: np.zeros(R) for k in episode_parameter_names(mu, EPISODE_PARAMETERS_3D)}
+    for k in (
+        "stiffness_factor",
+        "mass_flow_factor",
+        "isp_factor",
+        "normal_force_factor",
+        "axial_force_factor",
+    ):
+        E[k][:] = 1.0
+    if nu:
+        gain = 1.5 if task.dispersion == "dispersed" else 1.0
+        E["wind_azimuth_rad"] = 2.0 * math.pi * U[:, 0]
+        E["wind_peak_mps"] = gain * task.wind_speed_mps * (0.5 + 0.5 * U[:, 1])
+        E["wind_peak_height_m"] = 8.0e3 + 6.0e3 * U[:, 2]
+        E["wind_width_m"][:] = 4.0e3
+        E["gust_azimuth_rad"] = 2.0 * math.pi * U[:, 3]
+        E["gust_amplitude_mps"] = gain * task.gust_speed_mps * (0.5 + 0.5 * U[:, 4])
+        E["gust_start_s"] = task.gust_time_s - 3.0 + 6.0 * U[:, 5]
+        E["gust_duration_s"] = 2.0 + 2.0 * U[:, 6]
+        noise = 2.0 if task.dispersion == "dispersed" else 1.0
+        E["gyro_noise_radps"][:] = 1e-3 * noise
+        E["attitude_noise_rad"][:] = 1e-3 * noise
+        E["accel_noise_mps2"][:] = 0.05 * noise
+    if task.dispersion == "dispersed":
+        u = U[:, 7:]
+        E["stiffness_factor"] = 0.85 + 0.3 * u[:, 0]
+        for i in range(mu):
+            E[f"modal_damping_add_{i + 1}"] = 0.02 * u[:, 1 + i]
+        u = u[:, 1 + mu :]
+        E["mass_flow_factor"] = 0.98 + 0.04 * u[:, 0]
+        E["isp_factor"] = 0.98 + 0.04 * u[:, 1]
+        E["normal_force_factor"] = 0.85 + 0.3 * u[:, 2]
+        E["axial_force_factor"] = 0.9 + 0.2 * u[:, 3]
+    if overrides is not None:
+        if len(overrides) != R:
+            raise ConfigError(
+                f"options['dispersion']: needs one entry per reset rocket ({R}), "
+                f"got {len(overrides)}"
+            )
+        for j, ov in enumerate(overrides):
+            if ov is not None:
+                for k, v in check_episode_overrides(ov, mu, EPISODE_PARAMETERS_3D).items():
+                    E[k][j] = v
+    P = np.tile(p3, (R, 1))
+    flow, isp = E["mass_flow_factor"], E["isp_factor"]
+    P[:, ix.MFLOW] *= flow
+    P[:, ix.THRUST] *= flow * isp  # T = |mdot| Isp g0
+    cn, ca = E["normal_force_factor"], E["axial_force_factor"]
+    P[:, ix.CYA] *= cn
+    P[:, ix.CMA] *= cn
+    P[:, ix.CX0] *= ca
+    P[:, ix.CXA] *= ca
+    D = np.zeros((R, K3.ND3 + mu))
+    D[:, K3.D_WPK] = E["wind_peak_mps"]
+    D[:, K3.D_WAZ] = E["wind_azimuth_rad"]
+    D[:, K3.D_WH] = E["wind_peak_height_m"]
+    D[:, K3.D_WSIG] = E["wind_width_m"]
+    D[:, K3.D_GAMP] = E["gust_amplitude_mps"]
+    D[:, K3.D_GAZ] = E["gust_azimuth_rad"]
+    D[:, K3.D_GT0] = E["gust_start_s"]
+    D[:, K3.D_GDUR] = E["gust_duration_s"]
+    D[:, K3.D_NG] = E["gyro_noise_radps"]
+    D[:, K3.D_NA] = E["attitude_noise_rad"]
+    D[:, K3.D_NF] = E["accel_noise_mps2"]
+    D[:, K3.D_FLOW] = flow
+    D[:, K3.D_EI] = E["stiffness_factor"]
+    for i in range(mu):
+        D[:, K3.ND3 + i] = E[f"modal_damping_add_{i + 1}"]
+    return P, D, seeds

@@ -1,0 +1,30 @@
+"""Native vector env of ``FlexRocket3D-v0``: N 3-D rockets stepped in one JIT call.
+
+:class:`~flexrocket_env.envs.vector.FlexRocketVectorEnv` (seeding rule, next-step autoreset,
+partial reset with ``options["reset_mask"]``, per-sub-env ``options["dispersion"]``, vector
+``infos``) over :class:`.core3d.AscentCore3D`; actions have shape (num_envs, 2).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from gymnasium.vector import AutoresetMode
+
+from . import _kernels3d as K3
+from .core3d import AscentCore3D
+from .task3d import make_task3d
+from .vector import FlexRocketVectorEnv
+
+__all__ = ["FlexRocket3DVectorEnv"]
+
+
+class FlexRocket3DVectorEnv(FlexRocketVectorEnv):
+    """``num_envs`` rockets of :class:`~flexrocket_env.envs.flex_rocket3d_v0.FlexRocket3DEnv`
+    (no rendering)."""
+
+    metadata = {"render_modes": [], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    _make_task = staticmethod(make_task3d)
+    _core_class: Any = AscentCore3D
+    _n_actions = 2
+    _info_names = K3.INFO_NAMES3
