@@ -30,13 +30,19 @@ class Controller(Protocol):
 
 
 class ZeroController:
-    """Holds the action at zero (no torque, or nozzle commanded to 0): the rocket tumbles."""
+    """Holds the action at zero (no torque, or nozzle commanded to 0): the rocket tumbles.
+
+    ``n_actions``: 1 for ``FlexRocket-v0``, 2 for ``FlexRocket3D-v0``.
+    """
 
     name = "zero"
+
+    def __init__(self, n_actions: int = 1) -> None:
+        self.n_actions = int(n_actions)
 
     def reset(self) -> None:
         """Nothing to clear."""
 
     def act(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
-        """Always ``[0.0]``."""
-        return np.zeros(1, dtype=np.float32)
+        """Always zeros, shape (n_actions,)."""
+        return np.zeros(self.n_actions, dtype=np.float32)

@@ -34,13 +34,17 @@ __all__ = [
 ]
 
 ENV_ID = "flexrocket/FlexRocket-v0"
+ENV_ID_3D = "flexrocket/FlexRocket3D-v0"
+ENV_IDS = (ENV_ID, ENV_ID_3D)
 SUMMARY_COLUMNS = (
     "controller",
     "episodes",
     "success_rate",
     "pitch_rms_deg",
+    "attitude_rms_deg",
     "max_qalpha_Pa_rad",
     "max_bending_frac",
+    "mean_bending_frac",
     "max_gimbal_deg",
     "max_gimbal_rate_degps",
     "mean_return",
@@ -63,6 +67,7 @@ class EpisodeResult:
     max_gimbal_rate_degps: float
     ret: float
     trace: dict[str, np.ndarray] | None = None
+    attitude_rms_deg: float = float("nan")  # pitch and yaw (3-D); = pitch_rms_deg in the plane
 
 
 @dataclass
@@ -82,8 +87,10 @@ class Summary:
             "episodes": len(e),
             "success_rate": sum(r.success for r in e) / len(e),
             "pitch_rms_deg": float(np.mean([r.pitch_rms_deg for r in e])),
+            "attitude_rms_deg": float(np.mean([r.attitude_rms_deg for r in e])),
             "max_qalpha_Pa_rad": max(r.max_qalpha_Pa_rad for r in e),
             "max_bending_frac": max(r.max_bending_frac for r in e),
+            "mean_bending_frac": float(np.mean([r.max_bending_frac for r in e])),
             "max_gimbal_deg": max(r.max_gimbal_deg for r in e),
             "max_gimbal_rate_degps": max(r.max_gimbal_rate_degps for r in e),
             "mean_return": float(np.mean([r.ret for r in e])),
@@ -96,28 +103,39 @@ def _is_model_path(name: str) -> bool:
 
 
 def make_controller(
-    name: str, env_kwargs: dict[str, Any], configs: dict[str, str]
+    name: str, env_kwargs: dict[str, Any], configs: dict[str, str], env_id: str = ENV_ID
 ) -> tuple[Any, dict[str, Any], dict[str, Any]]:
-    """(controller, env kwargs it needs, its resolved config) for a controller name or path."""
+    """(controller, env kwargs it needs, its resolved config) for a controller name or path,
+    for the env ``env_id`` (:data:`ENV_IDS`; the 3-D env: pid (both axes), zero, SB3)."""
     import gymnasium as gym
 
     from agents.base import ZeroController
     from agents.common import Actuator
     from flexrocket_env.dynamics.params import ConfigError, to_dict
 
+    if env_id not in ENV_IDS:
+        raise ConfigError(f"env_id: must be one of {list(ENV_IDS)}, got {env_id!r}")
+    three_d = env_id == ENV_ID_3D
     kw = dict(env_kwargs)
     if name == "zero":
-        return ZeroController(), kw, {"type": "zero"}
+        return ZeroController(2 if three_d else 1), kw, {"type": "zero"}
     if name == "pid":
         from agents.pid import PIDConfig, PIDController
+        from agents.pid3d import PID3DController
 
         kw["observation_mode"] = "sensors"
         cfg = PIDConfig.load(configs.get("pid", "pid"))
-        task = gym.make(ENV_ID, **kw).unwrapped.task
+        task = gym.make(env_id, **kw).unwrapped.task
+        cls = PID3DController if three_d else PIDController
         return (
-            PIDController(cfg, Actuator.from_task(task), task.dt),
+            cls(cfg, Actuator.from_task(task), task.dt),
             kw,
             {"type": "pid", **to_dict(cfg)},
+        )
+    if name == "lqr" and three_d:
+        raise ConfigError(
+            f"--controller lqr: the LQR baseline is designed on the planar model; for "
+            f"{ENV_ID_3D} use pid, zero or an SB3 model"
         )
     if name == "lqr":
         from agents.lqr import LQRConfig, LQRController
@@ -152,7 +170,7 @@ def run_episode(env: Any, ctrl: Any, seed: int, record: bool = False) -> Episode
     task = env.unwrapped.task
     obs, info = env.reset(seed=seed)
     ctrl.reset()
-    err2 = 0.0
+    err2 = att2 = 0.0
     n = 0
     qa = mb = th = rate = 0.0
     ret = 0.0
@@ -173,6 +191,8 @@ def run_episode(env: Any, ctrl: Any, seed: int, record: bool = False) -> Episode
         ret += float(r)
         e = info["pitch_error_rad"]
         err2 += e * e
+        ea = info.get("attitude_error_rad", e)
+        att2 += ea * ea
         n += 1
         qa = max(qa, info["qalpha_Pa_rad"])
         mb = max(mb, abs(info["root_moment_Nm"]))
@@ -195,6 +215,7 @@ def run_episode(env: Any, ctrl: Any, seed: int, record: bool = False) -> Episode
         max_gimbal_rate_degps=math.degrees(rate),
         ret=ret,
         trace={k: np.asarray(v) for k, v in trace.items()} if record else None,
+        attitude_rms_deg=math.degrees(math.sqrt(att2 / max(n, 1))),
     )
 
 
@@ -205,8 +226,9 @@ def evaluate(
     env_kwargs: dict[str, Any],
     configs: dict[str, str] | None = None,
     progress: bool = True,
+    env_id: str = ENV_ID,
 ) -> list[Summary]:
-    """Run ``episodes`` seeded episodes (seed + k) for every controller."""
+    """Run ``episodes`` seeded episodes (seed + k) for every controller on ``env_id``."""
     import gymnasium as gym
 
     import flexrocket_env  # noqa: F401  (registers the env)
@@ -224,8 +246,8 @@ def evaluate(
             bar = None
     try:
         for name in controllers:
-            ctrl, kw, cfg = make_controller(name, env_kwargs, configs or {})
-            env = gym.make(ENV_ID, **kw)
+            ctrl, kw, cfg = make_controller(name, env_kwargs, configs or {}, env_id)
+            env = gym.make(env_id, **kw)
             if hasattr(ctrl, "check_env"):
                 ctrl.check_env(env)  # SB3: same spaces and modes as in training
             label = name if name in ("pid", "lqr", "zero") else f"sb3:{Path(name).name}"

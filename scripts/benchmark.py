@@ -1,5 +1,5 @@
-"""``flexrocket bench``: env-steps per second of FlexRocket-v0 next to CartPole, and the
-wall time of a 70 s flight of each paper vehicle.
+"""``flexrocket bench``: env-steps per second of FlexRocket-v0 and FlexRocket3D-v0 next to
+CartPole, and the wall time of a 70 s flight of each paper vehicle (planar and 3-D).
 
 All numbers of one run are measured in the same process, so the ratios are meaningful on
 any machine.  Actions are uniform random, drawn beforehand; finished episodes are reset (the
@@ -62,14 +62,14 @@ def _cartpole_rate(steps: int) -> float:
     return steps / dt
 
 
-def _vector_rate(make: object, n: int, steps: int, discrete: bool) -> float:
+def _vector_rate(make: object, n: int, steps: int, discrete: bool, n_act: int = 1) -> float:
     env = make(n)  # type: ignore[operator]
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     if discrete:
         acts = [rng.integers(0, 2, size=n) for _ in range(8)]
     else:
-        acts = [rng.uniform(-1, 1, size=(n, 1)).astype(np.float32) for _ in range(8)]
+        acts = [rng.uniform(-1, 1, size=(n, n_act)).astype(np.float32) for _ in range(8)]
     for k in range(3):
         env.step(acts[k % 8])
     t0 = time.perf_counter()
@@ -94,6 +94,15 @@ def _dynamics(quick: bool) -> list[tuple[str, str, float, float]]:
             simulate(veh, "paper", "paper", t_end=t_end, integrator=integ)
             wall = time.perf_counter() - t0
             out.append((name, integ, wall, t_end / wall))
+    from flexrocket_env.dynamics.params3d import load_vehicle3d
+    from flexrocket_env.dynamics.simulate3d import simulate3d
+
+    v3 = load_vehicle3d("paper_high_flex_3d")
+    simulate3d(v3, "paper", "paper", t_end=0.1)  # JIT warm-up
+    t0 = time.perf_counter()
+    simulate3d(v3, "paper", "paper", t_end=t_end)
+    wall = time.perf_counter() - t0
+    out.append(("paper_high_flex_3d", "rk4", wall, t_end / wall))
     return out
 
 
@@ -134,6 +143,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         c = _vector_rate(lambda k: CartPoleVectorEnv(num_envs=k), n, vsteps, discrete=True)
         flag = "  (target >= 200,000)" if n == 1024 else ""
         print(f"  {n:>6} {r:14,.0f} {c:18,.0f} {r / c:8.3f}{flag}")
+    f3 = _single_rate("flexrocket/FlexRocket3D-v0", max(50, steps // 10))
+    print("3-D env FlexRocket3D-v0 (mu = 4, 4 RK4 steps per control step), env-steps/s")
+    print(f"  single env    {f3:12,.0f}   ratio to CartPole-v1 = {f3 / cp:.4f}")
+
+    def mk_f3(n: int) -> object:
+        return gym.make_vec(
+            "flexrocket/FlexRocket3D-v0", num_envs=n, vectorization_mode="vector_entry_point"
+        )
+
+    for n in sizes[:3]:
+        vsteps = max(5, min(200, (2000 if a.quick else 200_000) // n))
+        r = _vector_rate(mk_f3, n, vsteps, discrete=False, n_act=2)
+        print(f"  vector N={n:<6} {r:12,.0f}")
     if not a.no_dynamics:
         print(f"dynamics: paper model, paper gimbal, {'2 s (quick)' if a.quick else '70 s'} flight")
         for name, integ, wall, x in _dynamics(a.quick):

@@ -14,6 +14,8 @@ Examples
 
     flexrocket evaluate --controller pid lqr zero --episodes 20 --dispersion dispersed
     flexrocket evaluate --controller pid --action-mode angle --episodes 100 --out results/eval
+    flexrocket evaluate --env flexrocket/FlexRocket3D-v0 --controller pid zero \
+        --episodes 100 --dispersion dispersed
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.evaluation import (  # noqa: F401  (re-exported for scripts and tests)
+    ENV_IDS,
     EpisodeResult,
     Summary,
     episode_figure,
@@ -52,6 +55,12 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         required=True,
         help="pid, lqr, zero or the path of an SB3 model (.zip or directory); repeatable",
+    )
+    ap.add_argument(
+        "--env",
+        default=ENV_IDS[0],
+        choices=ENV_IDS,
+        help="the env (FlexRocket3D-v0: pid on both axes, zero or an SB3 model)",
     )
     ap.add_argument("--episodes", type=int, default=10, help="episodes per controller")
     ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k")
@@ -89,6 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             env_kwargs,
             {"pid": a.pid_config, "lqr": a.lqr_config},
             progress=not a.quiet,
+            env_id=a.env,
         )
     except (ConfigError, ValueError) as e:
         print(f"flexrocket evaluate: error: {e}", file=sys.stderr)
@@ -100,6 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "command": shlex.join(["flexrocket", "evaluate", *args]),
             "episodes": a.episodes,
             "seed": a.seed,
+            "env_id": a.env,
             "env_kwargs": env_kwargs,
         }
         paths = write_results(Path(a.out), summaries, meta)

@@ -287,3 +287,20 @@ def test_bad_actions_and_options() -> None:
         env.reset(seed=0, options={"dispersion": {"gust_azimuth_rad": 99.0}})
     with pytest.raises(ValueError, match="'sensor_station': unknown"):
         env.reset(seed=0, options={"dispersion": {"sensor_station": 0.5}})
+
+
+def test_flexrocket_evaluate_runs_the_3d_env(tmp_path: Path, capsys) -> None:
+    from scripts.evaluate import main
+
+    out = tmp_path / "eval3d"
+    argv = ["--env", ENV_ID, "--controller", "pid", "zero", "--episodes", "1", "--seed", "3"]
+    assert main([*argv, "--dispersion", "dispersed", "--out", str(out), "--quiet"]) == 0
+    rows = (out / "summary.csv").read_text().splitlines()
+    head = rows[0].split(",")
+    assert head[:3] == ["controller", "episodes", "success_rate"]
+    pid = dict(zip(head, rows[1].split(",")))
+    zero = dict(zip(head, rows[2].split(",")))
+    assert float(pid["success_rate"]) == 1.0 and float(zero["success_rate"]) == 0.0
+    assert float(pid["attitude_rms_deg"]) >= float(pid["pitch_rms_deg"]) > 0.0
+    assert main(["--env", ENV_ID, "--controller", "lqr", "--episodes", "1", "--quiet"]) == 2
+    assert "LQR baseline is designed on the planar model" in capsys.readouterr().err
