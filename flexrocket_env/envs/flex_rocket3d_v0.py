@@ -75,10 +75,10 @@ class FlexRocket3DEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Description
     The ascent of `FlexRocket-v0` flown in 3-D: the default vehicle `paper_high_flex_3d`
     (Banerjee's rocket as a 24-element lumped-mass beam, two bending modes per lateral
-    plane: mu = 4, free-flight 3.8 and 17.8 Hz at lift-off, 25 Hz at burnout) with a two-axis
-    gimballed nozzle (delta_1 about y1, the yaw gimbal; delta_2 about the turned z axis, the
-    pitch gimbal and the planar theta2).  The pitch program lies in the X-Y plane (X
-    downrange, Y up) with zero yaw; the wind and the gust blow horizontally from random
+    plane: mu = 4, free-flight 3.7 and 17.5 Hz at lift-off, 5.8 and 25.4 Hz at burnout)
+    with a two-axis gimballed nozzle (delta_1 about y1, the yaw gimbal; delta_2 about the
+    turned z axis, the pitch gimbal and the planar theta2).  The pitch program lies in the
+    X-Y plane (X downrange, Y up) with zero yaw; the wind and the gust blow horizontally from random
     azimuths, so they load both lateral planes.  The agent steers both gimbal axes to follow
     the program while keeping q alpha (total angle of attack) and the resultant root bending
     moment inside their limits.  Each gimbal axis has the planar actuator: stops at
