@@ -26,10 +26,12 @@ from ._jit import njit
 __all__ = [
     "skew",
     "quat_to_dcm",
+    "quat_to_dcm_into",
     "quat_rate",
     "quat_from_euler",
     "euler_from_dcm",
     "gimbal_dcm",
+    "gimbal_dcm_into",
     "gimbal_R",
     "gimbal_Rdot",
 ]
@@ -42,17 +44,30 @@ def skew(a: np.ndarray) -> np.ndarray:
 
 
 @njit
+def quat_to_dcm_into(q: np.ndarray, C: np.ndarray) -> None:
+    """Direction cosines C (frame 1 -> inertial) of the quaternion ``q`` (normalised here),
+    into ``C`` (3, 3); a zero quaternion (a wrecked state) gives NaN, not an exception."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if n == 0.0:
+        n = math.nan
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    C[0, 0] = 1 - 2 * (y * y + z * z)
+    C[0, 1] = 2 * (x * y - w * z)
+    C[0, 2] = 2 * (x * z + w * y)
+    C[1, 0] = 2 * (x * y + w * z)
+    C[1, 1] = 1 - 2 * (x * x + z * z)
+    C[1, 2] = 2 * (y * z - w * x)
+    C[2, 0] = 2 * (x * z - w * y)
+    C[2, 1] = 2 * (y * z + w * x)
+    C[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit
 def quat_to_dcm(q: np.ndarray) -> np.ndarray:
     """Direction cosines C (frame 1 -> inertial) of the quaternion ``q`` (normalised here)."""
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    C = np.empty((3, 3))
+    quat_to_dcm_into(q, C)
+    return C
 
 
 @njit
@@ -89,10 +104,20 @@ def euler_from_dcm(C: np.ndarray) -> tuple[float, float, float]:
 
 
 @njit
+def gimbal_dcm_into(d1: float, d2: float, C12: np.ndarray) -> None:
+    """C12 = Ry(d1) Rz(d2) (frame-2 components to frame 1), into ``C12`` (3, 3)."""
+    c1, s1, c2, s2 = math.cos(d1), math.sin(d1), math.cos(d2), math.sin(d2)
+    C12[0, 0], C12[0, 1], C12[0, 2] = c1 * c2, -c1 * s2, s1
+    C12[1, 0], C12[1, 1], C12[1, 2] = s2, c2, 0.0
+    C12[2, 0], C12[2, 1], C12[2, 2] = -s1 * c2, s1 * s2, c1
+
+
+@njit
 def gimbal_dcm(d1: float, d2: float) -> np.ndarray:
     """C12 = Ry(d1) Rz(d2): frame-2 components to frame 1."""
-    c1, s1, c2, s2 = math.cos(d1), math.sin(d1), math.cos(d2), math.sin(d2)
-    return np.array([[c1 * c2, -c1 * s2, s1], [s2, c2, 0.0], [-s1 * c2, s1 * s2, c1]])
+    C12 = np.empty((3, 3))
+    gimbal_dcm_into(d1, d2, C12)
+    return C12
 
 
 @njit
