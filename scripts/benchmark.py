@@ -159,7 +159,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not a.no_dynamics:
         print(f"dynamics: paper model, paper gimbal, {'2 s (quick)' if a.quick else '70 s'} flight")
         for name, integ, wall, x in _dynamics(a.quick):
-            print(f"  {name:16s} {integ:9s} wall {wall:8.3f} s  {x:9.1f} x real time")
+            print(f"  {name:18s} {integ:9s} wall {wall:8.3f} s  {x:9.1f} x real time")
     return 0
 
 
