@@ -451,10 +451,11 @@ def _batch_tools(job: Mapping[str, Any], n: int) -> tuple[Any, Callable, Callabl
         if hasattr(ctrl, "check_env"):
             ctrl.check_env(gym.make(ENV_ID, **kw))
         # one instance per row (integrators, filters); SB3 policies are feed-forward (their
-        # reset() is empty) and their VecNormalize does not deepcopy, so rows share one.
+        # reset() is empty) and their VecNormalize does not deepcopy, so rows share one,
+        # unless it is a residual on a PID (its deepcopy shares the model, copies the PID).
         # Row by row, not one batched predict: a batched matmul may round differently, and a
         # run must not depend on its batch.
-        if job["controller"].get("type") == "sb3":
+        if job["controller"].get("type") == "sb3" and getattr(ctrl, "pid", None) is None:
             ctrls = [ctrl] * n
         else:
             ctrls = [copy.deepcopy(ctrl) for _ in range(n)]

@@ -16,6 +16,11 @@ model                                     VecNormalize statistics, resolved conf
 
 Observations are normalised with the saved running mean and variance (frozen) and actions are
 deterministic (the mean of the Gaussian for PPO/SAC, the actor's output for TD3).
+
+A *residual* policy (trained with ``residual: pid``, :mod:`agents.residual`; its resolved
+config says so) is loaded with the PID it was trained on top of: ``act`` runs the PID on the
+raw observation and adds the policy's output, times ``residual_scale_deg``, to the PID's
+nozzle-angle command, exactly as the training wrapper ``ResidualPIDVecEnv`` does.
 """
 
 from __future__ import annotations
@@ -108,6 +113,20 @@ class SB3Controller:
         self.obs_normalizer = obs_normalizer
         self.config = config or {}
         self.name = name
+        self.pid: Any = None  # the scalar PID under a residual policy
+        self.residual_scale_rad = 0.0
+        self.residual_filter: Any = None
+        hp = self.config.get("hyperparams") or {}
+        if hp.get("residual") is not None:
+            import math
+
+            from .residual import make_pid, residual_filter, residual_settings
+
+            kind, scale_deg, filter_hz = residual_settings(hp)
+            self.pid = make_pid(self.config.get("env_kwargs") or hp.get("env_kwargs") or {})
+            self.residual_scale_rad = math.radians(scale_deg)
+            self.residual_filter = residual_filter(filter_hz, self.pid.dt)
+            self.name = f"{name}+{kind}"
 
     @classmethod
     def load(cls, path: str | Path, env: Any = None) -> SB3Controller:
@@ -156,13 +175,49 @@ class SB3Controller:
                     f"{key}={trained[key]!r}"
                 )
 
-    def reset(self) -> None:
-        """The policies are feed-forward: nothing to clear."""
+    def __deepcopy__(self, memo: dict[int, Any]) -> SB3Controller:
+        """A controller for another rocket: the model and the (frozen) VecNormalize
+        statistics are shared, the state of a residual policy's PID and filter is copied."""
+        import copy
 
-    def act(self, obs: NDArray[np.float32], info: dict[str, Any] | None = None) -> NDArray:
-        """Deterministic action (shape (1,), float32, in [-1, 1]) for one observation."""
+        new = copy.copy(self)
+        new.pid = copy.deepcopy(self.pid, memo)
+        new.residual_filter = copy.deepcopy(self.residual_filter, memo)
+        return new
+
+    @property
+    def observation_mode(self) -> str | None:
+        """``sensors`` for a residual policy (its PID reads them), else unknown (None)."""
+        return "sensors" if self.pid is not None else None
+
+    def reset(self) -> None:
+        """The policies are feed-forward; a residual policy's PID is reset."""
+        if self.pid is not None:
+            self.pid.reset()
+        if self.residual_filter is not None:
+            self.residual_filter.reset(0.0)
+
+    def policy_action(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """The policy's own deterministic output, shape (1,), clipped to [-1, 1]."""
         o = np.asarray(obs, dtype=np.float32)
         if self.obs_normalizer is not None:
             o = self.obs_normalizer.normalize_obs(o).astype(np.float32)
         action, _ = self.model.predict(o, deterministic=True)
         return np.clip(np.asarray(action, dtype=np.float32).reshape(1), -1.0, 1.0)
+
+    def act(self, obs: NDArray[np.float32], info: dict[str, Any] | None = None) -> NDArray:
+        """Deterministic env action (shape (1,), float32, in [-1, 1]) for one observation.
+
+        A residual policy: the PID's action with the policy's output added to its command.
+        """
+        a = self.policy_action(obs)
+        if self.pid is None:
+            return a
+        from .residual import combine
+
+        r = float(a[0])
+        if self.residual_filter is not None:
+            r = self.residual_filter(r)
+        o = np.asarray(obs, dtype=np.float32)
+        self.pid.act(o)
+        return combine(self.pid, o, np.array([r]), self.residual_scale_rad).reshape(1)

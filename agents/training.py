@@ -94,6 +94,10 @@ PIPELINE_KEYS: dict[str, str] = {
     "bc_log_std": "guide: log_std of the cloned Gaussian policy (default -3)",
     "bc_noise": "guide: std of Gaussian noise added to the flown PID actions (default 0)",
     "bc_dagger": "guide: DAgger rounds flown by the clone and labelled by the PID (default 0)",
+    "residual": "pid: the policy's action is a residual on the PID's nozzle-angle command "
+    "(agents.residual; action 0 is the PID); null: off",
+    "residual_scale_deg": "residual: command residual in deg at an action of +-1 (default 1)",
+    "residual_filter_hz": "residual: 2nd-order low-pass of the residual in Hz (null: none)",
 }
 
 _VEC_ENVS = ("native", "subproc", "dummy")
@@ -176,6 +180,7 @@ def _validate(hp: Mapping[str, Any], algo: str, where: str) -> None:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 1 or v != int(v):
                 raise ConfigError(f"{where}: {k}: must be a whole number >= 1, got {v!r}")
     _check_guide(hp, algo, where)
+    _check_residual(hp, where)
     if "curriculum" in hp:
         _check_curriculum(hp["curriculum"], hp.get("env_kwargs") or {}, where)
     if "policy_kwargs" in hp:
@@ -205,6 +210,40 @@ def _check_guide(hp: Mapping[str, Any], algo: str, where: str) -> None:
     v = hp.get("bc_noise")
     if "bc_noise" in hp and (isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0):
         raise ConfigError(f"{where}: bc_noise: must be a number >= 0, got {v!r}")
+
+
+def _check_residual(hp: Mapping[str, Any], where: str) -> None:
+    from .residual import RESIDUALS
+
+    r = hp.get("residual")
+    if r is not None and r not in RESIDUALS:
+        raise ConfigError(f"{where}: residual: must be one of {list(RESIDUALS)} or null, got {r!r}")
+    v = hp.get("residual_scale_deg")
+    if "residual_scale_deg" in hp and (
+        isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v <= 30.0
+    ):
+        raise ConfigError(
+            f"{where}: residual_scale_deg: must be a number in (0, 30] deg, got {v!r}"
+        )
+    v = hp.get("residual_filter_hz")
+    if v is not None and (
+        isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v <= 20.0
+    ):
+        raise ConfigError(
+            f"{where}: residual_filter_hz: must be null or a number in (0, 20] Hz, got {v!r}"
+        )
+    if r is not None and hp.get("guide") is not None:
+        raise ConfigError(
+            f"{where}: residual: {r} and guide: {hp['guide']} exclude each other (a residual "
+            f"policy starts as the PID; guide clones the PID into a full policy); pass "
+            f"--hyperparams residual=null to clone"
+        )
+    obs_mode = (hp.get("env_kwargs") or {}).get("observation_mode", "sensors")
+    if r is not None and obs_mode != "sensors":
+        raise ConfigError(
+            f"{where}: residual: pid: the PID flies sensors observations; "
+            f"env_kwargs.observation_mode must be sensors, got {obs_mode!r}"
+        )
 
 
 def _check_schedules(hp: Mapping[str, Any], where: str) -> None:
@@ -347,6 +386,7 @@ def resolve_config(
     _validate(cli, algo, "command line")
     hp.update(cli)
     _check_schedules(hp, "resolved config")
+    _check_residual(hp, "resolved config")
     hp.setdefault("policy", "MlpPolicy")
     hp.setdefault("n_envs", 1)
     hp.setdefault("n_timesteps", 100_000)
@@ -503,8 +543,21 @@ def _train_env(cfg: TrainConfig, seed: int, steps: int) -> Any:
     hp = cfg.hyperparams
     kw, _ = _stage_kwargs(cfg, steps)
     env = make_vec_env(cfg.env_id, int(hp["n_envs"]), kw, hp.get("vec_env", "native"), seed=seed)
+    env = _residual_wrap(env, hp, kw)
     nk = _normalize_kwargs(hp)
     return VecNormalize(env, **nk) if nk is not None else env
+
+
+def _residual_wrap(env: Any, hp: Mapping[str, Any], env_kwargs: Mapping[str, Any]) -> Any:
+    """``env`` behind the PID-residual wrapper (inside VecNormalize: the PID sees raw obs)."""
+    from .residual import residual_settings
+
+    kind, scale, filter_hz = residual_settings(hp)
+    if kind is None:
+        return env
+    from .residual import ResidualPIDVecEnv
+
+    return ResidualPIDVecEnv(env, env_kwargs, scale, filter_hz)
 
 
 def _build_envs(cfg: TrainConfig, seed: int, steps: int = 0) -> tuple[Any, Any]:
@@ -517,7 +570,7 @@ def _build_envs(cfg: TrainConfig, seed: int, steps: int = 0) -> tuple[Any, Any]:
     train_env = _train_env(cfg, seed, steps)
     n_eval = int(hp.get("n_eval_episodes", 10))
     eval_kw = {**ekw, **dict(hp.get("eval_env_kwargs") or {})}
-    eval_env = make_vec_env(cfg.env_id, min(n_eval, 10), eval_kw, kind)
+    eval_env = _residual_wrap(make_vec_env(cfg.env_id, min(n_eval, 10), eval_kw, kind), hp, eval_kw)
     nk = _normalize_kwargs(hp)
     if nk is not None:
         eval_env = VecNormalize(eval_env, **{**nk, "norm_reward": False}, training=False)
@@ -872,14 +925,27 @@ def _has_progress_bar() -> bool:
 
 
 # -- reports ---------------------------------------------------------------------------------
-def plot_learning_curve(run: str | Path, out: str | Path | None = None) -> Path:
-    """PNG of the eval log: mean return (+- std) and success rate against env steps."""
+def plot_learning_curve(
+    run: str | Path,
+    out: str | Path | None = None,
+    references: Mapping[str, float] | None = None,
+) -> Path:
+    """PNG of the eval log: mean return (+- std) and success rate against env steps.
+
+    ``references``: label -> eval mean return of a reference controller on the same eval
+    episodes (e.g. the PID under a residual policy), drawn as horizontal lines.  The "solved"
+    threshold is drawn unless the run's config sets ``reward_threshold: null``.
+    """
     import io
 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     run = Path(run)
+    threshold: float | None = REWARD_THRESHOLD
+    if (run / "config.yaml").is_file():
+        hp = (yaml.safe_load((run / "config.yaml").read_text()) or {}).get("hyperparams", {})
+        threshold = hp.get("reward_threshold", REWARD_THRESHOLD)
     d = np.load(run / "eval" / "evaluations.npz")
     t, r = d["timesteps"], d["results"]
     out = Path(out) if out else run / "learning_curve.png"
@@ -889,7 +955,10 @@ def plot_learning_curve(run: str | Path, out: str | Path | None = None) -> Path:
     m, s = r.mean(axis=1), r.std(axis=1)
     ax.plot(t, m, "C0-o", ms=3, label="eval mean return")
     ax.fill_between(t, m - s, m + s, color="C0", alpha=0.2)
-    ax.axhline(REWARD_THRESHOLD, color="k", ls="--", lw=0.8, label="solved threshold")
+    if threshold is not None:
+        ax.axhline(float(threshold), color="k", ls="--", lw=0.8, label="solved threshold")
+    for i, (label, value) in enumerate((references or {}).items()):
+        ax.axhline(value, color=f"C{i + 2}", ls=":", lw=1.2, label=label)
     ax.set_xlabel("env steps")
     ax.set_ylabel("episode return")
     if "successes" in d and len(d["successes"]):

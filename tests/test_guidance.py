@@ -70,6 +70,7 @@ def test_guide_key_in_pipeline(tmp_path):
     out = tmp_path / "g"
     hp = ["n_steps=64", "batch_size=64", "n_epochs=1", "eval_freq=1000", "n_eval_episodes=1"]
     hp += ["policy_kwargs.net_arch=[16,16]", "guide=pid", "bc_steps=1600", "bc_epochs=2"]
+    hp += ["residual=null"]  # the package recipe is a PID residual
     argv = ["--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--seed", "3"]
     argv += ["--out", str(out), "--no-progress-bar", "--env-kwargs", "action_mode=torque"]
     assert main([*argv, "--hyperparams", *hp]) == 0

@@ -24,8 +24,10 @@ from scripts.train import main  # noqa: E402
 
 ENV_ID = "flexrocket/FlexRocket-v0"
 
-#: a tiny, fast PPO: 2 envs x 250 steps per rollout
+#: a tiny, fast PPO: 2 envs x 250 steps per rollout (the plain policy: the package recipe's
+#: PID residual is tested in tests/test_residual.py)
 PPO_FAST = [
+    "residual=null",
     "n_steps=250",
     "batch_size=250",
     "n_epochs=2",
@@ -302,7 +304,7 @@ def test_help_runs(capsys):
 
 @pytest.mark.slow
 def test_ppo_learns_to_reach_burnout(tmp_path):
-    """About a minute: the shipped PPO recipe flies the nominal task to burnout by 200k steps."""
+    """About a minute: the shipped PPO recipe (a PID residual) flies the task to burnout."""
     hp = ["eval_freq=100000", "n_eval_episodes=4", "checkpoint_freq=100000"]
     argv = ["--algo", "ppo", "--timesteps", "200000", "--seed", "0"]
     assert (
