@@ -28,15 +28,30 @@ default:
 
 flexrocket/FlexRocket-v0:
   # the recipe of agents/pretrained/flexrocket_v0_torque.zip (README "Training an RL
-  # controller"); plain PPO reaches burnout on every eval episode after ~100k steps.  A
-  # reward-shaping curriculum on tracking_scale_deg (10 -> 5 -> 3 -> 2 deg) was tried and
-  # tracked worse on the task at equal steps: see the README.
-  n_timesteps: 7500000
-  env_kwargs: {action_mode: torque}
-  gamma: 0.995
+  # controller"): a residual policy on top of the PID autopilot (agents/residual.py).  The
+  # policy's output, low-passed at 1 Hz and scaled to +-1 deg, is added to the PID's nozzle
+  # command, so a zero output is the PID.  gSDE exploration (state-dependent, fixed over a
+  # rollout) learned about twice as fast as white Gaussian noise, which the vehicle filters
+  # out of a 50 Hz command; the 1 Hz filter stops the policy dithering the nozzle and exciting
+  # bending mode 1.  The training reward is shaped (dispersed
+  # episodes, a 0.5 deg tracking scale, w_bending 5); evaluation flies the same shaped task on
+  # 20 seeded episodes.  Plain PPO (no residual; the earlier shipped policy) needs
+  # `--hyperparams residual=null` and the former block: log_std_init -1, gamma 0.995,
+  # lin_3e-4, 7.5 M steps, env_kwargs {action_mode: torque}.
+  n_timesteps: 5000000
+  env_kwargs: {action_mode: torque, dispersion: dispersed, tracking_scale_deg: 0.5, w_bending: 5.0}
+  residual: pid
+  residual_scale_deg: 1.0
+  residual_filter_hz: 1.0
+  reward_threshold: null
+  eval_freq: 100000
+  n_eval_episodes: 20
+  gamma: 0.99
   gae_lambda: 0.95
   n_steps: 1024
   batch_size: 512
-  learning_rate: lin_3.0e-4
+  n_epochs: 5
+  learning_rate: 5.0e-5
   max_grad_norm: 0.5
-  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, log_std_init: -1.0}
+  use_sde: true
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, log_std_init: -3.5}
