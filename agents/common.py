@@ -20,7 +20,7 @@ import numpy as np
 from flexrocket_env.config import is_3d_vehicle, load_vehicle, read_config
 from flexrocket_env.dynamics.params import ConfigError
 
-__all__ = ["Actuator", "config_from_mapping", "load_config", "servo_torque"]
+__all__ = ["Actuator", "config_from_mapping", "load_config", "output_stage", "servo_torque"]
 
 T = TypeVar("T")
 
@@ -111,3 +111,19 @@ def servo_torque(cmd: Any, th2: Any, th2d: Any, act: Actuator, wn: float, zeta: 
     j2 = act.nozzle_inertia_kgm2
     tau = j2 * wn * wn * (cmd - th2) - 2.0 * zeta * j2 * wn * th2d
     return np.minimum(np.maximum(tau / act.torque_limit_Nm, -1.0), 1.0)
+
+
+def output_stage(cmd: Any, obs: Any, act: Actuator, wn: float, zeta: float) -> Any:
+    """The autopilots' last stage: a nozzle-angle command (rad, within the limit) to the
+    scaled action, ``cmd / limit`` in angle mode, the inner servo :func:`servo_torque` in
+    torque mode with the nozzle angle and rate of the sensors observation (entries 6, 7).
+
+    ``obs``: one observation (the planar layout) or an (N, 11) batch with ``cmd`` (N,).
+    """
+    lim = act.theta2_limit_rad
+    if act.action_mode == "angle":
+        return cmd / lim
+    o = np.asarray(obs)
+    th2 = o[..., 6].astype(np.float64) * lim
+    th2d = o[..., 7].astype(np.float64) * act.rate_limit_radps
+    return servo_torque(cmd, th2, th2d, act, wn, zeta)

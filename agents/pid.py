@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from flexrocket_env.dynamics.params import ConfigError, _check, _f
 
-from .common import Actuator, check_dt, load_config, servo_torque
+from .common import Actuator, check_dt, load_config, output_stage
 
 __all__ = ["PIDConfig", "PIDController", "bending_filter"]
 
@@ -231,12 +231,7 @@ class PIDController:
         self.xi = xi
         cmd = min(max(cmd, -lim), lim)
         self.last_cmd = cmd
-        if act.action_mode == "angle":
-            a = cmd / lim
-        else:
-            th2 = float(obs[6]) * lim
-            th2d = float(obs[7]) * act.rate_limit_radps
-            a = servo_torque(cmd, th2, th2d, act, cfg.servo_wn_radps, cfg.servo_zeta)
+        a = output_stage(cmd, obs, act, cfg.servo_wn_radps, cfg.servo_zeta)
         return np.array([a], dtype=np.float32)
 
     # -- linear analysis ------------------------------------------------------------------

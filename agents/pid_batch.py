@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from .common import Actuator, servo_torque
+from .common import Actuator, output_stage
 from .pid import PIDConfig, PIDController, _Biquad
 
 __all__ = ["BatchPID"]
@@ -106,10 +106,5 @@ class BatchPID:
         self.xi = xi
         cmd = np.minimum(np.maximum(cmd, -lim), lim)
         self.last_cmd = cmd
-        if act.action_mode == "angle":
-            a = cmd / lim
-        else:
-            th2 = o[:, 6] * lim
-            th2d = o[:, 7] * act.rate_limit_radps
-            a = servo_torque(cmd, th2, th2d, act, cfg.servo_wn_radps, cfg.servo_zeta)
+        a = output_stage(cmd, o, act, cfg.servo_wn_radps, cfg.servo_zeta)
         return a.astype(np.float32).reshape(self.n, 1)

@@ -5,7 +5,7 @@ The pipeline key ``residual: pid`` (agents/training.py) trains a policy whose ou
 control step the PID computes its nozzle-angle command ``cmd`` from the raw sensors
 observation, the residual adds ``residual_scale_deg * a`` (deg) to it, and the sum, clipped
 to the gimbal limit, goes through the PID's own output stage (``angle`` mode: cmd / limit;
-``torque`` mode: the inner gimbal servo :func:`agents.common.servo_torque`).  So ``a = 0`` is
+``torque`` mode: the inner gimbal servo, :func:`agents.common.output_stage`).  So ``a = 0`` is
 exactly the PID, and the policy's actions are on the scale of the PID's commands (a degree)
 rather than of the torque limit (the PID's torques are ~0.005 of full scale, which Gaussian
 exploration noise on a torque action would swamp).
@@ -38,7 +38,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 
 from flexrocket_env.config import ConfigError
 
-from .common import servo_torque
+from .common import output_stage
 
 __all__ = [
     "RESIDUALS",
@@ -113,12 +113,7 @@ def combine(pid: Any, obs: NDArray, residual: NDArray, scale_rad: float) -> NDAr
     o = np.asarray(obs, dtype=np.float64).reshape(-1, obs.shape[-1])
     r = np.asarray(residual, dtype=np.float64).reshape(-1)
     cmd = np.minimum(np.maximum(np.asarray(pid.last_cmd) + scale_rad * r, -lim), lim)
-    if act.action_mode == "angle":
-        a = cmd / lim
-    else:
-        th2 = o[:, 6] * lim
-        th2d = o[:, 7] * act.rate_limit_radps
-        a = servo_torque(cmd, th2, th2d, act, cfg.servo_wn_radps, cfg.servo_zeta)
+    a = output_stage(cmd, o, act, cfg.servo_wn_radps, cfg.servo_zeta)
     return np.asarray(a, dtype=np.float32).reshape(-1, 1)
 
 

@@ -319,6 +319,56 @@ def _finite_row(y: np.ndarray) -> bool:
 
 
 @njit
+def reward_and_end(
+    ok: bool,
+    err: float,
+    qalpha: float,
+    mroot: float,
+    effort2: float,
+    height: float,
+    t: float,
+    C: np.ndarray,
+    tm: np.ndarray,
+) -> tuple[int, float]:
+    """Reward terms (into ``tm``), end code and reward of one step (planar and 3-D env).
+
+    ``err``: attitude error (rad); ``qalpha`` (Pa rad); ``mroot``: root bending moment (N m);
+    ``effort2``: sum over the gimbal axes of (tau / torque limit)^2; ``height`` (m) and ``t``
+    (s) after the step; ``ok``: False if the step diverged.  The load and bending ratios are
+    capped at 10 (the effort at 100), so the reward is finite whatever the state.
+    """
+    e = err / C[C_ESCALE]
+    tm[R_TRACK] = C[C_WTRACK] * math.exp(-e * e)
+    x = min(qalpha / C[C_QALIM], 10.0)
+    if x != x:
+        x = 10.0
+    tm[R_LOAD] = -C[C_WLOAD] * x * x
+    x = min(abs(mroot) / C[C_MLIM], 10.0)
+    if x != x:
+        x = 10.0
+    tm[R_BEND] = -C[C_WBEND] * x * x
+    x = min(effort2, 100.0)
+    if x != x:
+        x = 100.0
+    tm[R_EFFORT] = -C[C_WEFF] * x
+    c = END_NONE
+    if not ok:
+        c = END_DIVERGED
+    elif abs(mroot) > C[C_MLIM]:
+        c = END_BENDING
+    elif qalpha > C[C_QALIM]:
+        c = END_LOAD
+    elif abs(err) > C[C_ELIM]:
+        c = END_ATTITUDE
+    elif height < -1.0:
+        c = END_GROUND
+    elif t >= C[C_TB] - 1e-9:
+        c = END_SUCCESS
+    tm[R_SUCCESS] = C[C_WSUCC] if c == END_SUCCESS else 0.0
+    return c, tm[R_TRACK] + tm[R_LOAD] + tm[R_BEND] + tm[R_EFFORT] + tm[R_SUCCESS]
+
+
+@njit
 def _step_one(
     r: int,
     action: np.ndarray,
@@ -382,37 +432,10 @@ def _step_one(
     steps[r] += 1
     _measure(r, Y, Tm, P, D, seeds, steps, C, u, tau, wind, ynew, obs[r], info[r])
     inf = info[r]
-    tm = terms[r]
-    e = inf[I_ERR] / C[C_ESCALE]
-    tm[R_TRACK] = C[C_WTRACK] * math.exp(-e * e)
-    x = min(inf[I_QALPHA] / C[C_QALIM], 10.0)  # ratios capped at 10: finite reward always
-    if x != x:
-        x = 10.0
-    tm[R_LOAD] = -C[C_WLOAD] * x * x
-    x = min(abs(inf[I_MROOT]) / C[C_MLIM], 10.0)
-    if x != x:
-        x = 10.0
-    tm[R_BEND] = -C[C_WBEND] * x * x
-    x = min(abs(tau) / C[C_TAUMAX], 10.0)
-    if x != x:
-        x = 10.0
-    tm[R_EFFORT] = -C[C_WEFF] * x * x
-    c = END_NONE
-    if not ok:
-        c = END_DIVERGED
-    elif abs(inf[I_MROOT]) > C[C_MLIM]:
-        c = END_BENDING
-    elif inf[I_QALPHA] > C[C_QALIM]:
-        c = END_LOAD
-    elif abs(inf[I_ERR]) > C[C_ELIM]:
-        c = END_ATTITUDE
-    elif y[ix.Y] < -1.0:
-        c = END_GROUND
-    elif Tm[r] >= C[C_TB] - 1e-9:
-        c = END_SUCCESS
-    tm[R_SUCCESS] = C[C_WSUCC] if c == END_SUCCESS else 0.0
-    code[r] = c
-    reward[r] = tm[R_TRACK] + tm[R_LOAD] + tm[R_BEND] + tm[R_EFFORT] + tm[R_SUCCESS]
+    x = abs(tau) / C[C_TAUMAX]
+    code[r], reward[r] = reward_and_end(
+        ok, inf[I_ERR], inf[I_QALPHA], inf[I_MROOT], x * x, y[ix.Y], Tm[r], C, terms[r]
+    )
 
 
 @njit

@@ -31,7 +31,7 @@ from ..dynamics.kinematics3d import quat_to_dcm
 from ..dynamics.loads3d import air_data3d
 from ..dynamics.modal_table3d import table_coordinate, table_row
 from . import _kernels as K
-from ._kernels import _gauss, _servo_accel, pitch_reference
+from ._kernels import _gauss, _servo_accel, pitch_reference, reward_and_end
 
 # -- task constants: the planar ones, then
 X_NT, X_XS, NC3 = K.NC, K.NC + 1, K.NC + 2
@@ -527,37 +527,18 @@ def _step_one3(
         obs[r], info[r],
     )  # fmt: skip
     inf = info[r]
-    tm = terms[r]
-    e = inf[I_AERR] / C[K.C_ESCALE]
-    tm[K.R_TRACK] = C[K.C_WTRACK] * math.exp(-e * e)
-    x = min(inf[I_QALPHA] / C[K.C_QALIM], 10.0)  # ratios capped at 10: finite reward always
-    if x != x:
-        x = 10.0
-    tm[K.R_LOAD] = -C[K.C_WLOAD] * x * x
-    x = min(inf[I_MROOT] / C[K.C_MLIM], 10.0)
-    if x != x:
-        x = 10.0
-    tm[K.R_BEND] = -C[K.C_WBEND] * x * x
-    x = min((tau[0] * tau[0] + tau[1] * tau[1]) / (C[K.C_TAUMAX] * C[K.C_TAUMAX]), 100.0)
-    if x != x:
-        x = 100.0
-    tm[K.R_EFFORT] = -C[K.C_WEFF] * x
-    c = K.END_NONE
-    if not ok:
-        c = K.END_DIVERGED
-    elif inf[I_MROOT] > C[K.C_MLIM]:
-        c = K.END_BENDING
-    elif inf[I_QALPHA] > C[K.C_QALIM]:
-        c = K.END_LOAD
-    elif inf[I_AERR] > C[K.C_ELIM]:
-        c = K.END_ATTITUDE
-    elif y[lx.POS + 1] < -1.0:
-        c = K.END_GROUND
-    elif Tm[r] >= C[K.C_TB] - 1e-9:
-        c = K.END_SUCCESS
-    tm[K.R_SUCCESS] = C[K.C_WSUCC] if c == K.END_SUCCESS else 0.0
-    code[r] = c
-    reward[r] = tm[K.R_TRACK] + tm[K.R_LOAD] + tm[K.R_BEND] + tm[K.R_EFFORT] + tm[K.R_SUCCESS]
+    tmax2 = C[K.C_TAUMAX] * C[K.C_TAUMAX]
+    code[r], reward[r] = reward_and_end(
+        ok,
+        inf[I_AERR],
+        inf[I_QALPHA],
+        inf[I_MROOT],
+        (tau[0] * tau[0] + tau[1] * tau[1]) / tmax2,
+        y[lx.POS + 1],
+        Tm[r],
+        C,
+        terms[r],
+    )
 
 
 @njit

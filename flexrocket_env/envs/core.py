@@ -9,6 +9,7 @@ knows any physics: the dynamics are :mod:`flexrocket_env.dynamics`.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,19 +51,24 @@ class AscentCore:
         self.n_obs = (
             K.n_obs_full(self.mu) if task.observation_mode == "full_state" else K.N_OBS_SENSORS
         )
+        self._allocate(K.ND0 + 3 * self.mu, K.NI)
+        self._step = K.step_parallel if self.num_envs >= PARALLEL_MIN_ROWS else K.step_serial
+
+    def _allocate(self, n_episode: int, n_info: int) -> None:
+        """The batch arrays: states at the start, parameters, ``n_episode`` episode constants
+        and ``n_info`` diagnostics per rocket, observations, reward terms, end codes."""
         N = self.num_envs
-        self.Y = np.tile(ix.initial_state(self.mu), (N, 1))
+        self.Y = np.tile(self._initial_state(), (N, 1))
         self.T = np.zeros(N)
         self.P = np.tile(self.p0, (N, 1))
-        self.D = np.zeros((N, K.ND0 + 3 * self.mu))
+        self.D = np.zeros((N, n_episode))
         self.seeds = np.zeros(N, dtype=np.uint64)
         self.steps = np.zeros(N, dtype=np.int64)
         self.obs = np.zeros((N, self.n_obs), dtype=np.float32)
-        self.info = np.zeros((N, K.NI))
+        self.info = np.zeros((N, n_info))
         self.terms = np.zeros((N, K.NR))
         self.reward = np.zeros(N)
         self.code = np.zeros(N, dtype=np.int8)
-        self._step = K.step_parallel if N >= PARALLEL_MIN_ROWS else K.step_serial
 
     def reset_rows(
         self,
@@ -78,16 +84,28 @@ class AscentCore:
         """
         rows = np.asarray(rows, dtype=np.int64)
         ov = None if overrides is None else [overrides[r] for r in rows]
-        P, D, seeds = sample_episodes([rngs[r] for r in rows], self.task, self.p0, self.modes, ov)
+        P, D, seeds = self._sample([rngs[r] for r in rows], ov)
         self.P[rows] = P
         self.D[rows] = D
         self.seeds[rows] = seeds
-        self.Y[rows] = ix.initial_state(self.mu)
+        self.Y[rows] = self._initial_state()
         self.T[rows] = 0.0
         self.steps[rows] = 0
         self.terms[rows] = 0.0
         self.reward[rows] = 0.0
         self.code[rows] = K.END_NONE
+        self._observe(rows)
+
+    # -- what the 3-D core (:mod:`.core3d`) replaces ----------------------------------------
+    def _sample(
+        self, rngs: Sequence[np.random.Generator], overrides: Sequence[Any] | None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
+        return sample_episodes(rngs, self.task, self.p0, self.modes, overrides)
+
+    def _initial_state(self) -> NDArray[np.float64]:
+        return ix.initial_state(self.mu)
+
+    def _observe(self, rows: NDArray[np.int64]) -> None:
         K.observe_rows(
             rows,
             self.Y,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +24,7 @@ from ..dynamics.params import model_options
 from ..dynamics.params3d import Vehicle3D, load_vehicle3d
 from . import _kernels as K
 from . import _kernels3d as K3
-from .core import PARALLEL_MIN_ROWS
+from .core import PARALLEL_MIN_ROWS, AscentCore
 from .task3d import AscentTask3D, sample_episodes3d, task_constants3d
 
 __all__ = ["AscentCore3D", "TABLE_ROWS"]
@@ -47,8 +48,9 @@ def _vehicle_data(
     return v, p3, tab, float(max(ff)) if ff else 0.0
 
 
-class AscentCore3D:
-    """N 3-D rockets flying the ascent task (the interface of :class:`.core.AscentCore`)."""
+class AscentCore3D(AscentCore):
+    """N 3-D rockets flying the ascent task: :class:`.core.AscentCore` (``reset_rows``,
+    the arrays) with the 3-D vehicle, episode draws and step kernel."""
 
     def __init__(self, num_envs: int, task: AscentTask3D) -> None:
         self.task = task
@@ -70,17 +72,7 @@ class AscentCore3D:
             np.ascontiguousarray(t.station_slope.reshape(t.n, -1)),
             np.ascontiguousarray(t.tip.reshape(t.n, -1)),
         )
-        self.Y = np.tile(lx.initial_state(self.mu), (N, 1))
-        self.T = np.zeros(N)
-        self.P = np.tile(self.p0, (N, 1))
-        self.D = np.zeros((N, K3.ND3 + self.mu))
-        self.seeds = np.zeros(N, dtype=np.uint64)
-        self.steps = np.zeros(N, dtype=np.int64)
-        self.obs = np.zeros((N, self.n_obs), dtype=np.float32)
-        self.info = np.zeros((N, K3.NI3))
-        self.terms = np.zeros((N, K.NR))
-        self.reward = np.zeros(N)
-        self.code = np.zeros(N, dtype=np.int8)
+        self._allocate(K3.ND3 + self.mu, K3.NI3)
         self._step = K3.step3d_parallel if N >= PARALLEL_MIN_ROWS else K3.step3d_serial
 
     @property
@@ -88,26 +80,15 @@ class AscentCore3D:
         """RK4 steps per control step."""
         return int(self.C[K.C_NSUB])
 
-    def reset_rows(
-        self,
-        rows: Sequence[int] | NDArray[np.integer],
-        rngs: Sequence[np.random.Generator],
-        overrides: Sequence[dict[str, float] | None] | None = None,
-    ) -> None:
-        """Start new episodes in ``rows``, drawing each from ``rngs[row]`` (``overrides``: one
-        mapping or None per row of the batch, as :meth:`.core.AscentCore.reset_rows`)."""
-        rows = np.asarray(rows, dtype=np.int64)
-        ov = None if overrides is None else [overrides[r] for r in rows]
-        P, D, seeds = sample_episodes3d([rngs[r] for r in rows], self.task, self.p0, ov)
-        self.P[rows] = P
-        self.D[rows] = D
-        self.seeds[rows] = seeds
-        self.Y[rows] = lx.initial_state(self.mu)
-        self.T[rows] = 0.0
-        self.steps[rows] = 0
-        self.terms[rows] = 0.0
-        self.reward[rows] = 0.0
-        self.code[rows] = K.END_NONE
+    def _sample(
+        self, rngs: Sequence[np.random.Generator], overrides: Sequence[Any] | None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
+        return sample_episodes3d(rngs, self.task, self.p0, overrides)
+
+    def _initial_state(self) -> NDArray[np.float64]:
+        return lx.initial_state(self.mu)
+
+    def _observe(self, rows: NDArray[np.int64]) -> None:
         K3.observe_rows3(
             rows, self.Y, self.T, self.P, self.D, *self._tabs, self.seeds, self.steps, self.C,
             self.obs, self.info,

@@ -2,22 +2,21 @@ r"""``flexrocket/FlexRocket3D-v0``: TVC ascent of the flexible, variable-mass ro
 
 The 3-D counterpart of :mod:`.flex_rocket_v0` on the general formulation
 (:mod:`flexrocket_env.dynamics.kernel3d`): six rigid-body speeds, bending in both lateral
-planes, a two-axis gimbal; the same task, limits, reward terms and conventions.
+planes, a two-axis gimbal; the same task, limits, reward terms and conventions.  The env
+class is the planar one's (reset, step, checks) over the 3-D core :mod:`.core3d`.
 """
 
 from __future__ import annotations
 
-from typing import Any, SupportsFloat
+from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
-from . import _kernels as K
 from . import _kernels3d as K3
 from .core3d import AscentCore3D
-from .task3d import AscentTask3D, make_task3d
+from .flex_rocket_v0 import FlexRocketEnv, info_dict
+from .task3d import make_task3d
 
 __all__ = ["FlexRocket3DEnv", "SENSOR_OBS_3D", "full_state_names3d", "info_dict3d"]
 
@@ -63,14 +62,10 @@ def info_dict3d(
     info_row: NDArray[np.float64], terms_row: NDArray[np.float64], code: int
 ) -> dict[str, Any]:
     """The ``info`` of one 3-D rocket (diagnostics in SI, reward terms, end reason)."""
-    out: dict[str, Any] = dict(zip(K3.INFO_NAMES3, info_row.tolist()))
-    out.update(zip(K.REWARD_NAMES, terms_row.tolist()))
-    out["termination_reason"] = K.END_REASONS[code]
-    out["is_success"] = code == K.END_SUCCESS
-    return out
+    return info_dict(info_row, terms_row, code, K3.INFO_NAMES3)
 
 
-class FlexRocket3DEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class FlexRocket3DEnv(FlexRocketEnv):
     r"""
     ## Description
     The ascent of `FlexRocket-v0` flown in 3-D: the default vehicle `paper_high_flex_3d`
@@ -182,58 +177,7 @@ class FlexRocket3DEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     metadata = {"render_modes": [], "render_fps": 50}
-
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
-        if render_mode is not None:
-            raise ValueError(
-                f"render_mode: FlexRocket3D-v0 has no renderer; must be None, got {render_mode!r}"
-            )
-        self.task: AscentTask3D = make_task3d(**kwargs)
-        self.render_mode = None
-        self.core = AscentCore3D(1, self.task)
-        self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-        self.observation_space = spaces.Box(-10.0, 10.0, (self.core.n_obs,), dtype=np.float32)
-        self._a = np.zeros((1, 2))
-
-    @property
-    def dt(self) -> float:
-        """Control interval (s)."""
-        return self.task.dt
-
-    def reset(
-        self,
-        *,
-        seed: int | None = None,
-        options: dict[str, Any] | None = None,
-    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        super().reset(seed=seed)
-        if options is not None and set(options) - {"dispersion"}:
-            raise ValueError(
-                f"options: unknown key(s) {sorted(set(options) - {'dispersion'})}; "
-                "allowed: ['dispersion']"
-            )
-        ov = None if options is None else options.get("dispersion")
-        c = self.core
-        c.reset_rows([0], [self.np_random], None if ov is None else [ov])
-        return c.obs[0].copy(), info_dict3d(c.info[0], c.terms[0], 0)
-
-    def step(
-        self, action: NDArray[np.float32]
-    ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (2,):
-            raise ValueError(f"action: expected shape (2,) (pitch, yaw), got {np.shape(action)}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action: must be finite, got {a.tolist()!r}")
-        self._a[0] = a
-        c = self.core
-        c.step(self._a)
-        code = int(c.code[0])
-        return (
-            c.obs[0].copy(),
-            float(c.reward[0]),
-            code != K.END_NONE,
-            False,
-            info_dict3d(c.info[0], c.terms[0], code),
-        )
+    _make_task = staticmethod(make_task3d)
+    _core_class: Any = AscentCore3D
+    _n_actions = 2
+    _info_names = K3.INFO_NAMES3

@@ -47,10 +47,14 @@ def full_state_names(mu: int) -> tuple[str, ...]:
 
 
 def info_dict(
-    info_row: NDArray[np.float64], terms_row: NDArray[np.float64], code: int
+    info_row: NDArray[np.float64],
+    terms_row: NDArray[np.float64],
+    code: int,
+    names: tuple[str, ...] = K.INFO_NAMES,
 ) -> dict[str, Any]:
-    """The ``info`` of one rocket (diagnostics in SI, reward terms, end reason)."""
-    out: dict[str, Any] = dict(zip(K.INFO_NAMES, info_row.tolist()))
+    """The ``info`` of one rocket (diagnostics in SI named by ``names``, reward terms, end
+    reason)."""
+    out: dict[str, Any] = dict(zip(names, info_row.tolist()))
     out.update(zip(K.REWARD_NAMES, terms_row.tolist()))
     out["termination_reason"] = K.END_REASONS[code]
     out["is_success"] = code == K.END_SUCCESS
@@ -208,6 +212,11 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    #: what differs in the 3-D env (:class:`.flex_rocket3d_v0.FlexRocket3DEnv`)
+    _make_task = staticmethod(make_task)
+    _core_class: Any = AscentCore
+    _n_actions = 1
+    _info_names = K.INFO_NAMES
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -215,13 +224,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 f"render_mode: must be None or one of "
                 f"{self.metadata['render_modes']}, got {render_mode!r}"
             )
-        self.task: AscentTask = make_task(**kwargs)
+        self.task: AscentTask = self._make_task(**kwargs)
         self.render_mode = render_mode
-        self.core = AscentCore(1, self.task)
+        self.core = self._core_class(1, self.task)
         self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
-        self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        m = self._n_actions
+        self.action_space = spaces.Box(-1.0, 1.0, (m,), dtype=np.float32)
         self.observation_space = spaces.Box(-10.0, 10.0, (self.core.n_obs,), dtype=np.float32)
-        self._a = np.zeros(1)
+        self._a = np.zeros(1) if m == 1 else np.zeros((1, m))
         self._history: list[tuple[float, ...]] = []
         self._renderer: Any = None
 
@@ -247,17 +257,18 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         c.reset_rows([0], [self.np_random], None if ov is None else [ov])
         self._history.clear()
         self._record()
-        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0)
+        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self._info_names)
 
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        m = self._n_actions
         a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (1,):
-            raise ValueError(f"action: expected shape (1,), got {np.shape(action)}")
-        if not np.isfinite(a[0]):
-            raise ValueError(f"action: must be finite, got {a[0]!r}")
-        self._a[0] = a[0]
+        if a.shape != (m,):
+            raise ValueError(f"action: expected shape ({m},), got {np.shape(action)}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action: must be finite, got {a[0] if m == 1 else a.tolist()!r}")
+        self._a[0] = a[0] if m == 1 else a
         c = self.core
         c.step(self._a)
         code = int(c.code[0])
@@ -269,7 +280,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             float(c.reward[0]),
             code != K.END_NONE,
             False,
-            info_dict(c.info[0], c.terms[0], code),
+            info_dict(c.info[0], c.terms[0], code, self._info_names),
         )
 
     def _record(self) -> None:

@@ -139,29 +139,40 @@ class AscentTask:
 
 def make_task(**kwargs: Any) -> AscentTask:
     """Build an :class:`AscentTask`; an unknown keyword is an error naming the allowed ones."""
-    names = [f.name for f in fields(AscentTask)]
+    return build_task(AscentTask, "FlexRocket-v0", kwargs)
+
+
+def build_task(cls: type[AscentTask], env_name: str, kwargs: dict[str, Any]) -> Any:
+    """``cls(**kwargs)`` for the env ``env_name``; an unknown keyword is an error naming the
+    allowed ones (:func:`make_task`, :func:`.task3d.make_task3d`)."""
+    names = [f.name for f in fields(cls)]
     unknown = sorted(set(kwargs) - set(names))
     if unknown:
         raise ConfigError(
-            f"{unknown[0]}: unknown keyword argument of FlexRocket-v0; "
+            f"{unknown[0]}: unknown keyword argument of {env_name}; "
             f"allowed: {names + ['render_mode']}"
         )
-    return AscentTask(**kwargs)
+    return cls(**kwargs)
+
+
+def substeps_for(free_flight_hz_max: float, dt: float) -> int:
+    """The fewest RK4 steps (at least 2) per control interval ``dt`` with omega_max h <= 0.85,
+    omega_max = 2 pi ``free_flight_hz_max`` (RK4 itself is unstable beyond omega h = 2.8)."""
+    w = 2.0 * math.pi * free_flight_hz_max
+    return max(2, math.ceil(w * dt / 0.85 - 1e-9))
 
 
 def auto_substeps(p0: NDArray[np.float64], dt: float) -> int:
     """RK4 steps per control interval ``dt`` for the packed vehicle ``p0``.
 
-    The fewest (at least 2) with omega_max h <= 0.85, omega_max the highest free-flight
-    bending frequency at burnout (where it is highest): 4 for ``paper_high_flex`` at 50 Hz
-    (root-moment error 0.3 % against 64 substeps), 23 for ``paper_low_flex``, 2 for the rigid
-    rocket.  RK4 itself is unstable beyond omega h = 2.8.
+    :func:`substeps_for` the highest free-flight bending frequency at burnout (where it is
+    highest): 4 for ``paper_high_flex`` at 50 Hz (root-moment error 0.3 % against 64
+    substeps), 23 for ``paper_low_flex``, 2 for the rigid rocket.
     """
     from ..dynamics.frequencies import free_flight_hz
 
     f = free_flight_hz(p0, float(p0[ix.TBURN]))
-    w = 2.0 * math.pi * (float(f.max()) if f.size else 0.0)
-    return max(2, math.ceil(w * dt / 0.85 - 1e-9))
+    return substeps_for(float(f.max()) if f.size else 0.0, dt)
 
 
 def task_constants(task: AscentTask, p0: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -46,8 +46,10 @@ from ..dynamics.params import ConfigError, _f
 from . import _kernels3d as K3
 from .task import (
     AscentTask,
+    build_task,
     check_episode_overrides,
     episode_parameter_names,
+    substeps_for,
     task_constants,
 )
 
@@ -70,30 +72,16 @@ class AscentTask3D(AscentTask):
 
 def make_task3d(**kwargs: Any) -> AscentTask3D:
     """Build an :class:`AscentTask3D`; an unknown keyword is an error naming the allowed ones."""
-    names = [f.name for f in fields(AscentTask3D)]
-    unknown = sorted(set(kwargs) - set(names))
-    if unknown:
-        raise ConfigError(
-            f"{unknown[0]}: unknown keyword argument of FlexRocket3D-v0; "
-            f"allowed: {names + ['render_mode']}"
-        )
-    return AscentTask3D(**kwargs)
-
-
-def auto_substeps3d(free_flight_hz_max: float, dt: float) -> int:
-    """RK4 steps per control interval: the planar rule (:func:`.task.auto_substeps`), the
-    fewest (at least 2) with omega_max h <= 0.85, omega_max the highest free-flight bending
-    frequency at burnout (:func:`~flexrocket_env.dynamics.frequencies3d.frequencies3d`)."""
-    w = 2.0 * math.pi * free_flight_hz_max
-    return max(2, math.ceil(w * dt / 0.85 - 1e-9))
+    return build_task(AscentTask3D, "FlexRocket3D-v0", kwargs)
 
 
 def task_constants3d(
     task: AscentTask3D, p3: NDArray[np.float64], free_flight_hz_max: float, n_table: int
 ) -> NDArray[np.float64]:
     """The planar task constants (:func:`.task.task_constants`, same indices) then the 3-D
-    ones of :mod:`._kernels3d`."""
-    nsub = task.substeps or auto_substeps3d(free_flight_hz_max, task.dt)
+    ones of :mod:`._kernels3d`; ``substeps=0``: :func:`.task.substeps_for` the highest
+    free-flight frequency at burnout (``free_flight_hz_max``)."""
+    nsub = task.substeps or substeps_for(free_flight_hz_max, task.dt)
     c2 = task_constants(replace(task, substeps=nsub), p3)
     c = np.zeros(K3.NC3)
     c[: c2.size] = c2
