@@ -328,12 +328,7 @@ def sample_episodes(
     mu = int(p0[ix.MU])
     L = float(p0[ix.L])
     nu = n_uniforms(task, mu)
-    seeds = np.empty(R, dtype=np.uint64)
-    U = np.empty((R, nu))
-    for j, rng in enumerate(rngs):
-        seeds[j] = rng.integers(0, 2**63 - 1, dtype=np.int64)
-        if nu:
-            U[j] = rng.random(nu)
+    seeds, U = draw_uniforms(rngs, nu)
     # the episode parameters of every rocket (EPISODE_PARAMETERS), as drawn at the level
     E = {k: np.zeros(R) for k in episode_parameter_names(mu)}
     for k in ("stiffness_factor", "mass_flow_factor", "isp_factor"):
@@ -351,35 +346,16 @@ def sample_episodes(
         E["gust_amplitude_mps"] = sign * gain * task.gust_speed_mps * (0.5 + 0.5 * U[:, 4])
         E["gust_start_s"] = task.gust_time_s - 3.0 + 6.0 * U[:, 5]
         E["gust_duration_s"] = 2.0 + 2.0 * U[:, 6]
-        noise = 2.0 if task.dispersion == "dispersed" else 1.0
-        E["gyro_noise_radps"][:] = 1e-3 * noise
-        E["attitude_noise_rad"][:] = 1e-3 * noise
-        E["accel_noise_mps2"][:] = 0.05 * noise
+        set_sensor_noise(E, task)
     if task.dispersion == "dispersed":
         u = U[:, 7:]
         if mu:
-            E["stiffness_factor"] = 0.85 + 0.3 * u[:, 0]
-            for i in range(mu):
-                E[f"{_MODAL_DAMPING}{i + 1}"] = 0.02 * u[:, 1 + i]
+            draw_structure(E, u[:, : 1 + mu], mu)
         u = u[:, 1 + mu :]
-        E["mass_flow_factor"] = 0.98 + 0.04 * u[:, 0]
-        E["isp_factor"] = 0.98 + 0.04 * u[:, 1]
-        E["normal_force_factor"] = 0.85 + 0.3 * u[:, 2]
-        E["axial_force_factor"] = 0.9 + 0.2 * u[:, 3]
+        draw_propulsion_aero(E, u[:, :4])
         E["sensor_station"] = np.clip(E["sensor_station"] - 0.03 + 0.06 * u[:, 4], 0.0, 1.0)
-    moved = np.zeros(R, dtype=bool)  # rockets whose sensor station is overridden
-    if overrides is not None:
-        if len(overrides) != R:
-            raise ConfigError(
-                f"options['dispersion']: needs one entry per reset rocket ({R}), "
-                f"got {len(overrides)}"
-            )
-        for j, ov in enumerate(overrides):
-            if ov is None:
-                continue
-            for k, v in check_episode_overrides(ov, mu).items():
-                E[k][j] = v
-                moved[j] |= k == "sensor_station"
+    given = apply_overrides(E, overrides, mu, R)
+    moved = np.array(["sensor_station" in g for g in given], dtype=bool)
     # factors of 1 and additions of 0 at the lower levels leave p0 exactly as it is
     P = np.tile(p0, (R, 1))
     D = np.zeros((R, K.ND0 + 3 * mu))
@@ -397,14 +373,7 @@ def sample_episodes(
         P[:, o["ZETA"]] += task.structural_damping
         P[:, o["K"]] *= E["stiffness_factor"][:, None]
         P[:, o["ZETA"]] += np.stack([E[f"{_MODAL_DAMPING}{i + 1}"] for i in range(mu)], axis=1)
-    flow, isp = E["mass_flow_factor"], E["isp_factor"]
-    P[:, ix.MFLOW] *= flow
-    P[:, ix.THRUST] *= flow * isp  # T = |mdot| Isp g0
-    cn, ca = E["normal_force_factor"], E["axial_force_factor"]
-    P[:, ix.CYA] *= cn
-    P[:, ix.CMA] *= cn
-    P[:, ix.CX0] *= ca
-    P[:, ix.CXA] *= ca
+    scale_propulsion_aero(P, E)
     xs = E["sensor_station"] * L
     D[:, K.D_XS] = xs
     if mu:
@@ -427,3 +396,79 @@ def sample_episodes(
 def _station_shapes(mu: int, length_m: float, xs: float) -> tuple[NDArray, NDArray]:
     modes = cantilever_modes(mu, length_m)
     return modes.phi(xs, deriv=1), modes.phi(xs)
+
+
+# -- pieces of the episode draws shared with the 3-D env (:mod:`.task3d`) -------------------
+def draw_uniforms(
+    rngs: Sequence[np.random.Generator], nu: int
+) -> tuple[NDArray[np.uint64], NDArray[np.float64]]:
+    """(noise seed per rocket, (R, nu) uniforms): one integer, then ``nu`` U(0, 1) in one call,
+    from each rocket's own generator (so a seed gives the same episode whatever the batch)."""
+    seeds = np.empty(len(rngs), dtype=np.uint64)
+    U = np.empty((len(rngs), nu))
+    for j, rng in enumerate(rngs):
+        seeds[j] = rng.integers(0, 2**63 - 1, dtype=np.int64)
+        if nu:
+            U[j] = rng.random(nu)
+    return seeds, U
+
+
+def set_sensor_noise(E: dict[str, NDArray[np.float64]], task: AscentTask) -> None:
+    """Sensor noise of the level (1 sigma; doubled at ``dispersed``)."""
+    noise = 2.0 if task.dispersion == "dispersed" else 1.0
+    E["gyro_noise_radps"][:] = 1e-3 * noise
+    E["attitude_noise_rad"][:] = 1e-3 * noise
+    E["accel_noise_mps2"][:] = 0.05 * noise
+
+
+def draw_structure(E: dict[str, NDArray[np.float64]], u: NDArray[np.float64], mu: int) -> None:
+    """EI factor U(0.85, 1.15) and added damping ratios U(0, 0.02) from ``u`` (R, 1 + mu)."""
+    E["stiffness_factor"] = 0.85 + 0.3 * u[:, 0]
+    for i in range(mu):
+        E[f"{_MODAL_DAMPING}{i + 1}"] = 0.02 * u[:, 1 + i]
+
+
+def draw_propulsion_aero(E: dict[str, NDArray[np.float64]], u: NDArray[np.float64]) -> None:
+    """Mass-flow and Isp factors U(0.98, 1.02), normal-force U(0.85, 1.15) and axial-force
+    U(0.9, 1.1) factors from ``u`` (R, 4)."""
+    E["mass_flow_factor"] = 0.98 + 0.04 * u[:, 0]
+    E["isp_factor"] = 0.98 + 0.04 * u[:, 1]
+    E["normal_force_factor"] = 0.85 + 0.3 * u[:, 2]
+    E["axial_force_factor"] = 0.9 + 0.2 * u[:, 3]
+
+
+def apply_overrides(
+    E: dict[str, NDArray[np.float64]],
+    overrides: Sequence[dict[str, float] | None] | None,
+    mu: int,
+    R: int,
+    table: dict[str, tuple[Any, ...]] | None = None,
+) -> list[set[str]]:
+    """Replace drawn episode parameters by the given ones (validated against ``table``);
+    returns, per rocket, the names it was given."""
+    given: list[set[str]] = [set() for _ in range(R)]
+    if overrides is None:
+        return given
+    if len(overrides) != R:
+        raise ConfigError(
+            f"options['dispersion']: needs one entry per reset rocket ({R}), got {len(overrides)}"
+        )
+    for j, ov in enumerate(overrides):
+        if ov is not None:
+            for k, v in check_episode_overrides(ov, mu, table).items():
+                E[k][j] = v
+                given[j].add(k)
+    return given
+
+
+def scale_propulsion_aero(P: NDArray[np.float64], E: dict[str, NDArray[np.float64]]) -> None:
+    """Apply the mass-flow, Isp and aerodynamic factors to the packed rows ``P`` (factors of
+    1 leave them exactly as they are)."""
+    flow, isp = E["mass_flow_factor"], E["isp_factor"]
+    P[:, ix.MFLOW] *= flow
+    P[:, ix.THRUST] *= flow * isp  # T = |mdot| Isp g0
+    cn, ca = E["normal_force_factor"], E["axial_force_factor"]
+    P[:, ix.CYA] *= cn
+    P[:, ix.CMA] *= cn
+    P[:, ix.CX0] *= ca
+    P[:, ix.CXA] *= ca

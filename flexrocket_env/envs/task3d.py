@@ -42,13 +42,18 @@ from numpy.typing import NDArray
 
 from ..dynamics import layout as ix
 from ..dynamics import layout3d as lx
-from ..dynamics.params import ConfigError, _f
+from ..dynamics.params import _f
 from . import _kernels3d as K3
 from .task import (
     AscentTask,
+    apply_overrides,
     build_task,
-    check_episode_overrides,
+    draw_propulsion_aero,
+    draw_structure,
+    draw_uniforms,
     episode_parameter_names,
+    scale_propulsion_aero,
+    set_sensor_noise,
     substeps_for,
     task_constants,
 )
@@ -131,12 +136,7 @@ def sample_episodes3d(
     R = len(rngs)
     mu = int(p3[lx.MU3])
     nu = n_uniforms3d(task, mu)
-    seeds = np.empty(R, dtype=np.uint64)
-    U = np.empty((R, nu))
-    for j, rng in enumerate(rngs):
-        seeds[j] = rng.integers(0, 2**63 - 1, dtype=np.int64)
-        if nu:
-            U[j] = rng.random(nu)
+    seeds, U = draw_uniforms(rngs, nu)
     E = {k: np.zeros(R) for k in episode_parameter_names(mu, EPISODE_PARAMETERS_3D)}
     for k in (
         "stiffness_factor",
@@ -156,39 +156,14 @@ def sample_episodes3d(
         E["gust_amplitude_mps"] = gain * task.gust_speed_mps * (0.5 + 0.5 * U[:, 4])
         E["gust_start_s"] = task.gust_time_s - 3.0 + 6.0 * U[:, 5]
         E["gust_duration_s"] = 2.0 + 2.0 * U[:, 6]
-        noise = 2.0 if task.dispersion == "dispersed" else 1.0
-        E["gyro_noise_radps"][:] = 1e-3 * noise
-        E["attitude_noise_rad"][:] = 1e-3 * noise
-        E["accel_noise_mps2"][:] = 0.05 * noise
+        set_sensor_noise(E, task)
     if task.dispersion == "dispersed":
         u = U[:, 7:]
-        E["stiffness_factor"] = 0.85 + 0.3 * u[:, 0]
-        for i in range(mu):
-            E[f"modal_damping_add_{i + 1}"] = 0.02 * u[:, 1 + i]
-        u = u[:, 1 + mu :]
-        E["mass_flow_factor"] = 0.98 + 0.04 * u[:, 0]
-        E["isp_factor"] = 0.98 + 0.04 * u[:, 1]
-        E["normal_force_factor"] = 0.85 + 0.3 * u[:, 2]
-        E["axial_force_factor"] = 0.9 + 0.2 * u[:, 3]
-    if overrides is not None:
-        if len(overrides) != R:
-            raise ConfigError(
-                f"options['dispersion']: needs one entry per reset rocket ({R}), "
-                f"got {len(overrides)}"
-            )
-        for j, ov in enumerate(overrides):
-            if ov is not None:
-                for k, v in check_episode_overrides(ov, mu, EPISODE_PARAMETERS_3D).items():
-                    E[k][j] = v
+        draw_structure(E, u[:, : 1 + mu], mu)
+        draw_propulsion_aero(E, u[:, 1 + mu : 5 + mu])
+    apply_overrides(E, overrides, mu, R, EPISODE_PARAMETERS_3D)
     P = np.tile(p3, (R, 1))
-    flow, isp = E["mass_flow_factor"], E["isp_factor"]
-    P[:, ix.MFLOW] *= flow
-    P[:, ix.THRUST] *= flow * isp  # T = |mdot| Isp g0
-    cn, ca = E["normal_force_factor"], E["axial_force_factor"]
-    P[:, ix.CYA] *= cn
-    P[:, ix.CMA] *= cn
-    P[:, ix.CX0] *= ca
-    P[:, ix.CXA] *= ca
+    scale_propulsion_aero(P, E)
     D = np.zeros((R, K3.ND3 + mu))
     D[:, K3.D_WPK] = E["wind_peak_mps"]
     D[:, K3.D_WAZ] = E["wind_azimuth_rad"]
@@ -201,7 +176,7 @@ def sample_episodes3d(
     D[:, K3.D_NG] = E["gyro_noise_radps"]
     D[:, K3.D_NA] = E["attitude_noise_rad"]
     D[:, K3.D_NF] = E["accel_noise_mps2"]
-    D[:, K3.D_FLOW] = flow
+    D[:, K3.D_FLOW] = E["mass_flow_factor"]
     D[:, K3.D_EI] = E["stiffness_factor"]
     for i in range(mu):
         D[:, K3.ND3 + i] = E[f"modal_damping_add_{i + 1}"]
