@@ -19,20 +19,18 @@ ENV_ID_3D = "flexrocket/FlexRocket3D-v0"
 def _register() -> None:
     from gymnasium.envs.registration import register, registry
 
-    if ENV_ID not in registry:
-        register(
-            id=ENV_ID,
-            entry_point="flexrocket_env.envs.flex_rocket_v0:FlexRocketEnv",
-            vector_entry_point="flexrocket_env.envs.vector:FlexRocketVectorEnv",
-            max_episode_steps=3600,
-        )
-    if ENV_ID_3D not in registry:
-        register(
-            id=ENV_ID_3D,
-            entry_point="flexrocket_env.envs.flex_rocket3d_v0:FlexRocket3DEnv",
-            vector_entry_point="flexrocket_env.envs.vector3d:FlexRocket3DVectorEnv",
-            max_episode_steps=3600,
-        )
+    envs = (
+        (ENV_ID, "flex_rocket_v0:FlexRocketEnv", "vector:FlexRocketVectorEnv"),
+        (ENV_ID_3D, "flex_rocket3d_v0:FlexRocket3DEnv", "vector3d:FlexRocket3DVectorEnv"),
+    )
+    for env_id, single, vector in envs:
+        if env_id not in registry:
+            register(
+                id=env_id,
+                entry_point=f"flexrocket_env.envs.{single}",
+                vector_entry_point=f"flexrocket_env.envs.{vector}",
+                max_episode_steps=3600,
+            )
 
 
 try:

@@ -31,7 +31,7 @@ from ..dynamics.kinematics3d import quat_to_dcm
 from ..dynamics.loads3d import air_data3d
 from ..dynamics.modal_table3d import table_coordinate, table_row
 from . import _kernels as K
-from ._kernels import _gauss, _servo_accel, pitch_reference, reward_and_end
+from ._kernels import _finite_row, _gauss, _servo_accel, pitch_reference, reward_and_end
 
 # -- task constants: the planar ones, then
 X_NT, X_XS, NC3 = K.NC, K.NC + 1, K.NC + 2
@@ -220,14 +220,6 @@ def _rk4(
     tacc[1] += tq[1] / 6.0
     for j in range(n):
         ynew[j] = y[j] + h / 6.0 * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
-
-
-@njit
-def _finite(y: np.ndarray) -> bool:
-    for j in range(y.shape[0]):
-        if not math.isfinite(y[j]):
-            return False
-    return True
 
 
 @njit
@@ -498,7 +490,7 @@ def _step_one3(
         except Exception:  # noqa: BLE001  (numba: LinAlgError on a non-finite stage)
             ok = False
             break
-        if not _finite(ynew):
+        if not _finite_row(ynew):
             ok = False
             break
         for jj in range(n):

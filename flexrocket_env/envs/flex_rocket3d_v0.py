@@ -159,7 +159,8 @@ class FlexRocket3DEnv(FlexRocketEnv):
     The keywords of `FlexRocket-v0` (:class:`flexrocket_env.envs.task3d.AscentTask3D`, same
     ranges; `vehicle` a built-in 3-D vehicle or a 3-D YAML path), validated with errors that
     name the keyword and the allowed range.  `substeps=0` picks the fewest RK4 steps with
-    omega_max h <= 0.85 (4 for `paper_high_flex_3d`).
+    omega_max h <= 0.85 (4 for `paper_high_flex_3d`).  `render_mode`: None only (the env has
+    no renderer yet; `render()` warns and returns None).
 
     ## Version History
     * v0: initial version.
