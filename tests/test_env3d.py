@@ -269,6 +269,7 @@ def test_reward_is_the_sum_of_its_terms_and_divergence_ends_finite() -> None:
         ({"bogus": 1}, "bogus: unknown keyword argument of FlexRocket3D-v0"),
         ({"action_mode": "force"}, "action_mode"),
         ({"vehicle": "no_such_vehicle_3d"}, "no_such_vehicle_3d"),
+        ({"vehicle": "paper_high_flex"}, "'paper_high_flex' is not a 3-D vehicle"),
     ],
 )
 def test_bad_kwargs_name_the_field(kwargs, match) -> None:

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from ..dynamics import layout as ix
 from ..dynamics import layout3d as lx
-from ..dynamics.params import _f
+from ..dynamics.params import ConfigError, _f
 from . import _kernels3d as K3
 from .task import (
     AscentTask,
@@ -73,6 +73,18 @@ class AscentTask3D(AscentTask):
     the fields and ranges of :class:`~flexrocket_env.envs.task.AscentTask`."""
 
     vehicle: str = _f("paper_high_flex_3d", doc="built-in 3-D vehicle name or 3-D YAML path")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        from ..config import is_3d_vehicle
+        from ..dynamics.params3d import builtin_vehicles3d
+
+        if not is_3d_vehicle(self.vehicle):
+            raise ConfigError(
+                f"vehicle: {self.vehicle!r} is not a 3-D vehicle; FlexRocket3D-v0 needs a "
+                f"built-in 3-D vehicle {builtin_vehicles3d()} or the path of a 3-D vehicle "
+                "YAML (one with a beam: section); planar vehicles fly FlexRocket-v0"
+            )
 
 
 def make_task3d(**kwargs: Any) -> AscentTask3D:
