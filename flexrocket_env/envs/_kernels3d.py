@@ -311,7 +311,6 @@ def _measure3(
     gyro_y = w1 + ryd + d[D_NG] * _gauss(s, k, 4)
     # specific force at the station r = (x_s, d1, d2): a^O + alpha x r + w x (w x r) + d_ddot - g
     v0, v1, v2 = y[lx.VEL], y[lx.VEL + 1], y[lx.VEL + 2]
-    a0 = dy[lx.VEL] + (w1 * v2 - w2 * v1)
     a1 = dy[lx.VEL + 1] + (w2 * v0 - w0 * v2)
     a2 = dy[lx.VEL + 2] + (w0 * v1 - w1 * v0)
     al0, al1, al2 = dy[lx.OMG], dy[lx.OMG + 1], dy[lx.OMG + 2]
@@ -324,7 +323,6 @@ def _measure3(
     fz = a2 + (al0 * r1 - al1 * rx) + (w0 * c1 - w1 * c0) + da2 + g * Cm[1, 2]
     fy += d[D_NF] * _gauss(s, k, 2)
     fz += d[D_NF] * _gauss(s, k, 5)
-    _ = a0
     speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     lim, rl, tb = C[K.C_TH2LIM], C[K.C_RATELIM], C[K.C_TB]
     if C[K.C_FULL] == 0.0:
