@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 
 from .dynamics import layout as ix
 from .dynamics.kernel import rhs
-from .dynamics.linearize import jacobians, state_scales
+from .dynamics.linearize import central_jacobian, jacobians, operating_steps
 from .dynamics.loads import air_data
 from .dynamics.params import ConfigError, model_options, with_overrides
 
@@ -280,27 +280,13 @@ def linearize(
     Af, Bf, _ = jacobians(p, t, y, mode, u0, wind, eps)
     # outputs: the same central differences on the sensor model
     n = y.size
-    h0 = _outputs(p, d, t, y, mode, u0, wind)
-    Cf = np.empty((h0.size, n))
-    Df = np.empty((h0.size, 2))
-    sc = state_scales(p)
-    for j in range(n):
-        h = eps * max(abs(y[j]), sc[j])
-        yp, ym = y.copy(), y.copy()
-        yp[j] += h
-        ym[j] -= h
-        Cf[:, j] = (
-            _outputs(p, d, t, yp, mode, u0, wind) - _outputs(p, d, t, ym, mode, u0, wind)
-        ) / (2 * h)
-    for k in range(2):
-        args = [u0, wind]
-        h = eps * max(abs(args[k]), 1.0)
-        ap, am = list(args), list(args)
-        ap[k] += h
-        am[k] -= h
-        Df[:, k] = (
-            _outputs(p, d, t, y, mode, ap[0], ap[1]) - _outputs(p, d, t, y, mode, am[0], am[1])
-        ) / (2 * h)
+    z0 = np.concatenate([y, [u0, wind]])
+    J = central_jacobian(
+        lambda z: _outputs(p, d, t, z[:n].copy(), mode, float(z[n]), float(z[n + 1])),
+        z0,
+        operating_steps(p, z0, eps),
+    )
+    Cf, Df = J[:, :n], J[:, n:]
     keep = model_states(mu)
     A = Af[np.ix_(keep, keep)]
     B = Bf[keep]

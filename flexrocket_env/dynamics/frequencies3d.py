@@ -14,6 +14,7 @@ import numpy as np
 
 from . import layout3d as lx
 from .kernel3d import rhs3d
+from .linearize import central_jacobian
 from .loads import thrust
 from .modal3d import modal_source
 from .params import ModelOptions, model_options
@@ -46,17 +47,15 @@ def frequencies3d(
     mdf = modal_source(vehicle, free).flat(t)
     y = lx.initial_state(mu)
     idx = np.r_[lx.VEL : lx.VEL + 6, lx.NQ0 : lx.NQ0 + 2 * mu]
-    A = np.empty((idx.size, idx.size))
     d, tau, u, w = np.empty(y.size), np.empty(2), np.zeros(2), np.zeros(3)
-    for k, j in enumerate(idx):
-        h = 1e-6
-        fp = np.empty(y.size)
-        yp, ym = y.copy(), y.copy()
-        yp[j] += h
-        ym[j] -= h
-        rhs3d(t, yp, pf, mdf, lx.MODE_ACCEL, u, w, fp, tau)
-        rhs3d(t, ym, pf, mdf, lx.MODE_ACCEL, u, w, d, tau)
-        A[:, k] = (fp[idx] - d[idx]) / (2 * h)
+
+    def f(x: np.ndarray) -> np.ndarray:
+        yy = y.copy()
+        yy[idx] = x
+        rhs3d(t, yy, pf, mdf, lx.MODE_ACCEL, u, w, d, tau)
+        return d[idx].copy()
+
+    A = central_jacobian(f, y[idx], np.full(idx.size, 1e-6))
     ev = np.linalg.eigvals(A)
     f = np.sort(np.abs(ev.imag[ev.imag > 1e-6])) / (2 * np.pi)
     return {

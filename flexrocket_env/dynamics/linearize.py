@@ -10,13 +10,15 @@ terms, so the truncation error is O(h^2) relative.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
 from . import layout as ix
 from .kernel import rhs
 
-__all__ = ["jacobians", "state_scales"]
+__all__ = ["central_jacobian", "jacobians", "operating_steps", "state_scales"]
 
 
 def state_scales(p: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -29,6 +31,32 @@ def state_scales(p: NDArray[np.float64]) -> NDArray[np.float64]:
     s[ix.W] = s[ix.TH2D] = 0.01
     s[ix.NQ0 :] = 1e-3
     return s
+
+
+def central_jacobian(
+    f: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    x: NDArray[np.float64],
+    steps: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """``J[:, j] = (f(x + h_j e_j) - f(x - h_j e_j)) / (2 h_j)`` with ``h = steps``; ``f``
+    must return a new array (or one it does not reuse) for every call."""
+    x = np.asarray(x, dtype=float)
+    cols = []
+    for j in range(x.size):
+        xp, xm = x.copy(), x.copy()
+        xp[j] += steps[j]
+        xm[j] -= steps[j]
+        fp = np.array(f(xp), dtype=float)
+        cols.append((fp - np.asarray(f(xm), dtype=float)) / (2 * steps[j]))
+    return np.stack(cols, axis=1)
+
+
+def operating_steps(
+    p: NDArray[np.float64], z: NDArray[np.float64], eps: float
+) -> NDArray[np.float64]:
+    """Steps ``eps * max(|z_j|, scale_j)`` for ``z = (y, u, wind)``: the state scales of
+    :func:`state_scales`, 1 for the input and the wind."""
+    return eps * np.maximum(np.abs(z), np.concatenate([state_scales(p), [1.0, 1.0]]))
 
 
 def jacobians(
@@ -51,29 +79,12 @@ def jacobians(
     y = np.asarray(y, dtype=float)
     n = y.size
     d = np.empty(n)
-    A = np.empty((n, n))
-    B = np.empty((n, 2))
-    dtau = np.empty(n + 2)
-    scales = state_scales(p)
-    for j in range(n):
-        h = eps * max(abs(y[j]), scales[j])
-        yp, ym = y.copy(), y.copy()
-        yp[j] += h
-        ym[j] -= h
-        tp = rhs(t, yp, p, mode, u, wind, d)
-        fp = d.copy()
-        tm = rhs(t, ym, p, mode, u, wind, d)
-        A[:, j] = (fp - d) / (2 * h)
-        dtau[j] = (tp - tm) / (2 * h)
-    for k, (base, sc) in enumerate(((u, 1.0), (wind, 1.0))):
-        h = eps * max(abs(base), sc)
-        args_p = [u, wind]
-        args_m = [u, wind]
-        args_p[k] += h
-        args_m[k] -= h
-        tp = rhs(t, y, p, mode, args_p[0], args_p[1], d)
-        fp = d.copy()
-        tm = rhs(t, y, p, mode, args_m[0], args_m[1], d)
-        B[:, k] = (fp - d) / (2 * h)
-        dtau[n + k] = (tp - tm) / (2 * h)
+
+    def f(z: NDArray[np.float64]) -> NDArray[np.float64]:
+        tau = rhs(t, z[:n].copy(), p, mode, float(z[n]), float(z[n + 1]), d)
+        return np.append(d, tau)
+
+    z = np.concatenate([y, [u, wind]])
+    J = central_jacobian(f, z, operating_steps(p, z, eps))
+    A, B, dtau = J[:n, :n], J[:n, n:], J[n]
     return A, B, dtau
