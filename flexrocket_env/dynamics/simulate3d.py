@@ -342,6 +342,11 @@ def simulate3d(
     tq = np.empty(2)
     wall = time.perf_counter()
     n_rhs = 0
+
+    def deriv(t: float, yy: NDArray, uu: NDArray, out: NDArray) -> None:
+        """Kernel derivative into ``out`` with the modal data of time t; torques into tq."""
+        rhs3d(t, yy, p, src.flat(t), mode, uu, wind, out, tq)
+
     for a, b in zip(cl[:-1], cl[1:]):
         if not torque_mode:  # restart on the profile (rate jumps at kinks, erratum 6)
             y[lx.GYAW : lx.GYAW + 2] = gimbal.angle(a)
@@ -358,40 +363,20 @@ def simulate3d(
             k1, k2, k3, k4 = (np.empty(y.size) for _ in range(4))
             for s in range(n_out * m):
                 t = a + s * hs
-                u0, uh, u1 = ufun(t), ufun(t + 0.5 * hs), ufun(t + hs)
-                rhs3d(t, yc, p, src.flat(t), mode, u0, wind, k1, tq)
+                uh = ufun(t + 0.5 * hs)
+                deriv(t, yc, ufun(t), k1)
                 if s % m == 0:
                     Tseg[s // m] = tq
-                rhs3d(
-                    t + 0.5 * hs,
-                    yc + 0.5 * hs * k1,
-                    p,
-                    src.flat(t + 0.5 * hs),
-                    mode,
-                    uh,
-                    wind,
-                    k2,
-                    tq,
-                )
-                rhs3d(
-                    t + 0.5 * hs,
-                    yc + 0.5 * hs * k2,
-                    p,
-                    src.flat(t + 0.5 * hs),
-                    mode,
-                    uh,
-                    wind,
-                    k3,
-                    tq,
-                )
-                rhs3d(t + hs, yc + hs * k3, p, src.flat(t + hs), mode, u1, wind, k4, tq)
+                deriv(t + 0.5 * hs, yc + 0.5 * hs * k1, uh, k2)
+                deriv(t + 0.5 * hs, yc + 0.5 * hs * k2, uh, k3)
+                deriv(t + hs, yc + hs * k3, ufun(t + hs), k4)
                 n_rhs += 4
                 yc = yc + hs / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
                 if not np.isfinite(yc).all():
                     raise SimulationDiverged(f"state became non-finite at t = {t + hs:.6g} s")
                 if (s + 1) % m == 0:
                     Yseg[(s + 1) // m] = yc
-            rhs3d(b, yc, p, src.flat(b), mode, ufun(b), wind, d, tq)
+            deriv(b, yc, ufun(b), d)
             Tseg[-1] = tq
         else:
             from scipy.integrate import solve_ivp
@@ -399,7 +384,7 @@ def simulate3d(
             def fun(t: float, yy: NDArray) -> NDArray:
                 nonlocal n_rhs
                 n_rhs += 1
-                rhs3d(t, yy, p, src.flat(t), mode, ufun(t), wind, d, tq)
+                deriv(t, yy, ufun(t), d)
                 return d.copy()
 
             sol = solve_ivp(fun, (a, b), y, method="DOP853", t_eval=t_out, rtol=rtol, atol=atol)
@@ -408,7 +393,7 @@ def simulate3d(
             Yseg = sol.y.T
             Tseg = np.empty((t_out.size, 2))
             for i, (ti, yi) in enumerate(zip(t_out, Yseg)):
-                rhs3d(ti, yi, p, src.flat(ti), mode, ufun(ti), wind, d, tq)
+                deriv(ti, yi, ufun(ti), d)
                 Tseg[i] = tq
         _check_valid(t_out, Yseg, vehicle3d.beam.length_m, mu)
         keep = slice(0, None) if not ts else slice(1, None)
