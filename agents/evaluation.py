@@ -345,6 +345,7 @@ def write_results(out: Path, summaries: list[Summary], meta: dict[str, Any]) -> 
         "max_gimbal_deg",
         "max_gimbal_rate_degps",
         "return",
+        "attitude_rms_deg",
     ]
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(ecols)
@@ -363,6 +364,7 @@ def write_results(out: Path, summaries: list[Summary], meta: dict[str, Any]) -> 
                     f"{e.max_gimbal_deg:.6g}",
                     f"{e.max_gimbal_rate_degps:.6g}",
                     f"{e.ret:.6g}",
+                    f"{e.attitude_rms_deg:.6g}",
                 ]
             )
     files["episodes.csv"] = buf.getvalue().encode()

@@ -303,5 +303,9 @@ def test_flexrocket_evaluate_runs_the_3d_env(tmp_path: Path, capsys) -> None:
     zero = dict(zip(head, rows[2].split(",")))
     assert float(pid["success_rate"]) == 1.0 and float(zero["success_rate"]) == 0.0
     assert float(pid["attitude_rms_deg"]) >= float(pid["pitch_rms_deg"]) > 0.0
+    ep = (out / "episodes.csv").read_text().splitlines()
+    ep_pid = dict(zip(ep[0].split(","), ep[1].split(",")))
+    att = float(pid["attitude_rms_deg"])
+    assert float(ep_pid["attitude_rms_deg"]) == pytest.approx(att, rel=1e-5)
     assert main(["--env", ENV_ID, "--controller", "lqr", "--episodes", "1", "--quiet"]) == 2
     assert "LQR baseline is designed on the planar model" in capsys.readouterr().err
