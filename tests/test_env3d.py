@@ -309,3 +309,72 @@ def test_flexrocket_evaluate_runs_the_3d_env(tmp_path: Path, capsys) -> None:
     assert float(ep_pid["attitude_rms_deg"]) == pytest.approx(att, rel=1e-5)
     assert main(["--env", ENV_ID, "--controller", "lqr", "--episodes", "1", "--quiet"]) == 2
     assert "LQR baseline is designed on the planar model" in capsys.readouterr().err
+
+
+def _reflect(y: np.ndarray, mu: int) -> np.ndarray:
+    """The reflection y1 <-> z1 (and inertial Y <-> Z) of a 3-D state with the pitch gimbal
+    at rest at zero: translations swap components, rotations swap and change sign
+    (pseudo-vectors), the yaw gimbal becomes the pitch gimbal with the opposite sign, and
+    pitch-plane modes become yaw-plane modes.  The mirror :func:`agents.pid3d.yaw_view`
+    flies the yaw channel with."""
+    M = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
+    r = np.zeros_like(y)
+    r[lx.POS : lx.POS + 3] = M @ y[lx.POS : lx.POS + 3]
+    w, x, yy, z = y[lx.QUAT : lx.QUAT + 4]
+    r[lx.QUAT : lx.QUAT + 4] = (w, -x, -z, -yy)  # M R(n, a) M = R(M n, -a)
+    r[lx.VEL : lx.VEL + 3] = M @ y[lx.VEL : lx.VEL + 3]
+    r[lx.OMG : lx.OMG + 3] = -M @ y[lx.OMG : lx.OMG + 3]
+    r[lx.GYAW], r[lx.GPITCH] = -y[lx.GPITCH], -y[lx.GYAW]
+    r[lx.GYAWD], r[lx.GPITCHD] = -y[lx.GPITCHD], -y[lx.GYAWD]
+    n = mu // 2
+    for off in (lx.NQ0, lx.NQ0 + mu):
+        r[off : off + n], r[off + n : off + mu] = y[off + n : off + mu], y[off : off + n]
+    return r
+
+
+@pytest.mark.parametrize("mode", [lx.MODE_ACCEL, lx.MODE_TORQUE])
+def test_kernel_is_symmetric_under_the_yaw_to_pitch_mirror(mode: int) -> None:
+    """Independent check of the PID's yaw-channel mirror: with gravity and aerodynamics off
+    (the only loads that tell the planes apart) the 3-D kernel commutes with the reflection
+    y1 <-> z1 for a yaw-gimbal motion, to round-off.  A sign error in the mirror (rotations
+    keep their sign, or delta_1 maps to +delta_2) breaks it at O(1).
+
+    The gimbal sequence (delta_1 about y1, then delta_2 about the turned z axis) is not
+    symmetric itself: the idle axis of the two systems coincides only at delta_1 = 0.  So the
+    prescribed case (the idle axis locked, any delta_1) compares the state derivative and the
+    driven axis's torque; the torque case (the idle axis free) is taken at delta_1 = 0."""
+    from flexrocket_env.dynamics.kernel3d import rhs3d
+
+    v = load_vehicle3d("paper_high_flex_3d")
+    opts = model_options("physical", gravity="off", aero="off")
+    src = modal_source(v, opts)
+    p = lx.pack3d(v, opts)
+    mu = v.n_modes_total
+    rng = np.random.default_rng(5)
+    for t in (3.0, 40.0):
+        md = src.flat(t)
+        y = lx.initial_state(mu)
+        y[lx.POS : lx.POS + 3] = rng.normal(0, 100, 3)
+        q = rng.normal(size=4)
+        y[lx.QUAT : lx.QUAT + 4] = q / np.linalg.norm(q)
+        y[lx.VEL : lx.VEL + 3] = rng.normal(0, 50, 3)
+        y[lx.OMG : lx.OMG + 3] = rng.normal(0, 0.3, 3)
+        # the pitch gimbal at rest at zero
+        y[lx.GYAW], y[lx.GYAWD] = (0.05 if mode == lx.MODE_ACCEL else 0.0), -0.2
+        y[lx.NQ0 :] = rng.normal(0, 0.02, 2 * mu)
+        u = np.array([3.0, 0.0]) if mode == lx.MODE_ACCEL else np.array([2.0e3, 0.0])
+        d, dr, tau, taur, w0 = (np.empty(y.size), np.empty(y.size), np.empty(2), np.empty(2),
+                                np.zeros(3))  # fmt: skip
+        rhs3d(t, y, p, md, mode, u, w0, d, tau)
+        rhs3d(t, _reflect(y, mu), p, md, mode, -u[::-1], w0, dr, taur)
+        expect = _reflect(d, mu)
+        scale = np.abs(d).max()
+        # measured: 1e-14 of the largest derivative; torques to 1e-15 relative
+        assert np.abs(dr - expect).max() < 1e-11 * scale
+        both = 2 if mode == lx.MODE_TORQUE else 1  # prescribed: only the driven axis
+        assert np.allclose(taur[::-1][:both], -tau[:both], rtol=1e-10, atol=0.0)
+        # and the mirror is not trivially satisfied: flipping the rotation signs breaks it
+        bad = _reflect(y, mu)
+        bad[lx.OMG : lx.OMG + 3] *= -1.0
+        rhs3d(t, bad, p, md, mode, -u[::-1], w0, dr, taur)
+        assert np.abs(dr - expect).max() > 1e-6 * scale
