@@ -106,6 +106,53 @@ def _dynamics(quick: bool) -> list[tuple[str, str, float, float]]:
     return out
 
 
+def _kernel_us(calls: int) -> list[tuple[str, float]]:
+    """Microseconds per evaluation of the planar and the 3-D order-n kernel (``paper_high_flex``
+    and ``paper_high_flex_3d``, physical options, torque mode, a flying state), from a JIT loop
+    of ``calls`` evaluations (no Python call overhead)."""
+    from flexrocket_env.config import load_vehicle
+    from flexrocket_env.dynamics import layout as ix
+    from flexrocket_env.dynamics import layout3d as lx
+    from flexrocket_env.dynamics._jit import njit
+    from flexrocket_env.dynamics.kernel import rhs
+    from flexrocket_env.dynamics.kernel3d import rhs3d
+    from flexrocket_env.dynamics.modal3d import modal_source
+    from flexrocket_env.dynamics.params import model_options
+    from flexrocket_env.dynamics.params3d import load_vehicle3d
+
+    @njit
+    def loop2(n: int, y: np.ndarray, p: np.ndarray) -> float:
+        dy = np.empty(y.size)
+        acc = 0.0
+        for _ in range(n):
+            acc += rhs(10.0, y, p, ix.MODE_TORQUE, 100.0, 0.0, dy)
+        return acc
+
+    @njit
+    def loop3(n: int, y: np.ndarray, p: np.ndarray, md: np.ndarray) -> float:
+        dy, tau, u, w = np.empty(y.size), np.empty(2), np.full(2, 100.0), np.zeros(3)
+        for _ in range(n):
+            rhs3d(10.0, y, p, md, lx.MODE_TORQUE, u, w, dy, tau)
+        return dy[0]
+
+    opts = model_options("physical")
+    p2 = ix.pack(load_vehicle("paper_high_flex"), opts)
+    y2 = ix.initial_state(int(p2[ix.MU]))
+    y2[ix.U1], y2[ix.NQ0] = 100.0, 0.01
+    v3 = load_vehicle3d("paper_high_flex_3d")
+    p3 = lx.pack3d(v3, opts)
+    y3 = lx.initial_state(v3.n_modes_total)
+    y3[lx.VEL], y3[lx.NQ0] = 100.0, 0.01
+    md = modal_source(v3, opts).flat(10.0)
+    out = []
+    for name, f, args in (("planar", loop2, (y2, p2)), ("3-D", loop3, (y3, p3, md))):
+        f(1, *args)  # compile
+        t0 = time.perf_counter()
+        f(calls, *args)
+        out.append((name, (time.perf_counter() - t0) / calls * 1e6))
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark and print a table; returns 0."""
     ap = argparse.ArgumentParser(prog="flexrocket bench", description=__doc__)
@@ -157,6 +204,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         r = _vector_rate(mk_f3, n, vsteps, discrete=False, n_act=2)
         print(f"  vector N={n:<6} {r:12,.0f}")
     if not a.no_dynamics:
+        print("order-n kernel, one state-derivative evaluation (JIT loop, mu = 2 / 4 modes)")
+        for name, us in _kernel_us(2000 if a.quick else 200_000):
+            print(f"  {name:8s} {us:8.2f} us")
         print(f"dynamics: paper model, paper gimbal, {'2 s (quick)' if a.quick else '70 s'} flight")
         for name, integ, wall, x in _dynamics(a.quick):
             print(f"  {name:18s} {integ:9s} wall {wall:8.3f} s  {x:9.1f} x real time")

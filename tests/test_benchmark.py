@@ -13,3 +13,4 @@ def test_benchmark_quick(capsys):
     assert "x real time" in out
     assert "paper_high_flex" in out and "reference" in out
     assert "FlexRocket3D-v0" in out and "paper_high_flex_3d" in out
+    assert "order-n kernel" in out and "3-D" in out
