@@ -256,6 +256,11 @@ def test_reward_is_the_sum_of_its_terms_and_divergence_ends_finite() -> None:
     assert te and not tr and info["termination_reason"] == "diverged"
     assert np.isfinite(obs).all() and np.isfinite(r)
     env.reset(seed=0)
+    env.core.Y[0, lx.QUAT] = np.nan  # a wrecked attitude: NaN errors in info, finite reward
+    obs, r, te, tr, info = env.step(np.zeros(2, np.float32))
+    assert te and info["termination_reason"] == "diverged"
+    assert np.isfinite(obs).all() and np.isfinite(r)
+    env.reset(seed=0)
     env.core.Y[0, lx.NQ0 : lx.NQ0 + 4] = 1e200  # a wrecked (finite) state
     obs, r, te, tr, info = env.step(np.zeros(2, np.float32))
     assert te and info["termination_reason"] in ("diverged", "bending_moment_limit")

@@ -335,10 +335,11 @@ def reward_and_end(
     ``err``: attitude error (rad); ``qalpha`` (Pa rad); ``mroot``: root bending moment (N m);
     ``effort2``: sum over the gimbal axes of (tau / torque limit)^2; ``height`` (m) and ``t``
     (s) after the step; ``ok``: False if the step diverged.  The load and bending ratios are
-    capped at 10 (the effort at 100), so the reward is finite whatever the state.
+    capped at 10 (the effort at 100) and a NaN error earns no tracking reward, so the reward
+    is finite whatever the state.
     """
     e = err / C[C_ESCALE]
-    tm[R_TRACK] = C[C_WTRACK] * math.exp(-e * e)
+    tm[R_TRACK] = C[C_WTRACK] * math.exp(-e * e) if e == e else 0.0
     x = min(qalpha / C[C_QALIM], 10.0)
     if x != x:
         x = 10.0

@@ -253,10 +253,9 @@ def _measure3(
     mode = lx.MODE_ACCEL if C[K.C_ANGLE] != 0.0 else lx.MODE_TORQUE
     j, f = modal_at(t, p, d, C, TAB, md)
     tq = np.empty(2)
-    try:  # the state is the last valid one, but a wrecked one set from outside may raise
-        rhs3d(t, y, p, md, mode, u, wind, dy, tq)
-    except Exception:  # noqa: BLE001  (numba: LinAlgError on a non-finite system)
-        dy[:] = 0.0
+    # a non-finite state (only one set from outside) gives a non-finite dy, never an
+    # exception: the kernel's solvers do not raise (dynamics/_small_linalg.py)
+    rhs3d(t, y, p, md, mode, u, wind, dy, tq)
     Cm = quat_to_dcm(y[lx.QUAT : lx.QUAT + 4])
     ref = pitch_reference(t, C)
     # attitude error: Re = Rz(ref)^t C = I + skew(phi) for small errors (phi: body relative
@@ -483,11 +482,7 @@ def _step_one3(
     nsub = int(C[K.C_NSUB])
     ok = True
     for st in range(nsub):
-        try:
-            _rk4(t0 + st * h, y, p, d, C, TAB, mode, u, wind, h, ynew, k, md, tq, tacc)
-        except Exception:  # noqa: BLE001  (numba: LinAlgError on a non-finite stage)
-            ok = False
-            break
+        _rk4(t0 + st * h, y, p, d, C, TAB, mode, u, wind, h, ynew, k, md, tq, tacc)
         if not _finite_row(ynew):
             ok = False
             break
