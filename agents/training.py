@@ -39,7 +39,6 @@ import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +47,7 @@ import yaml
 
 from flexrocket_env import ENV_ID
 from flexrocket_env.atomic import write_atomic
-from flexrocket_env.config import ConfigError, parse_overrides, read_yaml
+from flexrocket_env.config import ConfigError, builtin_config_dir, parse_overrides, read_yaml
 
 from .sb3 import ALGOS
 
@@ -110,7 +109,7 @@ _CKPT_PREFIX = "rl_model"
 
 
 def _config_dir() -> Any:
-    return resources.files("configs") / "sb3"
+    return builtin_config_dir("sb3")
 
 
 def _algo_class(algo: str) -> type:

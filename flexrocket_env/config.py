@@ -17,7 +17,9 @@ from .atomic import write_atomic
 from .dynamics.params import ConfigError, Vehicle, from_dict, to_dict, with_overrides
 
 __all__ = [
+    "CONFIG_PACKAGE",
     "ConfigError",
+    "builtin_config_dir",
     "builtin_vehicles",
     "is_3d_vehicle",
     "load_vehicle",
@@ -30,9 +32,19 @@ __all__ = [
 
 DEFAULT_VEHICLE = "paper_high_flex"
 
+#: The package of the built-in configs: the repository's ``configs/`` folder, installed under
+#: this name (``setup.py``) so that the distribution does not claim the import name ``configs``.
+CONFIG_PACKAGE = "flexrocket_env.configs"
+
+
+def builtin_config_dir(kind: str) -> Any:
+    """The folder (an ``importlib.resources`` Traversable) of the built-in configs of one kind:
+    ``vehicles``, ``baselines``, ``sb3`` or ``dispersions``."""
+    return resources.files(CONFIG_PACKAGE) / kind
+
 
 def _vehicle_dir() -> Any:
-    return resources.files("configs") / "vehicles"
+    return builtin_config_dir("vehicles")
 
 
 def builtin_vehicles() -> list[str]:
@@ -90,7 +102,7 @@ def read_config(name_or_path: str | Path, kind: str) -> tuple[dict[str, Any], st
     s = str(name_or_path)
     if s.endswith((".yaml", ".yml")) or "/" in s:
         return read_yaml(s), s
-    d = resources.files("configs") / kind
+    d = builtin_config_dir(kind)
     f = d / f"{s}.yaml"
     if not f.is_file():
         names = sorted(x.name[:-5] for x in d.iterdir() if x.name.endswith(".yaml"))

@@ -1,124 +1,12 @@
-"""``flexrocket train``: train a Stable-Baselines3 controller for FlexRocket-v0.
+#!/usr/bin/env python3
+"""``python scripts/train.py ...``: the same as ``flexrocket train ...``.
 
-Examples::
-
-    flexrocket train --algo ppo --seed 0 --out runs/ppo_torque
-    flexrocket train --algo sac --env-kwargs dispersion=off --timesteps 200000 --out runs/sac
-    flexrocket train --resume runs/ppo_torque              # after an interrupt
-    flexrocket train --resume runs/ppo_torque --timesteps 4000000   # train longer
-
-Hyperparameters: ``configs/sb3/ALGO.yml`` (``default:`` block and a block per env id), then
-``--config FILE`` (same layout), then ``--hyperparams key=value`` and the flags below.  The
-run directory gets the model, VecNormalize stats, checkpoints, eval log, TensorBoard logs and
-``config.yaml`` (resolved config, command, versions); see :mod:`agents.training`.
+A plain file, not an installed module: the command lives in :mod:`flexrocket_env.cli.train`.
 """
 
-from __future__ import annotations
-
-import argparse
-import shlex
 import sys
-from collections.abc import Sequence
-from datetime import datetime
 
-from flexrocket_env import ENV_ID
-from flexrocket_env.config import ConfigError
+from flexrocket_env.cli.train import main
 
-
-def _parser() -> argparse.ArgumentParser:
-    from agents.sb3 import ALGOS
-
-    ap = argparse.ArgumentParser(
-        prog="flexrocket train",
-        description="Train an SB3 controller (PPO, SAC, TD3) for FlexRocket-v0.",
-    )
-    ap.add_argument("--algo", help=f"algorithm: {', '.join(sorted(ALGOS))} (not with --resume)")
-    ap.add_argument("--env", default=ENV_ID, help=f"env id (default {ENV_ID})")
-    ap.add_argument(
-        "--env-kwargs",
-        nargs="*",
-        default=[],
-        metavar="KEY=VALUE",
-        help="FlexRocket-v0 keyword arguments, e.g. action_mode=torque dispersion=off",
-    )
-    ap.add_argument(
-        "--hyperparams",
-        nargs="*",
-        default=[],
-        metavar="KEY=VALUE",
-        help="hyperparameter overrides, e.g. learning_rate=1e-4 policy_kwargs.net_arch=[32,32]",
-    )
-    ap.add_argument("--config", help="hyperparameter YAML (zoo layout) on top of the package's")
-    ap.add_argument("--timesteps", type=int, help="total env steps (with --resume: new total)")
-    ap.add_argument("--n-envs", type=int, help="parallel training envs")
-    ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    ap.add_argument("--out", help="run directory (default runs/ALGO_YYYYmmdd-HHMMSS)")
-    ap.add_argument("--resume", metavar="RUN", help="continue RUN from its newest checkpoint")
-    ap.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
-    ap.add_argument(
-        "--measure-throughput",
-        action="store_true",
-        help="print env steps/s of the native VecEnv adapter and SubprocVecEnv, then exit",
-    )
-    return ap
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``flexrocket train`` / ``flexrocket-train``."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    a = _parser().parse_args(argv)
-    command = shlex.join(["flexrocket", "train", *argv])
-    from agents import training
-
-    if a.measure_throughput:
-        rates = training.measure_throughput(a.n_envs or 8)
-        for k, v in rates.items():
-            print(f"{k:>8}: {v:10.0f} env steps/s")
-        return 0
-    try:
-        if a.resume:
-            extra = [
-                f for f, v in (("--algo", a.algo), ("--config", a.config)) if v is not None
-            ] + [
-                f
-                for f, v in (("--env-kwargs", a.env_kwargs), ("--hyperparams", a.hyperparams))
-                if v
-            ]
-            if a.n_envs is not None:
-                extra.append("--n-envs")
-            if extra:
-                raise ConfigError(
-                    f"--resume: continues the run's own config; {', '.join(extra)} not allowed "
-                    f"(only --timesteps)"
-                )
-            result = training.resume(
-                a.resume,
-                timesteps=a.timesteps,
-                command=command,
-                progress_bar=not a.no_progress_bar,
-            )
-        else:
-            if a.algo is None:
-                raise ConfigError("--algo: required (ppo, sac or td3) unless --resume RUN")
-            cfg = training.resolve_config(
-                a.algo.lower(),
-                env_id=a.env,
-                config=a.config,
-                env_kwargs=a.env_kwargs,
-                hyperparams=a.hyperparams,
-                timesteps=a.timesteps,
-                n_envs=a.n_envs,
-                seed=a.seed,
-                command=command,
-            )
-            out = a.out or f"runs/{a.algo.lower()}_{datetime.now():%Y%m%d-%H%M%S}"
-            result = training.train(cfg, out, progress_bar=not a.no_progress_bar)
-    except (ConfigError, FileNotFoundError) as e:
-        print(f"flexrocket train: error: {e}", file=sys.stderr)
-        return 2
-    print(training.summary(result))
-    return 130 if result.interrupted else 0
-
-
-if __name__ == "__main__":  # pragma: no cover
+if __name__ == "__main__":
     sys.exit(main())

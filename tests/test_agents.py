@@ -209,7 +209,7 @@ def test_pid_flies_a_dispersed_episode(mode):
 
 @pytest.mark.slow  # ~20-30 s: 56 margin evaluations
 def test_design_script_writes_plots_and_margins(tmp_path):
-    from scripts import design
+    from flexrocket_env.cli import design
 
     assert design.main(["--out", str(tmp_path), "--times", "3"]) == 0
     for name in (

@@ -1,8 +1,8 @@
-"""scripts/benchmark.py runs end to end on a tiny budget and prints the ratios."""
+"""flexrocket bench runs end to end on a tiny budget and prints the ratios."""
 
 from __future__ import annotations
 
-from scripts.benchmark import main
+from flexrocket_env.cli.bench import main
 
 
 def test_benchmark_quick(capsys):

@@ -296,7 +296,7 @@ def test_bad_actions_and_options() -> None:
 
 
 def test_flexrocket_evaluate_runs_the_3d_env(tmp_path: Path, capsys) -> None:
-    from scripts.evaluate import main
+    from flexrocket_env.cli.evaluate import main
 
     out = tmp_path / "eval3d"
     argv = ["--env", ENV_ID, "--controller", "pid", "zero", "--episodes", "1", "--seed", "3"]

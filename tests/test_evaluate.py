@@ -11,12 +11,12 @@ pytest.importorskip("control")
 pytest.importorskip("matplotlib")
 
 from flexrocket_env import cli  # noqa: E402
-from scripts import evaluate  # noqa: E402
+from flexrocket_env.cli import evaluate  # noqa: E402
 
 
 def test_subcommands_registered():
-    assert cli.SUBCOMMANDS["evaluate"] == "scripts.evaluate:main"
-    assert cli.SUBCOMMANDS["design"] == "scripts.design:main"
+    assert cli.SUBCOMMANDS["evaluate"] == "flexrocket_env.cli.evaluate:main"
+    assert cli.SUBCOMMANDS["design"] == "flexrocket_env.cli.design:main"
 
 
 def test_evaluate_end_to_end(tmp_path, capsys):

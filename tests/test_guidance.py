@@ -15,8 +15,8 @@ pytest.importorskip("torch")
 
 from agents.guidance import bc_error, clone, collect_pid, fit_vecnormalize  # noqa: E402
 from agents.sb3 import SB3Controller  # noqa: E402
+from flexrocket_env.cli.train import main  # noqa: E402
 from flexrocket_env.config import ConfigError  # noqa: E402
-from scripts.train import main  # noqa: E402
 
 ENV_ID = "flexrocket/FlexRocket-v0"
 KW = {"action_mode": "torque", "dispersion": "dispersed"}

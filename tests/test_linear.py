@@ -138,7 +138,7 @@ def test_rigid_model_shows_the_aerodynamic_instability(nominal):
 
 
 def test_sensor_station_moves_the_gyro_zeros(nominal):
-    from scripts.design import transmission_zeros
+    from flexrocket_env.experiments.design import transmission_zeros
 
     zs = []
     for xs in (0.2, 0.5):

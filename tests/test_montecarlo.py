@@ -249,7 +249,7 @@ def test_bad_dispersion_file_names_the_field(tmp_path, text, match):
 
 
 def test_bad_dispersion_on_the_command_line(tmp_path, capsys):
-    from scripts.montecarlo import main
+    from flexrocket_env.cli.montecarlo import main
 
     p = tmp_path / "bad.yaml"
     p.write_text("parameters: {wind_peak_mps: {distribution: gauss, mean: 0, sigma: 1}}\n")
@@ -387,7 +387,7 @@ def test_local_equals_dask_200_runs(tmp_path):
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
     pytest.importorskip("distributed")
-    from scripts.montecarlo import main
+    from flexrocket_env.cli.montecarlo import main
 
     t0 = time.perf_counter()
     with pytest.raises(mc.MonteCarloError, match=r"tcp://127.0.0.1:9: cannot reach the Dask"):
@@ -440,7 +440,7 @@ def test_wilson_interval_closed_forms():
 def test_cli_campaign_summary_matches_direct_count(tmp_path, capsys):
     """End to end: a campaign with some failures; the summary's success probability is the
     direct count over the Parquet rows, and the config, plots and summary are written."""
-    from scripts.montecarlo import main
+    from flexrocket_env.cli.montecarlo import main
 
     disp = tmp_path / "harsh.yaml"
     disp.write_text(HARSH)

@@ -14,13 +14,13 @@ import pytest
 import yaml
 
 from flexrocket_env import cli
-from flexrocket_env import reproduce as rp
 from flexrocket_env.config import load_vehicle
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.frequencies import natural_hz
 from flexrocket_env.dynamics.modes import cantilever_roots
 from flexrocket_env.dynamics.params import model_options
 from flexrocket_env.dynamics.simulate import CSV_COLUMNS, simulate
+from flexrocket_env.experiments import reproduce as rp
 
 pytest.importorskip("matplotlib", reason="the reproduction figures need the 'plot' extra")
 
@@ -285,7 +285,7 @@ def test_interrupted_run_leaves_no_complete_looking_files(
     def boom(*args: object, **kwargs: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(rp, "make_figures", boom)
+    monkeypatch.setattr(rp.run, "make_figures", boom)  # where reproduce() looks it up
     settings = rp.ReproduceSettings(t_end=1.0, sensitivity=False, progress=False)
     d = tmp_path / "new"
     with pytest.raises(KeyboardInterrupt):

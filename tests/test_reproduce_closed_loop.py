@@ -9,16 +9,17 @@ import pytest
 pytest.importorskip("matplotlib")
 pytest.importorskip("control")
 
-from scripts import reproduce  # noqa: E402
+from flexrocket_env.cli import reproduce as cli  # noqa: E402
+from flexrocket_env.experiments.reproduce import closed_loop  # noqa: E402
 
 
 def test_closed_loop_section_and_figures(tmp_path):
     out = tmp_path / "rep"
     out.mkdir()
     (out / "report.md").write_text("# report\n\nopen-loop part\n")
-    paths = reproduce.run_closed_loop(out)
+    paths = closed_loop.run_closed_loop(out)
     names = {p.name for p in paths}
-    for name, _ in reproduce.CLOSED_LOOP_FIGURES.values():
+    for name, _ in closed_loop.CLOSED_LOOP_FIGURES.values():
         assert name in names and (out / name).stat().st_size > 1000
     text = (out / "report.md").read_text()
     assert text.startswith("# report\n\nopen-loop part\n")
@@ -29,11 +30,11 @@ def test_closed_loop_section_and_figures(tmp_path):
     assert float(rows[-1]["t_s"]) == pytest.approx(70.0)
     assert max(abs(float(r["tip_defl_m"])) for r in rows) > 0.0
     # appending again replaces the section instead of duplicating it
-    reproduce.run_closed_loop(out)
+    closed_loop.run_closed_loop(out)
     assert (out / "report.md").read_text().count("## Closed loop") == 1
 
 
 def test_closed_loop_flag_is_optional():
-    a = reproduce.build_parser().parse_args([])
+    a = cli.build_parser().parse_args([])
     assert a.closed_loop is False
-    assert reproduce.build_parser().parse_args(["--closed-loop"]).closed_loop
+    assert cli.build_parser().parse_args(["--closed-loop"]).closed_loop

@@ -19,8 +19,8 @@ from agents.base import Controller  # noqa: E402
 from agents.sb3 import SB3Controller, find_artifacts  # noqa: E402
 from agents.training import resolve_config  # noqa: E402
 from agents.vec_adapter import make_native_vec_env  # noqa: E402
+from flexrocket_env.cli.train import main  # noqa: E402
 from flexrocket_env.config import ConfigError  # noqa: E402
-from scripts.train import main  # noqa: E402
 
 ENV_ID = "flexrocket/FlexRocket-v0"
 
@@ -290,7 +290,7 @@ def test_out_must_be_new_and_resume_takes_only_timesteps(tmp_path, capsys):
 def test_cli_dispatch_and_package_configs():
     from flexrocket_env import cli
 
-    assert cli.SUBCOMMANDS["train"] == "scripts.train:main"
+    assert cli.SUBCOMMANDS["train"] == "flexrocket_env.cli.train:main"
     for algo in ("ppo", "sac", "td3"):  # the shipped configs validate
         cfg = resolve_config(algo)
         assert cfg.env_kwargs["action_mode"] == "torque"

@@ -318,7 +318,7 @@ def vehicle3d_from_dict(data: Mapping[str, Any]) -> Vehicle3D:
 def _vehicle_dir() -> Path:
     from importlib import resources
 
-    return Path(str(resources.files("configs") / "vehicles"))
+    return Path(str(resources.files("flexrocket_env.configs") / "vehicles"))
 
 
 def builtin_vehicles3d() -> list[str]:

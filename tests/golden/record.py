@@ -161,7 +161,7 @@ def flight3d() -> dict:
 def claims() -> dict:
     """The paper-versus-ours table of ``flexrocket reproduce`` (computed entries only)."""
     from flexrocket_env.dynamics.params import model_options
-    from flexrocket_env.reproduce import (
+    from flexrocket_env.experiments.reproduce import (
         CASES,
         ReproduceSettings,
         load_case_vehicles,

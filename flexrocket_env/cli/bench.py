@@ -1,0 +1,79 @@
+"""``flexrocket bench``: env-steps per second of FlexRocket-v0 and FlexRocket3D-v0 next to
+CartPole, and the wall time of a 70 s flight of each paper vehicle (planar and 3-D).
+
+All numbers of one run are measured in the same process, so the ratios are meaningful on
+any machine.  Actions are uniform random, drawn beforehand; finished episodes are reset (the
+vector envs autoreset).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from flexrocket_env import ENV_ID, ENV_ID_3D
+from flexrocket_env.experiments.bench import (
+    FULL_N,
+    QUICK_N,
+    cartpole_rate,
+    cartpole_vector,
+    dynamics_timings,
+    kernel_us,
+    native_vector,
+    single_rate,
+    vector_rate,
+)
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``flexrocket bench``."""
+    ap = argparse.ArgumentParser(prog="flexrocket bench", description=__doc__)
+    ap.add_argument(
+        "--quick", action="store_true", help="few steps, N in (1, 64), 2 s flights (for tests)"
+    )
+    ap.add_argument("--steps", type=int, default=None, help="single-env steps (default 20000)")
+    ap.add_argument("--no-dynamics", action="store_true", help="skip the flight timings")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark and print a table; returns 0."""
+    a = build_parser().parse_args(argv)
+    steps = a.steps or (500 if a.quick else 20000)
+    sizes = QUICK_N if a.quick else FULL_N
+    fr = single_rate(ENV_ID, steps)
+    cp = cartpole_rate(steps)
+    print("single env (gymnasium.make, wrapped), env-steps/s")
+    print(f"  FlexRocket-v0 {fr:12,.0f}")
+    print(f"  CartPole-v1   {cp:12,.0f}")
+    print(f"  ratio FlexRocket / CartPole = {fr / cp:.3f} (target >= 0.25)")
+    print("vector env, env-steps/s")
+    print(f"  {'N':>6} {'FlexRocket':>14} {'CartPoleVectorEnv':>18} {'ratio':>8}")
+    for n in sizes:
+        vsteps = max(5, min(2000, (20000 if a.quick else 2_000_000) // n))
+        r = vector_rate(native_vector(ENV_ID), n, vsteps, discrete=False)
+        c = vector_rate(cartpole_vector, n, vsteps, discrete=True)
+        flag = "  (target >= 200,000)" if n == 1024 else ""
+        print(f"  {n:>6} {r:14,.0f} {c:18,.0f} {r / c:8.3f}{flag}")
+    f3 = single_rate(ENV_ID_3D, max(50, steps // 10))
+    print("3-D env FlexRocket3D-v0 (mu = 4, 4 RK4 steps per control step), env-steps/s")
+    print(f"  single env    {f3:12,.0f}   ratio to CartPole-v1 = {f3 / cp:.4f}")
+    for n in sizes[:3]:
+        vsteps = max(5, min(200, (2000 if a.quick else 200_000) // n))
+        r = vector_rate(native_vector(ENV_ID_3D), n, vsteps, discrete=False, n_act=2)
+        print(f"  vector N={n:<6} {r:12,.0f}")
+    if not a.no_dynamics:
+        print("order-n kernel, one state-derivative evaluation (JIT loop, mu = 2 / 4 modes)")
+        for name, us in kernel_us(2000 if a.quick else 200_000):
+            print(f"  {name:8s} {us:8.2f} us")
+        print(f"dynamics: paper model, paper gimbal, {'2 s (quick)' if a.quick else '70 s'} flight")
+        for name, integ, wall, x in dynamics_timings(a.quick):
+            print(f"  {name:18s} {integ:9s} wall {wall:8.3f} s  {x:9.1f} x real time")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

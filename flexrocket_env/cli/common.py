@@ -1,0 +1,42 @@
+"""Options shared by the subcommands that take a vehicle and a model option set."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from flexrocket_env.config import DEFAULT_VEHICLE, parse_overrides
+
+__all__ = ["add_model_args", "split_overrides"]
+
+
+def add_model_args(ap: argparse.ArgumentParser) -> None:
+    """Add ``--vehicle``, ``--model`` and the repeatable ``--set dotted.key=value``."""
+    ap.add_argument(
+        "--vehicle",
+        default=DEFAULT_VEHICLE,
+        help=f"built-in vehicle name or YAML path (default {DEFAULT_VEHICLE})",
+    )
+    ap.add_argument(
+        "--model",
+        default="paper",
+        choices=("paper", "physical"),
+        help="model option set (docs/paper-notes.md)",
+    )
+    ap.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="dotted.key=value",
+        help="override a vehicle field, e.g. body.n_modes=4 (repeatable); "
+        "model.<option>=... overrides a model option",
+    )
+
+
+def split_overrides(items: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``--set`` items -> (vehicle overrides, model-option overrides without ``model.``)."""
+    ov = parse_overrides(items)
+    model = {k[len("model.") :]: v for k, v in ov.items() if k.startswith("model.")}
+    veh = {k: v for k, v in ov.items() if not k.startswith("model.")}
+    return veh, model

@@ -1,0 +1,154 @@
+"""``flexrocket montecarlo``: Monte Carlo dispersion campaigns, local or on a Dask cluster.
+
+Run ``i`` of a campaign with seed ``S`` draws its parameters from
+``SeedSequence(S).spawn(N)[i]`` (:mod:`agents.montecarlo`), so results do not depend on the
+backend, the number of workers or the completion order, and any run can be replayed alone.
+
+Examples
+--------
+::
+
+    flexrocket montecarlo --controller pid --runs 10000 --out results/mc
+    flexrocket montecarlo --controller pid --runs 10000 --out results/mc --resume
+    flexrocket montecarlo --controller lqr --runs 2000 --backend dask --scheduler tcp://host:8786
+    flexrocket montecarlo --replay results/mc 42
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from agents import montecarlo as mc
+from flexrocket_env.dynamics.params import ConfigError
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``flexrocket montecarlo``."""
+    ap = argparse.ArgumentParser(
+        prog="flexrocket montecarlo",
+        description="Monte Carlo dispersion campaign: N seeded flights, summary and plots.",
+    )
+    ap.add_argument("--controller", help="pid, lqr, zero or the path of an SB3 model")
+    ap.add_argument("--runs", type=int, help="number of runs N")
+    ap.add_argument("--seed", type=int, default=0, help="campaign seed S (default 0)")
+    ap.add_argument(
+        "--dispersion",
+        default="dispersed",
+        help="built-in dispersion definition (configs/dispersions: dispersed) or a YAML path",
+    )
+    ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
+    ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
+    ap.add_argument("--pid-config", default="pid", help="built-in name or YAML path")
+    ap.add_argument("--lqr-config", default="lqr", help="built-in name or YAML path")
+    ap.add_argument("--backend", default="local", choices=("local", "dask"))
+    ap.add_argument(
+        "--scheduler",
+        default=None,
+        help="dask: scheduler address tcp://host:port (default: a LocalCluster)",
+    )
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes / LocalCluster workers (default: CPU count; ignored with --scheduler)",
+    )
+    ap.add_argument("--connect-timeout", type=float, default=10.0, help="scheduler timeout (s)")
+    ap.add_argument("--batch-size", type=int, default=100, help="runs per batch (default 100)")
+    ap.add_argument("--trace-every", type=int, default=25, help="steps between trace samples")
+    ap.add_argument("--out", default="runs/montecarlo", help="results folder")
+    ap.add_argument("--resume", action="store_true", help="finish the campaign in --out")
+    ap.add_argument("--confidence", type=float, default=0.95, help="of the Wilson interval")
+    ap.add_argument("--no-plots", action="store_true", help="summary without plots")
+    ap.add_argument("--replay", nargs=2, metavar=("DIR", "RUN_ID"), help="fly one run of DIR alone")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns 0, 1 when the campaign cannot run, 2 on a bad argument."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    a = build_parser().parse_args(args)
+    err = "flexrocket montecarlo: error:"
+    try:
+        if a.replay:
+            if not a.replay[1].isdigit():
+                raise ConfigError(
+                    f"--replay RUN_ID: must be a whole number >= 0, got {a.replay[1]!r}"
+                )
+            r = mc.replay(a.replay[0], int(a.replay[1]))
+            e = r["result"]
+            print(
+                f"run {a.replay[1]}: {e.reason} at {e.t_end_s:.2f} s, pitch RMS "
+                f"{e.pitch_rms_deg:.4g} deg, max q alpha {e.max_qalpha_Pa_rad:.4g} Pa rad, "
+                f"max bending {e.max_bending_frac:.4g} of the limit; matches the stored row: "
+                f"{r['matches']}"
+            )
+            print("wrote " + ", ".join(str(p) for p in r["paths"]))
+            return 0
+        if not a.controller or a.runs is None:
+            print(
+                f"{err} --controller and --runs are required (or --replay DIR RUN_ID)",
+                file=sys.stderr,
+            )
+            return 2
+        camp = mc.Campaign(
+            controller=a.controller,
+            runs=a.runs,
+            seed=a.seed,
+            dispersion=a.dispersion,
+            action_mode=a.action_mode,
+            vehicle=a.vehicle or "",
+            pid_config=a.pid_config,
+            lqr_config=a.lqr_config,
+            batch_size=a.batch_size,
+            trace_every=a.trace_every,
+        )
+        stats = mc.run_campaign(
+            camp,
+            a.out,
+            backend=a.backend,
+            workers=a.workers,
+            scheduler=a.scheduler,
+            resume=a.resume,
+            progress=not a.quiet,
+            command=shlex.join(["flexrocket", "montecarlo", *args]),
+            connect_timeout=a.connect_timeout,
+        )
+        s = mc.summarize(a.out, a.confidence, plots=not a.no_plots)
+    except ConfigError as e:
+        print(f"{err} {e}", file=sys.stderr)
+        return 2
+    except mc.MonteCarloError as e:
+        print(f"{err} {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        done = len(mc.done_batches(Path(a.out))) if not a.replay else 0
+        print(
+            f"\nflexrocket montecarlo: interrupted; {done} finished batches are in "
+            f"{a.out}/runs; add --resume to the same command to finish the campaign",
+            file=sys.stderr,
+        )
+        return 130
+    lo, hi = s["wilson_interval"]
+    print(
+        f"flew {stats['runs_flown']} runs in {stats['seconds']:.1f} s "
+        f"({stats['runs_per_s']:.2f} runs/s)"
+    )
+    print(
+        f"success probability {s['success_probability']:.4f} ({s['successes']}/{s['runs']}), "
+        f"{100 * s['confidence']:g} % Wilson [{lo:.4f}, {hi:.4f}]"
+    )
+    for v in s["loads"].values():
+        print(f"  {v['label']}: mean {v['mean']:.4g}, P99.73 {v['p99_73']:.4g}, max {v['max']:.4g}")
+    print(f"wrote {a.out}/summary.md")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
