@@ -121,6 +121,50 @@ def report_markdown(
         "Errata, derivations and decisions: `docs/paper-notes.md` in the repository.\n"
     )
 
+    L += _runs_section(runs)
+    L += _loss_section(runs)
+
+    L.append("## The paper's stated results against ours\n")
+    L.append("Every entry of the 'ours' column is computed from the simulated data of this run.\n")
+    L.append(
+        _md_table(
+            ["result", "paper", "ours", "agrees?"],
+            [[c.topic, c.paper, c.ours, c.verdict] for c in claims],
+        )
+    )
+    L.append("")
+
+    L.append("## Figures\n")
+    for number, (name, caption) in FIGURES.items():
+        L.append(f"- Fig. {number}: [`{name}`]({name}) - {caption}")
+    L.append("")
+
+    L += _sensitivity_section(sens, settings)
+    L += _tumble_section(tumble, runs)
+    L.append("## Option set used\n")
+    L.append(_md_table(["option", "value"], [[k, f"`{v}`"] for k, v in to_dict(opts).items()]))
+    L.append("")
+    L.append(
+        f"Vehicle fields that are not in the paper: aero.alpha_unit = `{v.aero.alpha_unit}`, "
+        f"aero.center_of_pressure_m = {v.aero.center_of_pressure_m:g} m (normal_force form "
+        f"only), propulsion.burn_time_s = {v.propulsion.burn_time_s:g} s, "
+        f"body.frequency_source = `{v.body.frequency_source}`. The full resolved configuration, "
+        "command line and library versions are in `config.yaml`.\n"
+    )
+
+    L.append("## Deviations from the printed equations\n")
+    L += [f"{i}. {e}" for i, e in enumerate(ERRATA, 1)]
+    L.append("")
+
+    L.append("## Cost\n")
+    L.append(_md_table(["step", "wall time (s)"], [[k, f"{v:.2f}"] for k, v in wall.items()]))
+    L.append("")
+    return "\n".join(L)
+
+
+def _runs_section(runs: dict[str, CaseRun]) -> list[str]:
+    """'Runs': one row per case (file, stiffness, end state, RK4 step, status)."""
+    L: list[str] = []
     L.append("## Runs\n")
     rows = []
     for case in CASES:
@@ -157,7 +201,12 @@ def report_markdown(
         )
     )
     L.append("")
+    return L
 
+
+def _loss_section(runs: dict[str, CaseRun]) -> list[str]:
+    """'Loss of control': when and how each case lost it (nothing when none did)."""
+    L: list[str] = []
     if any(r.diverged_at is not None or r.loss_of_control_s is not None for r in runs.values()):
         L.append("## Loss of control\n")
         L.append(
@@ -202,22 +251,12 @@ def report_markdown(
             "whole rocket. See 'Thrust through the gimbal' below for the numbers and for which "
             "options make the difference.\n"
         )
+    return L
 
-    L.append("## The paper's stated results against ours\n")
-    L.append("Every entry of the 'ours' column is computed from the simulated data of this run.\n")
-    L.append(
-        _md_table(
-            ["result", "paper", "ours", "agrees?"],
-            [[c.topic, c.paper, c.ours, c.verdict] for c in claims],
-        )
-    )
-    L.append("")
 
-    L.append("## Figures\n")
-    for number, (name, caption) in FIGURES.items():
-        L.append(f"- Fig. {number}: [`{name}`]({name}) - {caption}")
-    L.append("")
-
+def _sensitivity_section(sens: list[SensitivityRow], settings: ReproduceSettings) -> list[str]:
+    """'Sensitivity': the pitch table of :func:`sensitivity_study` and its conclusions."""
+    L: list[str] = []
     if sens:
         L.append("## Sensitivity: which options of the `paper` set drive the difference\n")
         L.append(
@@ -249,27 +288,7 @@ def report_markdown(
         L.append("")
         L += _sensitivity_summary(sens)
         L.append("")
-
-    L += _tumble_section(tumble, runs)
-    L.append("## Option set used\n")
-    L.append(_md_table(["option", "value"], [[k, f"`{v}`"] for k, v in to_dict(opts).items()]))
-    L.append("")
-    L.append(
-        f"Vehicle fields that are not in the paper: aero.alpha_unit = `{v.aero.alpha_unit}`, "
-        f"aero.center_of_pressure_m = {v.aero.center_of_pressure_m:g} m (normal_force form "
-        f"only), propulsion.burn_time_s = {v.propulsion.burn_time_s:g} s, "
-        f"body.frequency_source = `{v.body.frequency_source}`. The full resolved configuration, "
-        "command line and library versions are in `config.yaml`.\n"
-    )
-
-    L.append("## Deviations from the printed equations\n")
-    L += [f"{i}. {e}" for i, e in enumerate(ERRATA, 1)]
-    L.append("")
-
-    L.append("## Cost\n")
-    L.append(_md_table(["step", "wall time (s)"], [[k, f"{v:.2f}"] for k, v in wall.items()]))
-    L.append("")
-    return "\n".join(L)
+    return L
 
 
 def _tumble_section(tumble: list[TumbleRow], runs: dict[str, CaseRun]) -> list[str]:
