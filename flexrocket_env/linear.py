@@ -50,6 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .dynamics import layout as ix
+from .dynamics.basis import ModeBasis, default_shapes
 from .dynamics.kernel import rhs
 from .dynamics.linearize import central_jacobian, jacobians, operating_steps
 from .dynamics.loads import air_data
@@ -104,6 +105,7 @@ class NominalTrajectory:
     p : packed parameters (with the task's structural damping).
     d : episode constants of the dispersion-off episode (sensor station, mode slopes).
     task : the env's task (``flexrocket_env.envs.task.AscentTask``).
+    basis : the mode basis ``p`` was packed from (None: :func:`.dynamics.basis.default_shapes`).
     """
 
     t: NDArray[np.float64]
@@ -112,6 +114,7 @@ class NominalTrajectory:
     p: NDArray[np.float64]
     d: NDArray[np.float64]
     task: Any
+    basis: ModeBasis | None = None
 
     @property
     def mu(self) -> int:
@@ -193,7 +196,13 @@ def _nominal(items: tuple[tuple[str, Any], ...]) -> NominalTrajectory:
             break
     accs.append(0.0)
     return NominalTrajectory(
-        np.array(ts), np.array(ys), np.array(accs), core.P[0].copy(), core.D[0].copy(), task
+        np.array(ts),
+        np.array(ys),
+        np.array(accs),
+        core.P[0].copy(),
+        core.D[0].copy(),
+        task,
+        core.modes,
     )
 
 
@@ -374,12 +383,10 @@ def linear_model(
     if sensor_station is not None:
         if not 0.0 <= sensor_station <= 1.0:
             raise ConfigError(f"sensor_station: {sensor_station!r} is out of range, allowed [0, 1]")
-        from .dynamics.modes import cantilever_modes
-
         L = float(p[ix.L])
         d[K.D_XS] = sensor_station * L
         if mu:
-            modes = cantilever_modes(mu, L)
+            modes = default_shapes(mu, L) if nom.basis is None else nom.basis
             d[K.ND0 : K.ND0 + mu] = modes.phi(sensor_station * L, deriv=1)
             d[K.ND0 + mu : K.ND0 + 2 * mu] = modes.phi(sensor_station * L)
     if not bending and mu:

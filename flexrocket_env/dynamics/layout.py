@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .modes import cantilever_modes
+from .basis import ModeBasis, check_mass_orthonormal, planar_basis
 from .params import ModelOptions, Vehicle
 
 # -- state ---------------------------------------------------------------------------------
@@ -116,24 +116,32 @@ def param_size(mu: int) -> int:
     return P0 + 8 * mu + mu * mu
 
 
-def modal_stiffness(vehicle: Vehicle) -> NDArray[np.float64]:
+def modal_stiffness(vehicle: Vehicle, basis: ModeBasis | None = None) -> NDArray[np.float64]:
     """Modal stiffness k_i (N/m), constant under uniform mass loss (physics notes, item 9).
 
-    ``from_ei``: k_i = lambda_i^4 EI / L^3.  ``stated``: k_i = m1(0) (2 pi f_i)^2, so that the
-    initial clamped frequencies equal the stated ones.
+    ``from_ei``: the basis' k_i = int EI phi_i''^2 dx (lambda_i^4 EI / L^3 for the cantilever).
+    ``stated``: k_i = m1(0) (2 pi f_i)^2, so that the initial clamped frequencies equal the
+    stated ones.  ``basis`` defaults to :func:`.basis.planar_basis` of the vehicle.
     """
     b = vehicle.body
-    modes = cantilever_modes(b.n_modes, b.length_m)
     if b.frequency_source == "stated":
         f = np.asarray(b.stated_frequencies_hz[: b.n_modes])
         return b.mass_kg * (2 * np.pi * f) ** 2
-    return modes.stiffness_from_ei(b.bending_stiffness_Nm2)
+    return (planar_basis(b) if basis is None else basis).stiffness
 
 
 def pack(
-    vehicle: Vehicle, options: ModelOptions, *, theta2_limit_rad: float = np.inf
+    vehicle: Vehicle,
+    options: ModelOptions,
+    *,
+    theta2_limit_rad: float = np.inf,
+    basis: ModeBasis | None = None,
 ) -> NDArray[np.float64]:
-    """Pack a vehicle and model options into the kernel's parameter vector."""
+    """Pack a vehicle and model options into the kernel's parameter vector.
+
+    ``basis``: the mode basis of body 1 (default :func:`.basis.planar_basis`); it must have
+    ``body.n_modes`` mass-orthonormal modes on ``body.length_m`` (the kernel's E1 = m1 I).
+    """
     b, nz, pr, ae, at = (
         vehicle.body,
         vehicle.nozzle,
@@ -142,7 +150,14 @@ def pack(
         vehicle.atmosphere,
     )
     mu = b.n_modes
-    modes = cantilever_modes(mu, b.length_m)
+    modes = planar_basis(b) if basis is None else basis
+    if basis is not None:
+        if basis.n != mu or basis.length_m != b.length_m:
+            raise ValueError(
+                f"basis: needs body.n_modes={mu} modes on body.length_m={b.length_m} m, "
+                f"got {basis.n} on {basis.length_m} m"
+            )
+        check_mass_orthonormal(basis)
     p = np.zeros(param_size(mu))
     p[MU] = mu
     p[L] = b.length_m
@@ -175,7 +190,7 @@ def pack(
     p[TH2LIM] = theta2_limit_rad
     if mu:
         o = offsets(mu)
-        p[o["K"]] = modal_stiffness(vehicle)
+        p[o["K"]] = modal_stiffness(vehicle, modes)
         p[o["ZETA"]] = b.zeta() if options.modal_damping else 0.0
         p[o["BH"]] = modes.b_hat
         p[o["GH"]] = modes.g_hat

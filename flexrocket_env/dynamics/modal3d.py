@@ -47,9 +47,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import fe_beam as fb
+from .basis import TIME_VARIATIONS, FEBasis, ModeBasis, TimeVariation, cantilever_basis
 from .layout import modal_stiffness
 from .layout3d import modal_offsets
-from .modes import cantilever_modes, mode_shape
 from .params import ModelOptions
 from .params3d import Vehicle3D
 
@@ -60,6 +60,8 @@ __all__ = [
     "FEBody",
     "fe_body",
     "ModalSource",
+    "CantileverFamily",
+    "FEFamily",
     "modal_source",
     "cantilever_modal_data",
 ]
@@ -195,7 +197,7 @@ def cantilever_modal_data(
     n, L = vehicle.modes.n_modes, b.length_m
     m10 = vehicle.body_mass_kg
     m1 = m10 if m1 is None else float(m1)
-    cm = cantilever_modes(n, L)
+    cm = cantilever_basis(n, L, b.bending_stiffness_Nm2[0])
     mu = 2 * n
     plane = np.repeat([0, 1], n)
     ax = 1 + plane  # axis index of each mode's deflection
@@ -421,106 +423,213 @@ def fe_modal_data(
     )
 
 
+# -- basis families: the bases of both planes as a function of the burn ---------------------
+Bases = tuple[ModeBasis, ModeBasis]
+
+
+class CantileverFamily:
+    """Closed-form cantilever bases of the uniform beam (Eqs. 54-58), the same in both planes.
+
+    The shapes do not depend on the masses (uniform loss), so every time variation gives the
+    same bases and no eigen-solve is made; the modal data scale with m1 (mass terms) and
+    sqrt(m1) (damping), entry-wise on the packed vector (the fast path of :meth:`flat`).
+    """
+
+    body = None
+    n_solves = 0
+
+    def __init__(self, vehicle: Vehicle3D, options: ModelOptions) -> None:
+        if not vehicle.beam.is_uniform:
+            raise ValueError("basis: 'cantilever' needs a uniform beam")
+        b = vehicle.beam
+        basis = cantilever_basis(vehicle.modes.n_modes, b.length_m, b.bending_stiffness_Nm2[0])
+        self.vehicle, self.options, self._bases = vehicle, options, (basis, basis)
+        self._d0 = cantilever_modal_data(vehicle, options)
+        self._f0 = pack_modal(self._d0)
+        o = modal_offsets(self._d0.mu)
+        self._fmass = np.zeros(self._f0.size)
+        self._fmass[o[0] : o[9]] = 1.0
+        self._fdamp = np.zeros(self._f0.size)
+        self._fdamp[o[10] : o[11]] = 1.0
+
+    def solve(self, beta: float) -> Bases:
+        """The bases at burn fraction ``beta`` (the same at every beta)."""
+        return self._bases
+
+    def align(self, table: list[Bases]) -> None:
+        """Nothing to align: every entry is the same closed form."""
+
+    def interpolate(self, betas: FloatArray, table: list[Bases], beta: float) -> Bases:
+        """Every entry is the same: the interpolation is that entry."""
+        return table[0]
+
+    def _ratio(self, t: float) -> float:
+        pr = self.vehicle.propulsion
+        flow = pr.mass_flow_kgps if self.options.mass_loss else 0.0
+        m1 = self.vehicle.body_mass_kg - flow * min(max(t, 0.0), pr.burn_time_s)
+        return m1 / self._d0.m1
+
+    def data(self, t: float, bases: Bases) -> ModalData:
+        """Modal data at time t: the lift-off data scaled to m1(t)."""
+        return _scale_uniform(self._d0, self._ratio(t))
+
+    def flat(self, t: float, bases: Bases) -> FloatArray:
+        """Packed modal data at time t: entry-wise scaling of the lift-off vector."""
+        r = self._ratio(float(t))
+        return self._f0 * (1.0 + (r - 1.0) * self._fmass + (math.sqrt(r) - 1.0) * self._fdamp)
+
+    def particles(
+        self, t: float, bases: Bases
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Composite Gauss-Legendre particles (12 panels of 16 points) with the closed-form
+        shapes, mass m1(t) w_k / L."""
+        L = self.vehicle.beam.length_m
+        xg, wg = np.polynomial.legendre.leggauss(16)
+        h = L / 12
+        x = (h * (np.arange(12)[:, None] + 0.5 * (xg[None, :] + 1.0))).ravel()
+        m = self.data(t, bases).m1 * np.tile(0.5 * h * wg, 12) / L
+        phi = np.concatenate([_lateral(bases[pl].phi(x), pl) for pl in (0, 1)], axis=2)
+        pos = np.zeros((x.size, 3))
+        pos[:, 0] = x
+        return pos, m, phi, m * self.vehicle.beam.roll_radius_of_gyration_m**2
+
+
+class FEFamily:
+    """Bases of the lumped-mass FE body (:class:`FEBody`), solved at any burn fraction.
+
+    ``n_solves`` counts the eigen-solves (for the cost comparison).
+    """
+
+    def __init__(self, body: FEBody, options: ModelOptions) -> None:
+        self.body, self.options, self.vehicle = body, options, body.vehicle
+        self.n_solves = 0
+
+    def _wrap(self, masses: FloatArray, modes: tuple[fb.PlaneModes, fb.PlaneModes]) -> Bases:
+        b = self.body
+        return tuple(FEBasis(b.mesh, masses, modes[pl], pl, b.condensed[pl][0]) for pl in (0, 1))  # type: ignore[return-value]
+
+    def solve(self, beta: float) -> Bases:
+        """Re-solve both planes' clamped modes with a fraction ``beta`` of the propellant burned."""
+        masses = self.body.masses(beta)
+        self.n_solves += 1
+        return self._wrap(masses, self.body.solve(masses))
+
+    def align(self, table: list[Bases]) -> None:
+        """Make each entry's shapes agree in sign with the previous entry (in place)."""
+        _align_signs([tuple(b.modes for b in entry) for entry in table])
+
+    def interpolate(self, betas: FloatArray, table: list[Bases], beta: float) -> Bases:
+        """Shapes and slopes linearly interpolated in the burn fraction."""
+        modes = _interpolate(betas, [tuple(b.modes for b in entry) for entry in table], beta)
+        return self._wrap(self.body.masses(beta), modes)
+
+    def _beta(self, t: float) -> float:
+        return self.body.burn_fraction(t, self.options)
+
+    def data(self, t: float, bases: Bases) -> ModalData:
+        """Modal data at time t by summation over the current masses (Eqs. 23-34)."""
+        body = self.body
+        modes = tuple(b.modes for b in bases)
+        return fe_modal_data(body, self.options, body.masses(self._beta(t)), modes)
+
+    def flat(self, t: float, bases: Bases) -> FloatArray:
+        """Packed modal data at time t."""
+        return pack_modal(self.data(t, bases))
+
+    def particles(
+        self, t: float, bases: Bases
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The lumped masses with the nodal mode vectors."""
+        body = self.body
+        masses = body.masses(self._beta(t))
+        phi = np.concatenate([_lateral(b.modes.w, pl) for pl, b in enumerate(bases)], axis=2)
+        return body.positions.copy(), masses, phi, masses * body.k_roll2
+
+
+BasisFamily = CantileverFamily | FEFamily
+
+
 # -- time variation -------------------------------------------------------------------------
 class ModalSource:
-    """Modal data as a function of time: :meth:`data` (a :class:`ModalData`) and :meth:`flat`.
+    """Modal data as a function of time: a basis family composed with a time variation.
 
-    Built by :func:`modal_source`.  ``method``: ``cantilever`` (closed forms, uniform loss),
-    ``frozen``, ``resolve`` or ``interpolate`` (FE).  Results are cached per time value, and
-    ``n_solves`` counts the eigen-solves (for the cost comparison).
+    :meth:`bases_at` (the two planes' :class:`.basis.ModeBasis`), :meth:`data` (a
+    :class:`ModalData`), :meth:`flat` (packed), :meth:`particles` (for :mod:`.dense3d`).
+    Built by :func:`modal_source`.  Results are cached per time value; ``n_solves`` counts
+    the eigen-solves.
     """
 
     def __init__(
         self,
         vehicle: Vehicle3D,
         options: ModelOptions,
-        method: str,
-        body: FEBody | None,
-        table_size: int,
+        family: BasisFamily,
+        variation: TimeVariation,
     ) -> None:
-        self.vehicle, self.options, self.method, self.body = vehicle, options, method, body
-        self.n_solves = 0
+        self.vehicle, self.options, self.family, self.variation = (
+            vehicle,
+            options,
+            family,
+            variation,
+        )
         self._cache: dict[float, tuple[ModalData, FloatArray]] = {}
-        if method == "cantilever":
-            self._d0 = cantilever_modal_data(vehicle, options)
-            # uniform loss: the packed vector scales entry-wise (mass terms ~ m1, C ~ sqrt m1)
-            self._f0 = pack_modal(self._d0)
-            o = modal_offsets(self._d0.mu)
-            self._fmass = np.zeros(self._f0.size)
-            self._fmass[o[0] : o[9]] = 1.0
-            self._fdamp = np.zeros(self._f0.size)
-            self._fdamp[o[10] : o[11]] = 1.0
-        elif method in ("frozen", "interpolate"):
-            assert body is not None
-            betas = np.linspace(0.0, self._beta_max(), table_size if method == "interpolate" else 1)
-            table = []
-            for bt in betas:
-                modes = body.solve(body.masses(bt))
-                self.n_solves += 1
-                table.append(modes)
-            self._betas, self._table = betas, table
-            if method == "interpolate":
-                _align_signs(table)
+        self._last: tuple[float, Bases] | None = None  # the bases re-solved or interpolated last
+        self._betas = variation.burn_fractions(self._beta(vehicle.propulsion.burn_time_s))
+        self._table = [family.solve(float(bt)) for bt in self._betas]
+        if variation.kind == "interpolate":
+            family.align(self._table)
 
-    def _beta_max(self) -> float:
-        b = self.body
-        return b.burn_fraction(self.vehicle.propulsion.burn_time_s, self.options) if b else 0.0
+    @property
+    def method(self) -> str:
+        """``cantilever`` for the closed-form family, else the time variation (metadata)."""
+        return "cantilever" if isinstance(self.family, CantileverFamily) else self.variation.kind
 
-    def _compute(self, t: float) -> ModalData:
-        if self.method == "cantilever":
-            return _scale_uniform(self._d0, self._m1_uniform(t) / self._d0.m1)
-        body = self.body
-        assert body is not None
-        beta = body.burn_fraction(t, self.options)
-        masses = body.masses(beta)
-        if self.method == "frozen":
-            modes = self._table[0]
-        elif self.method == "resolve":
-            modes = body.solve(masses)
-            self.n_solves += 1
+    @property
+    def body(self) -> FEBody | None:
+        """The FE body (None for the closed-form family)."""
+        return self.family.body
+
+    @property
+    def n_solves(self) -> int:
+        """Eigen-solves made so far."""
+        return self.family.n_solves
+
+    def _beta(self, t: float) -> float:
+        pr = self.vehicle.propulsion
+        if not self.options.mass_loss or pr.propellant_mass_kg == 0.0:
+            return 0.0
+        return pr.mass_flow_kgps * min(max(t, 0.0), pr.burn_time_s) / pr.propellant_mass_kg
+
+    def bases_at(self, t: float) -> Bases:
+        """The bases of both planes in use at time t (s)."""
+        kind = self.variation.kind
+        if kind == "frozen":
+            return self._table[0]
+        if self._last is not None and self._last[0] == t:
+            return self._last[1]
+        beta = self._beta(t)
+        if kind == "resolve":
+            bases = self.family.solve(beta)
         else:
-            modes = _interpolate(self._betas, self._table, beta)
-        return fe_modal_data(body, self.options, masses, modes)
+            bases = self.family.interpolate(self._betas, self._table, beta)
+        self._last = (t, bases)
+        return bases
 
     def modes_at(self, t: float) -> tuple[fb.PlaneModes, fb.PlaneModes]:
-        """The FE plane modes in use at time t (not for the cantilever source)."""
-        body = self.body
-        if body is None:
-            raise ValueError("modes_at: the cantilever source has no FE modes")
-        beta = body.burn_fraction(t, self.options)
-        if self.method == "frozen":
-            return self._table[0]
-        if self.method == "resolve":
-            return body.solve(body.masses(beta))
-        return _interpolate(self._betas, self._table, beta)
+        """The FE plane modes in use at time t (FE family only)."""
+        if self.body is None:
+            raise ValueError("modes_at: the cantilever basis has no FE modes")
+        return tuple(b.modes for b in self.bases_at(t))  # type: ignore[return-value]
+
+    def station(self, t: float, x_m: float, deriv: int = 0) -> FloatArray:
+        """Mode vectors (deriv 0) or their x-derivatives (1, 2) at station ``x_m``: (3, mu)."""
+        bases = self.bases_at(t)
+        return np.concatenate([_lateral(bases[pl].phi(x_m, deriv), pl) for pl in (0, 1)], axis=1)
 
     def particles(self, t: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Particles of body 1 at time t: positions (n, 3), masses (n,), mode vectors
-        (n, 3, mu) and section roll inertias (n,), for the dense reference (:mod:`.dense3d`).
-
-        FE: the lumped masses.  Cantilever: composite Gauss-Legendre particles (12 panels of
-        16 points) carrying the closed-form shapes of Eq. (54), mass m1(t) w_k / L.
-        """
-        v = self.vehicle
-        k2 = v.beam.roll_radius_of_gyration_m**2
-        if self.body is None:
-            L, n = v.beam.length_m, v.modes.n_modes
-            xg, wg = np.polynomial.legendre.leggauss(16)
-            h = L / 12
-            x = (h * (np.arange(12)[:, None] + 0.5 * (xg[None, :] + 1.0))).ravel()
-            m = self.data(t).m1 * np.tile(0.5 * h * wg, 12) / L
-            lam = cantilever_modes(n, L).lam
-            w = np.stack([mode_shape(float(lv), x / L) for lv in lam], axis=-1)
-            w = w if n else np.zeros((x.size, 0))
-            phi = np.concatenate([_lateral(w, 0), _lateral(w, 1)], axis=2)
-            pos = np.zeros((x.size, 3))
-            pos[:, 0] = x
-            return pos, m, phi, m * k2
-        body = self.body
-        modes = self.modes_at(t)
-        masses = body.masses(body.burn_fraction(t, self.options))
-        phi = np.concatenate([_lateral(modes[0].w, 0), _lateral(modes[1].w, 1)], axis=2)
-        return body.positions.copy(), masses, phi, masses * k2
+        (n, 3, mu) and section roll inertias (n,), for the dense reference (:mod:`.dense3d`)."""
+        return self.family.particles(t, self.bases_at(t))
 
     def data(self, t: float) -> ModalData:
         """Modal data at time t (s)."""
@@ -528,23 +637,15 @@ class ModalSource:
 
     def flat(self, t: float) -> FloatArray:
         """Packed modal-data vector at time t (s) (cached: do not modify)."""
-        if self.method == "cantilever":
-            # uniform loss: entry-wise scaling of the lift-off vector (fast path)
-            r = self._m1_uniform(float(t)) / self._d0.m1
-            return self._f0 * (1.0 + (r - 1.0) * self._fmass + (math.sqrt(r) - 1.0) * self._fdamp)
         return self._get(t)[1]
-
-    def _m1_uniform(self, t: float) -> float:
-        pr = self.vehicle.propulsion
-        flow = pr.mass_flow_kgps if self.options.mass_loss else 0.0
-        return self.vehicle.body_mass_kg - flow * min(max(t, 0.0), pr.burn_time_s)
 
     def _get(self, t: float) -> tuple[ModalData, FloatArray]:
         key = float(t)
         hit = self._cache.get(key)
         if hit is None:
-            d = self._compute(key)
-            f = pack_modal(d)
+            bases = self.bases_at(key)
+            d = self.family.data(key, bases)
+            f = self.family.flat(key, bases)
             if len(self._cache) > 64:
                 self._cache.clear()
             hit = self._cache[key] = (d, f)
@@ -586,26 +687,43 @@ def _interpolate(betas: FloatArray, table: list, beta: float) -> tuple:
     return tuple(out)
 
 
+BASES = ("fe", "cantilever")
+
+
 def modal_source(
     vehicle: Vehicle3D,
     options: ModelOptions,
     *,
+    basis: str | None = None,
+    time_variation: str | None = None,
     method: str | None = None,
     n_elements: int | None = None,
     table_size: int | None = None,
 ) -> ModalSource:
     """Modal data over time for ``vehicle`` under ``options``.
 
-    ``method`` defaults to ``cantilever`` if ``modes.source`` is ``cantilever``, else to
-    ``modes.time_variation``.  ``n_elements`` and ``table_size`` override the config.
+    ``basis`` (``fe`` or ``cantilever``) and ``time_variation`` (``frozen``, ``resolve``,
+    ``interpolate``) default to the vehicle's ``modes.source`` and ``modes.time_variation``.
+    ``method`` is the one-word form of both: ``cantilever`` (the closed-form basis), or a time
+    variation of the FE basis.  ``n_elements`` and ``table_size`` override the config.
     """
     m = vehicle.modes
-    method = method or ("cantilever" if m.source == "cantilever" else m.time_variation)
-    if method not in ("cantilever", "frozen", "resolve", "interpolate"):
-        raise ValueError(
-            f"method: must be cantilever, frozen, resolve or interpolate, got {method!r}"
+    if method is not None:
+        if method not in ("cantilever",) + TIME_VARIATIONS:
+            raise ValueError(
+                f"method: must be cantilever, frozen, resolve or interpolate, got {method!r}"
+            )
+        if basis is not None or time_variation is not None:
+            raise ValueError("method: give either method or basis/time_variation, not both")
+        basis, time_variation = (
+            ("cantilever", "frozen") if method == "cantilever" else ("fe", method)
         )
-    if method == "cantilever" and not vehicle.beam.is_uniform:
-        raise ValueError("method: 'cantilever' needs a uniform beam")
-    body = None if method == "cantilever" else fe_body(vehicle, n_elements)
-    return ModalSource(vehicle, options, method, body, table_size or m.table_size)
+    basis = basis or m.source
+    if basis not in BASES:
+        raise ValueError(f"basis: must be one of {list(BASES)}, got {basis!r}")
+    variation = TimeVariation(time_variation or m.time_variation, table_size or m.table_size)
+    if basis == "cantilever":
+        family: BasisFamily = CantileverFamily(vehicle, options)
+    else:
+        family = FEFamily(fe_body(vehicle, n_elements), options)
+    return ModalSource(vehicle, options, family, variation)

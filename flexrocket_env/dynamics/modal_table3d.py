@@ -26,11 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from . import fe_beam as fb
 from . import layout3d as lx
 from ._jit import njit
-from .modal3d import ModalSource, _lateral
-from .modes import cantilever_modes
+from .modal3d import ModalSource
 
 __all__ = ["ModalTable", "modal_table", "table_row", "table_coordinate"]
 
@@ -65,32 +63,6 @@ class ModalTable:
     def n(self) -> int:
         """Number of rows."""
         return int(self.times.size)
-
-
-def _station_shapes(src: ModalSource, t: float, x: float) -> tuple[FloatArray, FloatArray]:
-    """(phi (3, mu), dphi/dx (3, mu)) at station ``x`` for the modes in use at time t."""
-    v = src.vehicle
-    n = v.modes.n_modes
-    if src.body is None:  # closed-form cantilever shapes (fixed under uniform loss)
-        cm = cantilever_modes(n, v.beam.length_m)
-        w, dw = cm.phi(np.array([x]))[0], cm.phi(np.array([x]), deriv=1)[0]
-        w2 = np.concatenate([_lateral(w[None, :], 0)[0], _lateral(w[None, :], 1)[0]], axis=1)
-        d2 = np.concatenate([_lateral(dw[None, :], 0)[0], _lateral(dw[None, :], 1)[0]], axis=1)
-        return w2, d2
-    modes = src.modes_at(t)
-    mesh = src.body.mesh
-    out = []
-    for deriv in (0, 1):
-        out.append(
-            np.concatenate(
-                [
-                    _lateral(fb.hermite_at(mesh, modes[pl], x, deriv=deriv)[None, :], pl)[0]
-                    for pl in (0, 1)
-                ],
-                axis=1,
-            )
-        )
-    return out[0], out[1]
 
 
 def modal_table(
@@ -128,7 +100,7 @@ def modal_table(
         flat[k] = row
         root[k] = d.root_moment
         tip[k] = d.phi_tip
-        sphi[k], sslope[k] = _station_shapes(src, float(t), station_m)
+        sphi[k], sslope[k] = src.station(float(t), station_m), src.station(float(t), station_m, 1)
     for a in (times, flat, root, sphi, sslope, tip):
         a.setflags(write=False)
     return ModalTable(times, flat, root, sphi, sslope, tip, float(station_m))

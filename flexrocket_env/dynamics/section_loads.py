@@ -24,9 +24,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import layout as ix
+from .basis import ModeBasis, default_shapes
 from .kernel import rhs
 from .loads import aero_force, air_data, body_mass, mass_flow, thrust
-from .modes import cantilever_modes
 
 __all__ = ["bending_moments"]
 
@@ -40,6 +40,8 @@ def bending_moments(
     wind: float,
     x_m: NDArray[np.float64],
     n_quad: int = 24,
+    *,
+    basis: ModeBasis | None = None,
 ) -> NDArray[np.float64]:
     """Bending moment (N m) at stations ``x_m`` (shape (k,), m from O) for states ``y``.
 
@@ -53,6 +55,7 @@ def bending_moments(
     x_m : stations in [0, L].
     n_quad : Gauss-Legendre points over the part forward of each station (24 reproduce
         64 to 1e-12 for the paper vehicles).
+    basis : the mode basis ``p`` was packed from (default :func:`.basis.default_shapes`).
 
     Returns
     -------
@@ -66,7 +69,7 @@ def bending_moments(
     mu, L = int(p[ix.MU]), float(p[ix.L])
     if np.any((x < 0) | (x > L)):
         raise ValueError(f"x_m: stations must lie in [0, {L}] m")
-    modes = cantilever_modes(mu, L)
+    modes = default_shapes(mu, L) if basis is None else basis
     xg, wg = np.polynomial.legendre.leggauss(n_quad)
     # Gauss-Legendre on [x_s, L] for each station s: the integrand is smooth there
     xi = x[:, None] + 0.5 * (L - x[:, None]) * (xg[None, :] + 1)  # (k, nq)

@@ -20,11 +20,11 @@ from numpy.typing import NDArray
 
 from ..atomic import write_atomic
 from . import layout as ix
+from .basis import ModeBasis, planar_basis
 from .frequencies import effective_hz, free_flight_hz, natural_hz
 from .integrators import rk4_run
 from .kernel import rhs
 from .loads import air_data, body_mass, thrust
-from .modes import cantilever_modes
 from .params import ModelOptions, Vehicle, model_options, to_dict
 from .section_loads import bending_moments
 
@@ -151,6 +151,8 @@ class Trajectory:
     wind: float = 0.0
     #: the kernel input at each sample (theta2_ddot, or the torque in torque mode)
     inputs: NDArray[np.float64] | None = None
+    #: the mode basis ``params`` was packed from (root moments, section loads)
+    basis: ModeBasis | None = None
     _cols: dict[str, NDArray[np.float64]] = field(default_factory=dict, repr=False)
 
     @property
@@ -173,9 +175,10 @@ class Trajectory:
         eff = np.array([effective_hz(p, ti) for ti in tl]).reshape(n, mu)
         zeros = np.zeros(n)
         if mu:
-            lam = cantilever_modes(mu, p[ix.L]).lam
-            ei = p[o["K"]] * p[ix.L] ** 3 / lam**4  # EI seen by each mode, N m^2
-            root = q @ (ei * p[o["CURV"]])
+            if self.basis is None:
+                raise ValueError("basis: the root moment needs the mode basis of the params")
+            # M_root,i = k_i EI(0) phi_i''(0) / k_i^basis: follows a stiffness factor
+            root = q @ (p[o["K"]] * self.basis.root_moment_per_stiffness)
         else:
             root = zeros
         c: dict[str, NDArray[np.float64]] = {
@@ -206,7 +209,7 @@ class Trajectory:
         stations = np.linspace(0.0, L, 21)
         mode = ix.MODE_TORQUE if self.meta.get("torque_mode") else ix.MODE_ACCEL
         u = np.zeros(n) if self.inputs is None else self.inputs
-        M = bending_moments(tl, y, p, mode, u, self.wind, stations)
+        M = bending_moments(tl, y, p, mode, u, self.wind, stations, basis=self.basis)
         kmax = np.abs(M).argmax(axis=1)
         c["bending_moment_max_Nm"] = M[np.arange(n), kmax]
         c["bending_moment_max_station_m"] = stations[kmax]
@@ -260,6 +263,7 @@ def simulate(
     wind_mps: float = 0.0,
     rtol: float = 1e-11,
     atol: float = 1e-10,
+    basis: ModeBasis | None = None,
 ) -> Trajectory:
     """Simulate one flight of ``vehicle`` from ``y0`` (default: vertical, at rest, Y = 0).
 
@@ -276,6 +280,7 @@ def simulate(
     y0 : initial state, layout :mod:`.layout`.
     wind_mps : constant horizontal wind (m/s, +X).
     rtol, atol : tolerances of the reference integrator.
+    basis : the mode basis of body 1 (default :func:`.basis.planar_basis` of the vehicle).
 
     Raises
     ------
@@ -292,8 +297,12 @@ def simulate(
     if not t_end > 0:
         raise ValueError(f"t_end: must be > 0 s, got {t_end}")
     torque_mode = isinstance(gimbal, TorqueGimbal)
+    basis = planar_basis(vehicle.body) if basis is None else basis
     p = ix.pack(
-        vehicle, opts, theta2_limit_rad=gimbal.theta2_limit_rad if torque_mode else math.inf
+        vehicle,
+        opts,
+        theta2_limit_rad=gimbal.theta2_limit_rad if torque_mode else math.inf,
+        basis=basis,
     )
     mu = vehicle.body.n_modes
     y = ix.initial_state(mu) if y0 is None else np.array(y0, dtype=float)
@@ -377,6 +386,7 @@ def simulate(
         meta,
         wind_mps,
         np.concatenate(us),
+        basis,
     )
 
 

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from ..config import load_vehicle
 from ..dynamics import layout as ix
-from ..dynamics.modes import cantilever_modes
+from ..dynamics.basis import planar_basis
 from ..dynamics.params import model_options
 from . import _kernels as K
 from .task import AscentTask, sample_episodes, task_constants
@@ -41,11 +41,14 @@ class AscentCore:
         self.num_envs = int(num_envs)
         self.vehicle = load_vehicle(task.vehicle)
         self.options = model_options(task.model)
+        self.modes = planar_basis(self.vehicle.body)
         self.p0 = ix.pack(
-            self.vehicle, self.options, theta2_limit_rad=np.radians(task.theta2_limit_deg)
+            self.vehicle,
+            self.options,
+            theta2_limit_rad=np.radians(task.theta2_limit_deg),
+            basis=self.modes,
         )
         self.mu = self.vehicle.body.n_modes
-        self.modes = cantilever_modes(self.mu, self.vehicle.body.length_m)
         self.C = task_constants(task, self.p0)
         self.n_state = ix.state_size(self.mu)
         self.n_obs = (

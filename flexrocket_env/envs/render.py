@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..dynamics import layout as ix
-from ..dynamics.modes import CantileverModes
+from ..dynamics.basis import ModeBasis
 from . import _kernels as K
 
 __all__ = ["RocketRenderer"]
@@ -21,7 +21,7 @@ __all__ = ["RocketRenderer"]
 class RocketRenderer:
     """Draw frames of one rocket; keeps its own matplotlib figure."""
 
-    def __init__(self, modes: CantileverModes, length_m: float, theta2_limit: float) -> None:
+    def __init__(self, modes: ModeBasis, length_m: float, theta2_limit: float) -> None:
         self.modes = modes
         self.L = length_m
         self.lim = theta2_limit

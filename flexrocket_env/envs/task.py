@@ -33,14 +33,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..dynamics import layout as ix
-from ..dynamics.modes import CantileverModes, cantilever_modes
+from ..dynamics.basis import ModeBasis
 from ..dynamics.params import ConfigError, _check, _f
 from . import _kernels as K
 
@@ -311,7 +310,7 @@ def sample_episodes(
     rngs: Sequence[np.random.Generator],
     task: AscentTask,
     p0: NDArray[np.float64],
-    modes: CantileverModes,
+    modes: ModeBasis,
     overrides: Sequence[dict[str, float] | None] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
     """Draw the episodes of ``len(rngs)`` rockets, one generator each.
@@ -380,22 +379,17 @@ def sample_episodes(
         if task.dispersion == "dispersed":
             slope, phi = modes.phi(xs, deriv=1), modes.phi(xs)
         else:
-            slope, phi = _station_shapes(mu, L, float(task.sensor_station * L))
+            x0 = float(task.sensor_station * L)
+            slope, phi = modes.phi(x0, deriv=1), modes.phi(x0)
             slope, phi = np.tile(slope, (R, 1)), np.tile(phi, (R, 1))
             if moved.any():
                 slope[moved], phi[moved] = modes.phi(xs[moved], deriv=1), modes.phi(xs[moved])
         D[:, K.ND0 : K.ND0 + mu] = slope
         D[:, K.ND0 + mu : K.ND0 + 2 * mu] = phi
-        # root bending moment per unit q: EI_i phi_i''(0) with EI_i = k_i L^3 / lambda_i^4
-        ei = P[:, o["K"]] * L**3 / modes.lam**4
-        D[:, K.ND0 + 2 * mu : K.ND0 + 3 * mu] = ei * P[:, o["CURV"]]
+        # root bending moment per unit q: k_i EI(0) phi_i''(0) / k_i^basis (the basis' EI,
+        # scaled with the drawn stiffness factor)
+        D[:, K.ND0 + 2 * mu : K.ND0 + 3 * mu] = P[:, o["K"]] * modes.root_moment_per_stiffness
     return P, D, seeds
-
-
-@lru_cache(maxsize=32)
-def _station_shapes(mu: int, length_m: float, xs: float) -> tuple[NDArray, NDArray]:
-    modes = cantilever_modes(mu, length_m)
-    return modes.phi(xs, deriv=1), modes.phi(xs)
 
 
 # -- pieces of the episode draws shared with the 3-D env (:mod:`.task3d`) -------------------
