@@ -309,28 +309,31 @@ def fe_plane_basis(n: int, length_m: float, ei_Nm2: float, *, n_elements: int = 
 # -- tabulated shapes ---------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class TabulatedBasis:
-    """Mode shapes sampled at stations and interpolated by quintic splines (C^4).
+    """Mode shapes sampled at stations and interpolated by cubic splines.
 
-    For shapes from elsewhere (an external FE model, a test): the integrals are computed by
-    composite Gauss-Legendre quadrature of the splines over a uniform mass distribution, the
-    stiffness as ``int EI phi''^2 dx`` with the given EI.  The samples must be clamped at O
-    (``phi(0) = phi'(0) = 0``) and normalised as Eq. (56); :func:`tabulated_basis` checks.
+    For shapes from elsewhere (an external FE model, a test).  The splines carry the beam's
+    boundary conditions, clamped at O (``phi'(0) = 0``) and free at the nose (no moment:
+    ``phi''(L) = 0``); the integrals are those of the splines (Gauss-Legendre between the stations,
+    exact) over a uniform mass distribution, the stiffness as ``int EI phi''^2 dx`` with the
+    given EI.  The samples must vanish at O and be normalised as Eq. (56);
+    :func:`tabulated_basis` checks.
     """
 
     length_m: float
     stations_m: FloatArray
     shapes: FloatArray
     ei_Nm2: float
-    n_panels: int = 16
-    n_quad: int = 16
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_spline", make_interp_spline(self.stations_m, self.shapes, k=5))
-        xg, wg = np.polynomial.legendre.leggauss(self.n_quad)
-        h = self.length_m / self.n_panels
-        xq = (h * (np.arange(self.n_panels)[:, None] + 0.5 * (xg[None, :] + 1.0))).ravel()
-        object.__setattr__(self, "_xq", xq)
-        object.__setattr__(self, "_wq", np.tile(0.5 * h * wg, self.n_panels))
+        bc = ([(1, np.zeros(self.n))], [(2, np.zeros(self.n))])  # clamped at O, free at L
+        spline = make_interp_spline(self.stations_m, self.shapes, k=3, bc_type=bc)
+        object.__setattr__(self, "_spline", spline)
+        # 4-point Gauss-Legendre between the stations: exact for the piecewise-cubic splines'
+        # products (degree <= 7)
+        xg, wg = np.polynomial.legendre.leggauss(4)
+        a, h = self.stations_m[:-1, None], np.diff(self.stations_m)[:, None]
+        object.__setattr__(self, "_xq", (a + 0.5 * h * (xg[None, :] + 1.0)).ravel())
+        object.__setattr__(self, "_wq", (0.5 * h * wg[None, :]).ravel())
 
     @property
     def n(self) -> int:
@@ -338,7 +341,7 @@ class TabulatedBasis:
         return int(self.shapes.shape[1])
 
     def phi(self, x_m: NDArray[np.float64] | float, deriv: int = 0) -> FloatArray:
-        """Spline shapes (deriv <= 4) at stations ``x_m``."""
+        """Spline shapes (deriv <= 2) at stations ``x_m``."""
         x = np.asarray(x_m, dtype=float)
         _check_stations(x, self.length_m)
         return np.asarray(self._spline(x, nu=deriv)).reshape(x.shape + (self.n,))
@@ -405,12 +408,12 @@ def tabulated_basis(
     shapes: NDArray[np.float64],
     ei_Nm2: float,
     *,
-    rtol: float = 1e-6,
+    rtol: float = 1e-3,
 ) -> TabulatedBasis:
     """A :class:`TabulatedBasis` from shapes (k, n) sampled at stations (k,) from 0 to L.
 
-    Raises ``ValueError`` (naming the argument) for unsorted stations, too few samples for a
-    quintic spline, shapes that are not clamped at O, or not mass-orthonormal to ``rtol``.
+    Raises ``ValueError`` (naming the argument) for unsorted stations, fewer than 6 samples,
+    shapes that do not vanish at O, or shapes not mass-orthonormal to ``rtol``.
     """
     x = np.array(stations_m, dtype=float)
     s = np.array(shapes, dtype=float)
@@ -423,11 +426,9 @@ def tabulated_basis(
     _frozen(x, s)
     basis = TabulatedBasis(float(x[-1]), x, s, float(ei_Nm2))
     scale = max(float(np.abs(s).max(initial=0.0)), 1.0)
-    if np.any(np.abs(basis.phi(0.0)) > rtol * scale) or np.any(
-        np.abs(basis.phi(0.0, deriv=1)) * basis.length_m > 1e3 * rtol * scale
-    ):
-        raise ValueError("shapes: must be clamped at O (phi(0) = phi'(0) = 0)")
-    check_mass_orthonormal(basis, rtol=1e3 * rtol, name="shapes")
+    if np.any(np.abs(s[0]) > rtol * scale):
+        raise ValueError(f"shapes: must vanish at O (clamped), got phi(0) = {s[0]}")
+    check_mass_orthonormal(basis, rtol=rtol, name="shapes")
     return basis
 
 

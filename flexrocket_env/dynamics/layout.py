@@ -140,7 +140,7 @@ def pack(
     """Pack a vehicle and model options into the kernel's parameter vector.
 
     ``basis``: the mode basis of body 1 (default :func:`.basis.planar_basis`); it must have
-    ``body.n_modes`` mass-orthonormal modes on ``body.length_m`` (the kernel's E1 = m1 I).
+    ``body.n_modes`` modes on ``body.length_m``, mass-orthonormal to 1e-4 (the kernel's E1 = m1 I).
     """
     b, nz, pr, ae, at = (
         vehicle.body,
@@ -157,7 +157,7 @@ def pack(
                 f"basis: needs body.n_modes={mu} modes on body.length_m={b.length_m} m, "
                 f"got {basis.n} on {basis.length_m} m"
             )
-        check_mass_orthonormal(basis)
+        check_mass_orthonormal(basis, rtol=1e-4)
     p = np.zeros(param_size(mu))
     p[MU] = mu
     p[L] = b.length_m
