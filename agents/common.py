@@ -3,7 +3,8 @@
 Configs live in ``configs/baselines/NAME.yaml`` (package data, found with
 :mod:`importlib.resources` like the vehicles); they are parsed with ``yaml.safe_load`` and
 validated into frozen dataclasses whose fields carry their allowed ranges
-(:func:`flexrocket_env.dynamics.params._f`), so an unknown key or an out-of-range value raises
+(:func:`flexrocket_env.dynamics.params.config_field`), so an unknown key or an out-of-range value
+raises
 :class:`~flexrocket_env.dynamics.params.ConfigError` naming the field and the range.
 """
 
@@ -17,7 +18,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from flexrocket_env.config import is_3d_vehicle, load_vehicle, read_config
+from flexrocket_env.config import is_3d_vehicle, load_vehicle, load_vehicle3d, read_config
 from flexrocket_env.dynamics.params import ConfigError
 
 __all__ = ["Actuator", "config_from_mapping", "load_config", "output_stage", "servo_torque"]
@@ -73,8 +74,6 @@ class Actuator:
         """From an :class:`flexrocket_env.envs.task.AscentTask` (or the 3-D task: then
         ``n_modes`` counts the modes of one lateral plane)."""
         if is_3d_vehicle(task.vehicle):
-            from flexrocket_env.dynamics.params3d import load_vehicle3d
-
             v3 = load_vehicle3d(task.vehicle)
             nozzle, prop, n_modes = v3.nozzle, v3.propulsion, v3.modes.n_modes
         else:

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexrocket_env.dynamics import layout as ix
-from flexrocket_env.dynamics.params import ConfigError, _check, _f
+from flexrocket_env.dynamics.params import ConfigError, check_fields, config_field
 
 from .common import Actuator, check_dt, load_config, servo_torque
 
@@ -42,20 +42,20 @@ __all__ = ["LQRConfig", "LQRController", "design_gain", "lqr_scalar_closed_form"
 class LQRConfig:
     """Weights and schedule of the LQR autopilot (``configs/baselines/lqr.yaml``)."""
 
-    schedule_times_s: tuple[float, ...] = _f(
+    schedule_times_s: tuple[float, ...] = config_field(
         (0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0), lo=0.0, unit="s"
     )
-    bending_modes: int = _f(1, lo=0, hi=10, doc="modes kept in the design model")
-    max_pitch_error_deg: float = _f(1.0, lo=0.0, lo_open=True, unit="deg")
-    max_pitch_integral_deg_s: float = _f(2.0, lo=0.0, lo_open=True, unit="deg s")
-    max_pitch_rate_degps: float = _f(2.0, lo=0.0, lo_open=True, unit="deg/s")
-    max_lateral_velocity_mps: float = _f(50.0, lo=0.0, lo_open=True, unit="m/s")
-    max_modal_deflection_m: float = _f(0.05, lo=0.0, lo_open=True, unit="m")
-    max_modal_rate_mps: float = _f(1.0, lo=0.0, lo_open=True, unit="m/s")
-    max_nozzle_deg: float = _f(1.0, lo=0.0, lo_open=True, unit="deg", doc="R = 1/max^2")
-    integrator_limit_deg_s: float = _f(5.0, lo=0.0, hi=100.0, unit="deg s")
-    servo_wn_radps: float = _f(40.0, lo=0.0, lo_open=True, hi=500.0, unit="rad/s")
-    servo_zeta: float = _f(1.0, lo=0.1, hi=3.0)
+    bending_modes: int = config_field(1, lo=0, hi=10, doc="modes kept in the design model")
+    max_pitch_error_deg: float = config_field(1.0, lo=0.0, lo_open=True, unit="deg")
+    max_pitch_integral_deg_s: float = config_field(2.0, lo=0.0, lo_open=True, unit="deg s")
+    max_pitch_rate_degps: float = config_field(2.0, lo=0.0, lo_open=True, unit="deg/s")
+    max_lateral_velocity_mps: float = config_field(50.0, lo=0.0, lo_open=True, unit="m/s")
+    max_modal_deflection_m: float = config_field(0.05, lo=0.0, lo_open=True, unit="m")
+    max_modal_rate_mps: float = config_field(1.0, lo=0.0, lo_open=True, unit="m/s")
+    max_nozzle_deg: float = config_field(1.0, lo=0.0, lo_open=True, unit="deg", doc="R = 1/max^2")
+    integrator_limit_deg_s: float = config_field(5.0, lo=0.0, hi=100.0, unit="deg s")
+    servo_wn_radps: float = config_field(40.0, lo=0.0, lo_open=True, hi=500.0, unit="rad/s")
+    servo_zeta: float = config_field(1.0, lo=0.1, hi=3.0)
 
     def __post_init__(self) -> None:
         v = self.schedule_times_s
@@ -67,7 +67,7 @@ class LQRConfig:
                 f"bending_modes: must be a whole number in [0, 10], got {self.bending_modes!r}"
             )
         object.__setattr__(self, "bending_modes", int(self.bending_modes))
-        _check(self, "")
+        check_fields(self, "")
         if len(self.schedule_times_s) < 1 or any(np.diff(self.schedule_times_s) <= 0):
             raise ConfigError(
                 f"schedule_times_s: needs increasing times, got {list(self.schedule_times_s)}"

@@ -45,7 +45,7 @@ import yaml
 from numpy.typing import NDArray
 
 from flexrocket_env.config import read_config
-from flexrocket_env.dynamics.params import ConfigError, _check, _f
+from flexrocket_env.dynamics.params import ConfigError, check_fields, config_field
 from flexrocket_env.envs.task import DISPERSION_LEVELS, episode_parameter_names, parameter_range
 
 __all__ = [
@@ -251,11 +251,11 @@ class DispersionSpec:
     """A dispersion definition: the env's base level and one distribution per parameter."""
 
     name: str
-    base_level: str = _f("off", choices=DISPERSION_LEVELS)
+    base_level: str = config_field("off", choices=DISPERSION_LEVELS)
     parameters: tuple[Distribution, ...] = ()
 
     def __post_init__(self) -> None:
-        _check(self, "")
+        check_fields(self, "")
 
     def check_modes(self, mu: int) -> None:
         """Every parameter must exist for a vehicle of ``mu`` modes."""
@@ -318,16 +318,18 @@ def load_dispersion(name_or_path: str | Path) -> DispersionSpec:
 class Campaign:
     """What defines a campaign's results (everything else, e.g. workers, does not)."""
 
-    controller: str = _f(doc="pid, lqr, zero or the path of an SB3 model")
-    runs: int = _f(lo=1, hi=10**9)
-    seed: int = _f(0, lo=0, doc="campaign seed S: run i uses SeedSequence(S).spawn(runs)[i]")
-    dispersion: str = _f("dispersed", doc="built-in dispersion definition or YAML path")
-    action_mode: str = _f("torque", choices=("torque", "angle"))
-    vehicle: str = _f("", doc="env vehicle (empty: the env's default)")
-    pid_config: str = _f("pid", doc="built-in name or YAML path")
-    lqr_config: str = _f("lqr", doc="built-in name or YAML path")
-    batch_size: int = _f(100, lo=1, hi=100000, doc="runs per batch (one vector env)")
-    trace_every: int = _f(25, lo=1, hi=10000, doc="control steps between trace samples")
+    controller: str = config_field(doc="pid, lqr, zero or the path of an SB3 model")
+    runs: int = config_field(lo=1, hi=10**9)
+    seed: int = config_field(
+        0, lo=0, doc="campaign seed S: run i uses SeedSequence(S).spawn(runs)[i]"
+    )
+    dispersion: str = config_field("dispersed", doc="built-in dispersion definition or YAML path")
+    action_mode: str = config_field("torque", choices=("torque", "angle"))
+    vehicle: str = config_field("", doc="env vehicle (empty: the env's default)")
+    pid_config: str = config_field("pid", doc="built-in name or YAML path")
+    lqr_config: str = config_field("lqr", doc="built-in name or YAML path")
+    batch_size: int = config_field(100, lo=1, hi=100000, doc="runs per batch (one vector env)")
+    trace_every: int = config_field(25, lo=1, hi=10000, doc="control steps between trace samples")
 
     def __post_init__(self) -> None:
         for k in ("runs", "seed", "batch_size", "trace_every"):
@@ -335,7 +337,7 @@ class Campaign:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
                 raise ConfigError(f"{k}: must be a whole number, got {v!r}")
             object.__setattr__(self, k, int(v))
-        _check(self, "")
+        check_fields(self, "")
 
     @property
     def n_batches(self) -> int:

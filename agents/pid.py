@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from flexrocket_env.dynamics.params import ConfigError, _check, _f
+from flexrocket_env.dynamics.params import ConfigError, check_fields, config_field
 
 from .common import Actuator, check_dt, load_config, output_stage
 
@@ -45,20 +45,22 @@ _DEG = math.pi / 180.0
 class PIDConfig:
     """Gains and filter of the PID autopilot (``configs/baselines/pid.yaml``)."""
 
-    schedule_burn_fraction: tuple[float, ...] = _f(
+    schedule_burn_fraction: tuple[float, ...] = config_field(
         (0.0, 1.0), lo=0.0, hi=1.0, doc="breakpoints t / t_burn of the gain schedule"
     )
-    kp: tuple[float, ...] = _f((1.0, 1.0), lo=0.0, hi=20.0, unit="rad/rad")
-    ki: tuple[float, ...] = _f((0.2, 0.2), lo=0.0, hi=20.0, unit="rad/(rad s)")
-    kd: tuple[float, ...] = _f((0.3, 0.3), lo=0.0, hi=20.0, unit="rad/(rad/s)")
-    integrator_limit_deg: float = _f(2.0, lo=0.0, hi=30.0, unit="deg")
-    load_relief_gain: float = _f(0.0, lo=-1.0, hi=1.0, unit="rad/(m/s^2)")
-    filter_type: str = _f("lowpass", choices=("lowpass", "notch", "none"))
-    filter_hz: float = _f(8.0, lo=0.0, lo_open=True, hi=24.0, unit="Hz")
-    filter_zeta: float = _f(0.6, lo=0.05, hi=2.0, doc="low-pass damping / notch pole damping")
-    notch_depth: float = _f(0.1, lo=0.0, hi=1.0, doc="notch zero damping / pole damping")
-    filter_attitude: bool = _f(True, doc="also filter the attitude signal")
-    torque_mode_filter_hz: float = _f(
+    kp: tuple[float, ...] = config_field((1.0, 1.0), lo=0.0, hi=20.0, unit="rad/rad")
+    ki: tuple[float, ...] = config_field((0.2, 0.2), lo=0.0, hi=20.0, unit="rad/(rad s)")
+    kd: tuple[float, ...] = config_field((0.3, 0.3), lo=0.0, hi=20.0, unit="rad/(rad/s)")
+    integrator_limit_deg: float = config_field(2.0, lo=0.0, hi=30.0, unit="deg")
+    load_relief_gain: float = config_field(0.0, lo=-1.0, hi=1.0, unit="rad/(m/s^2)")
+    filter_type: str = config_field("lowpass", choices=("lowpass", "notch", "none"))
+    filter_hz: float = config_field(8.0, lo=0.0, lo_open=True, hi=24.0, unit="Hz")
+    filter_zeta: float = config_field(
+        0.6, lo=0.05, hi=2.0, doc="low-pass damping / notch pole damping"
+    )
+    notch_depth: float = config_field(0.1, lo=0.0, hi=1.0, doc="notch zero damping / pole damping")
+    filter_attitude: bool = config_field(True, doc="also filter the attitude signal")
+    torque_mode_filter_hz: float = config_field(
         3.0,
         lo=0.0,
         lo_open=True,
@@ -66,15 +68,17 @@ class PIDConfig:
         unit="Hz",
         doc="low-pass/notch frequency in torque mode (the free hinge leaves mode 1 less damped)",
     )
-    torque_mode_filter_zeta: float = _f(0.5, lo=0.05, hi=2.0, doc="filter damping, torque mode")
-    servo_wn_radps: float = _f(40.0, lo=0.0, lo_open=True, hi=500.0, unit="rad/s")
-    servo_zeta: float = _f(1.0, lo=0.1, hi=3.0)
+    torque_mode_filter_zeta: float = config_field(
+        0.5, lo=0.05, hi=2.0, doc="filter damping, torque mode"
+    )
+    servo_wn_radps: float = config_field(40.0, lo=0.0, lo_open=True, hi=500.0, unit="rad/s")
+    servo_zeta: float = config_field(1.0, lo=0.1, hi=3.0)
 
     def __post_init__(self) -> None:
         for name in ("schedule_burn_fraction", "kp", "ki", "kd"):
             v = getattr(self, name)
             object.__setattr__(self, name, tuple(v) if isinstance(v, (list, tuple)) else (v,))
-        _check(self, "")
+        check_fields(self, "")
         n = len(self.schedule_burn_fraction)
         for name in ("kp", "ki", "kd"):
             if len(getattr(self, name)) != n:

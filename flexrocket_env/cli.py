@@ -17,6 +17,7 @@ from .config import (
     ConfigError,
     is_3d_vehicle,
     load_vehicle,
+    load_vehicle3d,
     parse_overrides,
     write_resolved_config,
 )
@@ -93,11 +94,10 @@ def simulate_main(argv: Sequence[str] | None = None) -> int:
             model_ov["gravity"] = "off"
         opts = model_options(a.model, **model_ov)
         if is_3d_vehicle(a.vehicle):
-            from .dynamics.params3d import load_vehicle3d, vehicle3d_to_dict
             from .dynamics.simulate3d import simulate3d
 
             vehicle = load_vehicle3d(a.vehicle, veh_ov)
-            vdict = vehicle3d_to_dict(vehicle)
+            vdict = to_dict(vehicle)
             freq = vehicle.modes.frequency_source
             traj = simulate3d(
                 vehicle, opts, a.gimbal, t_end=a.t_end, dt=a.dt or 2e-3,
@@ -149,7 +149,6 @@ def modes_main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError(f"--t: must be >= 0 s, got {a.t}")
         if is_3d_vehicle(a.vehicle):
             from .dynamics.frequencies3d import frequencies3d
-            from .dynamics.params3d import load_vehicle3d
 
             vehicle = load_vehicle3d(a.vehicle, veh_ov)
             freqs = frequencies3d(vehicle, opts, a.t)

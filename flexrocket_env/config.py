@@ -2,6 +2,13 @@
 
 Layers: the built-in file (``configs/vehicles/NAME.yaml``) or a user YAML path, then dotted
 ``key=value`` overrides (``--set body.n_modes=4``).  Unknown keys are errors.
+
+One loader serves both models: :func:`load_vehicle` returns a planar
+:class:`~.dynamics.params.Vehicle` for a file with a ``body`` section and a 3-D
+:class:`~.dynamics.params3d.Vehicle3D` for one with a ``beam`` section (``kind`` insists on
+one); both go through the one validation path :func:`.dynamics.params.from_dict` and
+:func:`.dynamics.params.with_overrides`.  This module does the file IO (the dynamics layer
+does none).
 """
 
 from __future__ import annotations
@@ -15,12 +22,17 @@ import yaml
 
 from .atomic import write_atomic
 from .dynamics.params import ConfigError, Vehicle, from_dict, to_dict, with_overrides
+from .dynamics.params3d import Vehicle3D
 
 __all__ = [
     "ConfigError",
+    "VEHICLE_KINDS",
     "builtin_vehicles",
+    "builtin_vehicles3d",
     "is_3d_vehicle",
+    "vehicle_kind",
     "load_vehicle",
+    "load_vehicle3d",
     "parse_overrides",
     "read_config",
     "read_yaml",
@@ -29,6 +41,8 @@ __all__ = [
 ]
 
 DEFAULT_VEHICLE = "paper_high_flex"
+#: vehicle kinds: the schema of each and the section that tells a file's kind
+VEHICLE_KINDS: dict[str, type] = {"planar": Vehicle, "3d": Vehicle3D}
 
 
 def _vehicle_dir() -> Any:
@@ -42,6 +56,11 @@ def builtin_vehicles() -> list[str]:
         for p in _vehicle_dir().iterdir()
         if p.name.endswith(".yaml") and not p.name.endswith("_3d.yaml")
     )
+
+
+def builtin_vehicles3d() -> list[str]:
+    """Names of the 3-D vehicles shipped in ``configs/vehicles`` (``*_3d.yaml``)."""
+    return sorted(p.name[:-5] for p in _vehicle_dir().iterdir() if p.name.endswith("_3d.yaml"))
 
 
 def is_3d_vehicle(name_or_path: str | Path) -> bool:
@@ -101,33 +120,62 @@ def read_config(name_or_path: str | Path, kind: str) -> tuple[dict[str, Any], st
     return _parse_mapping(f.read_text(), where), where
 
 
-def load_vehicle(
-    name_or_path: str | Path = DEFAULT_VEHICLE, overrides: Mapping[str, Any] | None = None
-) -> Vehicle:
-    """Load a built-in vehicle by name, or a vehicle YAML file by path, with overrides."""
+def vehicle_kind(data: Mapping[str, Any]) -> str:
+    """``3d`` for a vehicle mapping with a ``beam`` section, else ``planar``."""
+    return "3d" if isinstance(data, Mapping) and "beam" in data else "planar"
+
+
+def _read_vehicle(name_or_path: str | Path) -> tuple[dict[str, Any], str]:
     s = str(name_or_path)
-    if is_3d_vehicle(s):
-        raise ConfigError(
-            f"vehicle: {s!r} is a 3-D vehicle; load it with "
-            "flexrocket_env.dynamics.params3d.load_vehicle3d"
-        )
     if s.endswith((".yaml", ".yml")) or "/" in s:
-        data = read_yaml(s)
-        where = s
-    else:
-        f = _vehicle_dir() / f"{s}.yaml"
-        if not f.is_file():
-            raise ConfigError(
-                f"vehicle: unknown vehicle {s!r}; built-in: {builtin_vehicles()} "
-                "(or give a path to a YAML file)"
-            )
-        data = yaml.safe_load(f.read_text())
-        where = f"configs/vehicles/{s}.yaml"
+        return read_yaml(s), s
+    f = _vehicle_dir() / f"{s}.yaml"
+    if not f.is_file():
+        raise ConfigError(
+            f"vehicle: unknown vehicle {s!r}; built-in: {builtin_vehicles()} (planar), "
+            f"{builtin_vehicles3d()} (3-D), or give a path to a YAML file"
+        )
+    where = f"configs/vehicles/{s}.yaml"
+    return _parse_mapping(f.read_text(), where), where
+
+
+def load_vehicle(
+    name_or_path: str | Path = DEFAULT_VEHICLE,
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    kind: str | None = None,
+) -> Vehicle | Vehicle3D:
+    """Load a built-in vehicle by name, or a vehicle YAML file by path, with overrides.
+
+    Returns the vehicle of the file's model: a :class:`~.dynamics.params.Vehicle` (planar,
+    a ``body`` section) or a :class:`~.dynamics.params3d.Vehicle3D` (a ``beam`` section).
+    ``kind`` (``planar`` or ``3d``) insists on one model; a file of the other is an error.
+    ``overrides``: dotted ``key=value`` pairs (``{"body.n_modes": 3}``); unknown keys raise.
+    """
+    if kind is not None and kind not in VEHICLE_KINDS:
+        raise ConfigError(f"kind: must be one of {list(VEHICLE_KINDS)} or None, got {kind!r}")
+    data, where = _read_vehicle(name_or_path)
+    found = vehicle_kind(data)
+    if kind is not None and found != kind:
+        names = builtin_vehicles() if kind == "planar" else builtin_vehicles3d()
+        raise ConfigError(
+            f"vehicle: {str(name_or_path)!r} is a {'3-D' if found == '3d' else 'planar'} "
+            f"vehicle; allowed here: {kind} vehicles (built-in: {names})"
+        )
     try:
-        v = from_dict(Vehicle, data)
+        v = from_dict(VEHICLE_KINDS[found], data)
     except ConfigError as e:
         raise ConfigError(f"{where}: {e}") from None
     return with_overrides(v, overrides) if overrides else v
+
+
+def load_vehicle3d(
+    name_or_path: str | Path, overrides: Mapping[str, Any] | None = None
+) -> Vehicle3D:
+    """:func:`load_vehicle` of a 3-D vehicle (``paper_high_flex_3d`` or a YAML path)."""
+    v = load_vehicle(name_or_path, overrides, kind="3d")
+    assert isinstance(v, Vehicle3D)
+    return v
 
 
 def parse_overrides(items: Iterable[str]) -> dict[str, Any]:

@@ -94,7 +94,7 @@ def _dynamics(quick: bool) -> list[tuple[str, str, float, float]]:
             simulate(veh, "paper", "paper", t_end=t_end, integrator=integ)
             wall = time.perf_counter() - t0
             out.append((name, integ, wall, t_end / wall))
-    from flexrocket_env.dynamics.params3d import load_vehicle3d
+    from flexrocket_env.config import load_vehicle3d
     from flexrocket_env.dynamics.simulate3d import simulate3d
 
     v3 = load_vehicle3d("paper_high_flex_3d")
@@ -110,7 +110,7 @@ def _kernel_us(calls: int) -> list[tuple[str, float]]:
     """Microseconds per evaluation of the planar and the 3-D order-n kernel (``paper_high_flex``
     and ``paper_high_flex_3d``, physical options, torque mode, a flying state), from a JIT loop
     of ``calls`` evaluations (no Python call overhead)."""
-    from flexrocket_env.config import load_vehicle
+    from flexrocket_env.config import load_vehicle, load_vehicle3d
     from flexrocket_env.dynamics import layout as ix
     from flexrocket_env.dynamics import layout3d as lx
     from flexrocket_env.dynamics._jit import njit
@@ -118,7 +118,6 @@ def _kernel_us(calls: int) -> list[tuple[str, float]]:
     from flexrocket_env.dynamics.kernel3d import rhs3d
     from flexrocket_env.dynamics.modal3d import modal_source
     from flexrocket_env.dynamics.params import model_options
-    from flexrocket_env.dynamics.params3d import load_vehicle3d
 
     @njit
     def loop2(n: int, y: np.ndarray, p: np.ndarray) -> float:

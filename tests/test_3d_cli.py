@@ -9,12 +9,11 @@ import numpy as np
 import pytest
 
 from flexrocket_env import cli
-from flexrocket_env.config import ConfigError, builtin_vehicles, load_vehicle
+from flexrocket_env.config import ConfigError, builtin_vehicles, load_vehicle, load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.frequencies import free_flight_hz, natural_hz
 from flexrocket_env.dynamics.frequencies3d import frequencies3d
 from flexrocket_env.dynamics.params import PAPER
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 from flexrocket_env.dynamics.simulate import CSV_COLUMNS
 
 
@@ -70,5 +69,7 @@ def test_modes_3d_json_against_the_planar_closed_forms(capsys) -> None:
 
 def test_3d_vehicles_are_kept_apart() -> None:
     assert not any(n.endswith("_3d") for n in builtin_vehicles())
-    with pytest.raises(ConfigError, match="is a 3-D vehicle"):
-        load_vehicle("paper_high_flex_3d")
+    with pytest.raises(ConfigError, match="is a 3-D vehicle; allowed here: planar vehicles"):
+        load_vehicle("paper_high_flex_3d", kind="planar")
+    with pytest.raises(ConfigError, match="is a planar vehicle; allowed here: 3d vehicles"):
+        load_vehicle3d("paper_high_flex")

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from flexrocket_env.config import load_vehicle3d
 from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics.dense3d import (
     angular_momentum3d,
@@ -18,7 +19,6 @@ from flexrocket_env.dynamics.dense3d import (
 from flexrocket_env.dynamics.kernel3d import rhs3d
 from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.params import PAPER, PHYSICAL, model_options
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 
 JET = model_options("physical", jet_damping=True, aero="printed", gravity="midpoint")
 CASES = [

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flexrocket_env.config import load_vehicle3d
 from flexrocket_env.dynamics import fe_beam as fb
 from flexrocket_env.dynamics.modal3d import (
     cantilever_modal_data,
@@ -16,7 +17,6 @@ from flexrocket_env.dynamics.modal3d import (
 )
 from flexrocket_env.dynamics.modes import cantilever_modes, cantilever_roots, sigma
 from flexrocket_env.dynamics.params import PAPER, PHYSICAL, ConfigError, model_options
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 
 L, M1, EI = 18.288, 64213.17292370799, 471108774.14260834
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flexrocket_env.config import load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics.kernel import rhs
@@ -18,7 +19,6 @@ from flexrocket_env.dynamics.kernel3d import rhs3d
 from flexrocket_env.dynamics.kinematics3d import quat_from_euler
 from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.params import PAPER, PHYSICAL
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 from flexrocket_env.dynamics.simulate import CSV_COLUMNS, simulate
 from flexrocket_env.dynamics.simulate3d import CSV_COLUMNS_3D, simulate3d
 

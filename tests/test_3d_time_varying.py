@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from flexrocket_env.config import load_vehicle3d
 from flexrocket_env.dynamics.params import PAPER
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 from flexrocket_env.dynamics.simulate import angle_gimbal, paper_gimbal
 from flexrocket_env.dynamics.simulate3d import gimbal3d_from_planar, simulate3d
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flexrocket_env.config import load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.basis import (
     ModeBasis,
@@ -20,7 +21,6 @@ from flexrocket_env.dynamics.basis import (
 from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.modes import cantilever_roots
 from flexrocket_env.dynamics.params import PAPER, PHYSICAL
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 from flexrocket_env.dynamics.simulate import simulate
 
 L, EI = 18.288, 471108774.14260834

@@ -14,12 +14,11 @@ from gymnasium.utils.env_checker import check_env
 import flexrocket_env  # noqa: F401  (registers the envs)
 from agents.pid import PIDController
 from agents.pid3d import PID3DController, yaw_view
-from flexrocket_env.config import ConfigError
+from flexrocket_env.config import ConfigError, load_vehicle3d
 from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.modal_table3d import modal_table, table_coordinate, table_row
 from flexrocket_env.dynamics.params import model_options
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 from flexrocket_env.envs import flex_rocket3d_v0
 from flexrocket_env.envs.core3d import TABLE_ROWS
 

@@ -12,7 +12,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 __all__ = [
     "ConfigError",
@@ -23,6 +23,11 @@ __all__ = [
     "Atmosphere",
     "Vehicle",
     "ModelOptions",
+    "VehicleCommon",
+    "config_field",
+    "check_fields",
+    "as_int",
+    "as_tuple",
     "PAPER",
     "PHYSICAL",
     "model_options",
@@ -36,7 +41,7 @@ class ConfigError(ValueError):
     """A configuration value is missing, unknown, of the wrong type or out of range."""
 
 
-def _f(
+def config_field(
     default: Any = dataclasses.MISSING,
     *,
     lo: float | None = None,
@@ -46,14 +51,18 @@ def _f(
     unit: str = "",
     doc: str = "",
 ) -> Any:
+    """A dataclass field with its allowed range (``lo``, ``hi``, ``lo_open``) or ``choices``,
+    its unit and a short doc in ``metadata``; :func:`check_fields` validates against them.
+    A list or tuple default becomes a tuple default factory."""
     meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "unit": unit, "doc": doc}
     if isinstance(default, (list, tuple)):
         return field(default_factory=lambda d=tuple(default): d, metadata=meta)
     return field(default=default, metadata=meta)
 
 
-def _check(obj: Any, prefix: str) -> None:
-    """Validate every field of a dataclass instance against its metadata."""
+def check_fields(obj: Any, prefix: str) -> None:
+    """Validate every field of a dataclass instance against its :func:`config_field` metadata;
+    errors name the field as ``prefix + name`` and the allowed range."""
     for f in fields(obj):
         v = getattr(obj, f.name)
         name = f"{prefix}{f.name}"
@@ -97,27 +106,31 @@ def _range_text(m: Mapping[str, Any]) -> str:
 class Body:
     """Body 1: the rocket as a uniform beam clamped at the gimbal point O (x = 0 to L)."""
 
-    length_m: float = _f(lo=0.0, lo_open=True, unit="m", doc="beam length L")
-    mass_kg: float = _f(lo=0.0, lo_open=True, unit="kg", doc="initial mass m1(0), incl. propellant")
-    bending_stiffness_Nm2: float = _f(lo=0.0, lo_open=True, unit="N m^2", doc="EI")
-    n_modes: int = _f(2, lo=0, hi=40, doc="number of assumed cantilever modes mu (0 = rigid)")
-    frequency_source: str = _f(
+    length_m: float = config_field(lo=0.0, lo_open=True, unit="m", doc="beam length L")
+    mass_kg: float = config_field(
+        lo=0.0, lo_open=True, unit="kg", doc="initial mass m1(0), incl. propellant"
+    )
+    bending_stiffness_Nm2: float = config_field(lo=0.0, lo_open=True, unit="N m^2", doc="EI")
+    n_modes: int = config_field(
+        2, lo=0, hi=40, doc="number of assumed cantilever modes mu (0 = rigid)"
+    )
+    frequency_source: str = config_field(
         "from_ei",
         choices=("from_ei", "stated"),
         doc="modal stiffness from EI, or calibrated to the stated values",
     )
-    stated_frequencies_hz: tuple[float, ...] = _f(
+    stated_frequencies_hz: tuple[float, ...] = config_field(
         (), lo=0.0, lo_open=True, unit="Hz", doc="initial clamped frequencies (stated source)"
     )
-    modal_damping: tuple[float, ...] = _f(
+    modal_damping: tuple[float, ...] = config_field(
         (0.0,), lo=0.0, hi=1.0, doc="damping ratio zeta per mode (one value: all modes)"
     )
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "n_modes", _as_int(self.n_modes, "body.n_modes"))
-        object.__setattr__(self, "stated_frequencies_hz", _as_tuple(self.stated_frequencies_hz))
-        object.__setattr__(self, "modal_damping", _as_tuple(self.modal_damping))
-        _check(self, "body.")
+        object.__setattr__(self, "n_modes", as_int(self.n_modes, "body.n_modes"))
+        object.__setattr__(self, "stated_frequencies_hz", as_tuple(self.stated_frequencies_hz))
+        object.__setattr__(self, "modal_damping", as_tuple(self.modal_damping))
+        check_fields(self, "body.")
         if self.frequency_source == "stated" and len(self.stated_frequencies_hz) < self.n_modes:
             raise ConfigError(
                 f"body.stated_frequencies_hz: needs at least n_modes={self.n_modes} values when "
@@ -139,28 +152,32 @@ class Body:
 class Nozzle:
     """Body 2: rigid nozzle hinged at O; mass centre r2 aft of O on x2 (Eq. 66)."""
 
-    mass_kg: float = _f(lo=0.0, unit="kg", doc="m2")
-    cg_aft_of_gimbal_m: float = _f(lo=0.0, unit="m", doc="r2")
-    inertia_about_gimbal_kgm2: float = _f(lo=0.0, lo_open=True, unit="kg m^2", doc="J2 about O")
-    exit_aft_of_gimbal_m: float = _f(
+    mass_kg: float = config_field(lo=0.0, unit="kg", doc="m2")
+    cg_aft_of_gimbal_m: float = config_field(lo=0.0, unit="m", doc="r2")
+    inertia_about_gimbal_kgm2: float = config_field(
+        lo=0.0, lo_open=True, unit="kg m^2", doc="J2 about O"
+    )
+    exit_aft_of_gimbal_m: float = config_field(
         1.0, lo=0.0, unit="m", doc="nozzle exit distance aft of O (jet damping arm only)"
     )
 
     def __post_init__(self) -> None:
-        _check(self, "nozzle.")
+        check_fields(self, "nozzle.")
 
 
 @dataclass(frozen=True)
 class Propulsion:
     """Constant mass flow |mdot| for burn_time_s, uniform loss over the beam."""
 
-    mass_flow_kgps: float = _f(lo=0.0, unit="kg/s", doc="|mdot| (mdot = -mass_flow_kgps)")
-    isp_s: float = _f(lo=0.0, lo_open=True, unit="s", doc="specific impulse")
-    burn_time_s: float = _f(lo=0.0, unit="s", doc="thrust and mass flow stop at burnout")
-    propellant_mass_kg: float = _f(lo=0.0, unit="kg", doc="propellant on board at lift-off")
+    mass_flow_kgps: float = config_field(lo=0.0, unit="kg/s", doc="|mdot| (mdot = -mass_flow_kgps)")
+    isp_s: float = config_field(lo=0.0, lo_open=True, unit="s", doc="specific impulse")
+    burn_time_s: float = config_field(lo=0.0, unit="s", doc="thrust and mass flow stop at burnout")
+    propellant_mass_kg: float = config_field(
+        lo=0.0, unit="kg", doc="propellant on board at lift-off"
+    )
 
     def __post_init__(self) -> None:
-        _check(self, "propulsion.")
+        check_fields(self, "propulsion.")
         burned = self.mass_flow_kgps * self.burn_time_s
         if burned > self.propellant_mass_kg * (1.0 + 1e-12):
             t_max = self.propellant_mass_kg / self.mass_flow_kgps
@@ -174,59 +191,53 @@ class Propulsion:
 class Aero:
     """Aerodynamic data of Eq. (64): Cx = cx0 + cx_alpha a, Cy = cy_alpha a, Cm = cm_alpha a."""
 
-    reference_area_m2: float = _f(lo=0.0, unit="m^2", doc="A_s")
-    moment_length_m: float = _f(lo=0.0, unit="m", doc="L_m")
-    center_of_pressure_m: float = _f(
+    reference_area_m2: float = config_field(lo=0.0, unit="m^2", doc="A_s")
+    moment_length_m: float = config_field(lo=0.0, unit="m", doc="L_m")
+    center_of_pressure_m: float = config_field(
         lo=0.0, unit="m", doc="normal-force station from O ('normal_force' moment form only)"
     )
-    alpha_unit: str = _f("deg", choices=("deg", "rad"), doc="unit of alpha in the coefficients")
-    cx0: float = _f(-0.420, doc="axial coefficient at zero alpha (negative = drag)")
-    cx_alpha: float = _f(0.0115, doc="d Cx / d alpha, per alpha_unit")
-    cy_alpha: float = _f(-0.0425, doc="d Cy / d alpha, per alpha_unit")
-    cm_alpha: float = _f(0.149, doc="d Cm / d alpha, per alpha_unit")
-    printed_moment_alpha: float = _f(0.0212, doc="the 0.0212 of Eq. (64): + 0.0212 L alpha")
+    alpha_unit: str = config_field(
+        "deg", choices=("deg", "rad"), doc="unit of alpha in the coefficients"
+    )
+    cx0: float = config_field(-0.420, doc="axial coefficient at zero alpha (negative = drag)")
+    cx_alpha: float = config_field(0.0115, doc="d Cx / d alpha, per alpha_unit")
+    cy_alpha: float = config_field(-0.0425, doc="d Cy / d alpha, per alpha_unit")
+    cm_alpha: float = config_field(0.149, doc="d Cm / d alpha, per alpha_unit")
+    printed_moment_alpha: float = config_field(
+        0.0212, doc="the 0.0212 of Eq. (64): + 0.0212 L alpha"
+    )
 
     def __post_init__(self) -> None:
-        _check(self, "aero.")
+        check_fields(self, "aero.")
 
 
 @dataclass(frozen=True)
 class Atmosphere:
     """Exponential atmosphere, Eq. (73): rho = rho0 exp(-decay * height)."""
 
-    rho0_kgpm3: float = _f(lo=0.0, unit="kg/m^3")
-    decay_per_m: float = _f(lo=0.0, unit="1/m")
+    rho0_kgpm3: float = config_field(lo=0.0, unit="kg/m^3")
+    decay_per_m: float = config_field(lo=0.0, unit="1/m")
 
     def __post_init__(self) -> None:
-        _check(self, "atmosphere.")
+        check_fields(self, "atmosphere.")
 
 
-@dataclass(frozen=True)
-class Vehicle:
-    """A complete planar vehicle: body, nozzle, propulsion, aerodynamics, atmosphere."""
+class VehicleCommon:
+    """What the planar and the 3-D vehicle share beyond their common sections (nozzle,
+    propulsion, aerodynamics, atmosphere): the derived propulsion quantities.
 
-    name: str
-    body: Body
-    nozzle: Nozzle
+    Subclasses are the frozen dataclasses :class:`Vehicle` and
+    :class:`.params3d.Vehicle3D`; ``SECTIONS`` maps each nested section to its dataclass (for
+    :func:`from_dict`).
+    """
+
+    SECTIONS: ClassVar[dict[str, type]] = {}
     propulsion: Propulsion
-    aero: Aero
-    atmosphere: Atmosphere
-    gravity_mps2: float = _f(9.80665, lo=0.0, unit="m/s^2")
-    g0_mps2: float = _f(9.80665, lo=0.0, lo_open=True, unit="m/s^2", doc="Isp reference gravity")
-    description: str = ""
+    g0_mps2: float
 
-    def __post_init__(self) -> None:
-        _check(self, "")
-        if self.propulsion.propellant_mass_kg >= self.body.mass_kg:
-            raise ConfigError(
-                f"propulsion.propellant_mass_kg: {self.propulsion.propellant_mass_kg!r} kg must be "
-                f"below body.mass_kg={self.body.mass_kg!r} kg; allowed [0, {self.body.mass_kg!r})"
-            )
-
-    # -- derived quantities (each has a test) --------------------------------------------
     @property
     def thrust_N(self) -> float:
-        """Vacuum-free thrust T = |mdot| Isp g0 (N)."""
+        """Thrust T = |mdot| Isp g0 (N)."""
         return self.propulsion.mass_flow_kgps * self.propulsion.isp_s * self.g0_mps2
 
     @property
@@ -234,6 +245,40 @@ class Vehicle:
         """Ve = -Isp g0 (m/s, negative: the jet leaves along -x2)."""
         return -self.propulsion.isp_s * self.g0_mps2
 
+
+@dataclass(frozen=True)
+class Vehicle(VehicleCommon):
+    """A complete planar vehicle: body, nozzle, propulsion, aerodynamics, atmosphere."""
+
+    SECTIONS: ClassVar[dict[str, type]] = {
+        "body": Body,
+        "nozzle": Nozzle,
+        "propulsion": Propulsion,
+        "aero": Aero,
+        "atmosphere": Atmosphere,
+    }
+
+    name: str
+    body: Body
+    nozzle: Nozzle
+    propulsion: Propulsion
+    aero: Aero
+    atmosphere: Atmosphere
+    gravity_mps2: float = config_field(9.80665, lo=0.0, unit="m/s^2")
+    g0_mps2: float = config_field(
+        9.80665, lo=0.0, lo_open=True, unit="m/s^2", doc="Isp reference gravity"
+    )
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        check_fields(self, "")
+        if self.propulsion.propellant_mass_kg >= self.body.mass_kg:
+            raise ConfigError(
+                f"propulsion.propellant_mass_kg: {self.propulsion.propellant_mass_kg!r} kg must be "
+                f"below body.mass_kg={self.body.mass_kg!r} kg; allowed [0, {self.body.mass_kg!r})"
+            )
+
+    # -- derived quantities (each has a test) --------------------------------------------
     @property
     def liftoff_mass_kg(self) -> float:
         """m1(0) + m2 (kg)."""
@@ -257,37 +302,39 @@ class ModelOptions:
     ``paper`` is the printed example with errata fixed; ``physical`` the engineering model.
     """
 
-    thrust_path: str = _f(
+    thrust_path: str = config_field(
         "gimbal",
         choices=("centroid", "gimbal"),
         doc="centroid: at r_c=(L/2, w(L/2)) on body 1 (Eq. 62); gimbal: on the "
         "nozzle along x2 through O",
     )
-    geometric_stiffness: str = _f(
+    geometric_stiffness: str = config_field(
         "axial_load",
         choices=("tip_load", "axial_load", "off"),
         doc="tip_load: -(6T/5L) phi_i(L) phi_j(L) (Eq. 65, erratum 2); "
         "axial_load: -int T(1-x/L) phi_i' phi_j' dx",
     )
-    gravity: str = _f(
+    gravity: str = config_field(
         "distributed",
         choices=("midpoint", "distributed", "off"),
         doc="midpoint: weight at L/2 (Eqs. 64-65); distributed: over the mass",
     )
-    aero: str = _f(
+    aero: str = config_field(
         "normal_force",
         choices=("printed", "normal_force", "off"),
         doc="printed: moment qbar As (Lm Cm + 0.0212 L alpha); normal_force: lateral "
         "force at center_of_pressure_m",
     )
-    thrust: bool = _f(True, doc="thrust on (|mdot| Ve)")
-    mass_loss: bool = _f(True, doc="m1 decreases at |mdot| until burnout")
-    modal_damping: bool = _f(True, doc="use the vehicle's modal damping ratios")
-    jet_damping: bool = _f(False, doc="pitch damping moment -|mdot| l_e^2 theta1_dot on body 1")
+    thrust: bool = config_field(True, doc="thrust on (|mdot| Ve)")
+    mass_loss: bool = config_field(True, doc="m1 decreases at |mdot| until burnout")
+    modal_damping: bool = config_field(True, doc="use the vehicle's modal damping ratios")
+    jet_damping: bool = config_field(
+        False, doc="pitch damping moment -|mdot| l_e^2 theta1_dot on body 1"
+    )
     name: str = "custom"
 
     def __post_init__(self) -> None:
-        _check(self, "model.")
+        check_fields(self, "model.")
 
 
 PAPER = ModelOptions(
@@ -330,13 +377,15 @@ def model_options(name_or_options: str | ModelOptions = "paper", **overrides: An
     return replace(base, **overrides)
 
 
-def _as_tuple(v: Any) -> tuple:
+def as_tuple(v: Any) -> tuple:
+    """A list or tuple as a tuple, anything else as a 1-tuple (YAML scalars for tuple fields)."""
     if isinstance(v, (list, tuple)):
         return tuple(v)
     return (v,)
 
 
-def _as_int(v: Any, name: str) -> int:
+def as_int(v: Any, name: str) -> int:
+    """A whole number as int; otherwise a :class:`ConfigError` naming ``name``."""
     if isinstance(v, bool) or not isinstance(v, (int, float)) or int(v) != v:
         raise ConfigError(f"{name}: must be a whole number, got {v!r}")
     return int(v)
@@ -344,17 +393,13 @@ def _as_int(v: Any, name: str) -> int:
 
 T = TypeVar("T")
 
-_NESTED = {
-    "body": Body,
-    "nozzle": Nozzle,
-    "propulsion": Propulsion,
-    "aero": Aero,
-    "atmosphere": Atmosphere,
-}
-
 
 def from_dict(cls: type[T], data: Mapping[str, Any], prefix: str = "") -> T:
-    """Build dataclass ``cls`` from a nested mapping, rejecting unknown or missing keys."""
+    """Build dataclass ``cls`` from a nested mapping, rejecting unknown or missing keys.
+
+    The one validation path of every config: a vehicle's sections (``cls.SECTIONS``) are
+    built recursively with the dotted prefix, and each dataclass validates its own fields.
+    """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{prefix.rstrip('.') or cls.__name__}: must be a mapping, got {data!r}")
     names = {f.name: f for f in fields(cls)}
@@ -371,7 +416,7 @@ def from_dict(cls: type[T], data: Mapping[str, Any], prefix: str = "") -> T:
                 raise ConfigError(f"{prefix}{name}: required field is missing")
             continue
         v = data[name]
-        sub = _NESTED.get(name) if cls is Vehicle else None
+        sub = getattr(cls, "SECTIONS", {}).get(name)
         kwargs[name] = from_dict(sub, v, f"{prefix}{name}.") if sub else v
     try:
         return cls(**kwargs)

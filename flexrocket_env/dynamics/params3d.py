@@ -5,6 +5,7 @@ field's allowed range in its metadata, errors name the dotted field and the rang
 propulsion, aerodynamics and atmosphere blocks reuse :class:`.params.Propulsion`,
 :class:`.params.Aero` (extended by one 3-D choice) and :class:`.params.Atmosphere`; the model
 options are the planar :class:`.params.ModelOptions` (``PAPER``, ``PHYSICAL``) unchanged.
+Files are read by :func:`flexrocket_env.config.load_vehicle` (no file IO in this layer).
 
 Body mass: ``m1(0) = (dry mass) + propulsion.propellant_mass_kg``.  The dry mass per length is
 linear between ``beam.stations_m``; the propellant is spread uniformly over the tank region
@@ -15,14 +16,11 @@ tank and the structure have the same distribution (then the loss is uniform, as 
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
-import yaml
 
 from .params import (
     Aero,
@@ -32,12 +30,12 @@ from .params import (
     Nozzle,
     Propulsion,
     Vehicle,
-    _as_int,
-    _as_tuple,
-    _check,
-    _f,
+    VehicleCommon,
+    as_int,
+    as_tuple,
+    check_fields,
+    config_field,
     from_dict,
-    to_dict,
 )
 
 __all__ = [
@@ -48,14 +46,12 @@ __all__ = [
     "Aero3D",
     "Vehicle3D",
     "vehicle3d_from_dict",
-    "load_vehicle3d",
-    "builtin_vehicles3d",
 ]
 
 
 def _kw(**kwargs: Any) -> Any:
     """A required keyword-only field with range metadata (for subclasses of planar blocks)."""
-    f = _f(**kwargs)
+    f = config_field(**kwargs)
     return field(kw_only=True, metadata=f.metadata)
 
 
@@ -63,26 +59,32 @@ def _kw(**kwargs: Any) -> Any:
 class Beam3D:
     """Body 1 as a lumped-mass Euler-Bernoulli beam clamped at O (x = 0 to L), SI."""
 
-    length_m: float = _f(lo=0.0, lo_open=True, unit="m", doc="beam length L")
-    stations_m: tuple[float, ...] = _f(lo=0.0, unit="m", doc="property stations, 0 .. L")
-    dry_mass_per_length_kgpm: tuple[float, ...] = _f(
+    length_m: float = config_field(lo=0.0, lo_open=True, unit="m", doc="beam length L")
+    stations_m: tuple[float, ...] = config_field(lo=0.0, unit="m", doc="property stations, 0 .. L")
+    dry_mass_per_length_kgpm: tuple[float, ...] = config_field(
         lo=0.0, unit="kg/m", doc="structural mass per length at the stations (linear between)"
     )
-    bending_stiffness_Nm2: tuple[float, ...] = _f(
+    bending_stiffness_Nm2: tuple[float, ...] = config_field(
         lo=0.0, lo_open=True, unit="N m^2", doc="EI in both lateral planes at the stations"
     )
-    tank_end_m: float = _f(lo=0.0, lo_open=True, unit="m", doc="forward end of the propellant")
-    roll_radius_of_gyration_m: float = _f(
+    tank_end_m: float = config_field(
+        lo=0.0, lo_open=True, unit="m", doc="forward end of the propellant"
+    )
+    roll_radius_of_gyration_m: float = config_field(
         lo=0.0, lo_open=True, unit="m", doc="cross-section roll radius of gyration (j = m k^2)"
     )
 
-    bending_stiffness_yaw_Nm2: tuple[float, ...] = _f(
+    bending_stiffness_yaw_Nm2: tuple[float, ...] = config_field(
         (), lo=0.0, lo_open=True, unit="N m^2", doc="EI of the x1-z1 plane if different"
     )
-    n_elements: int = _f(24, lo=2, hi=400, doc="number of beam elements")
-    tank_start_m: float = _f(0.0, lo=0.0, unit="m", doc="aft end of the propellant region")
-    point_mass_stations_m: tuple[float, ...] = _f((), lo=0.0, unit="m", doc="stations of lumps")
-    point_masses_kg: tuple[float, ...] = _f((), lo=0.0, unit="kg", doc="extra dry lumps")
+    n_elements: int = config_field(24, lo=2, hi=400, doc="number of beam elements")
+    tank_start_m: float = config_field(
+        0.0, lo=0.0, unit="m", doc="aft end of the propellant region"
+    )
+    point_mass_stations_m: tuple[float, ...] = config_field(
+        (), lo=0.0, unit="m", doc="stations of lumps"
+    )
+    point_masses_kg: tuple[float, ...] = config_field((), lo=0.0, unit="kg", doc="extra dry lumps")
 
     def __post_init__(self) -> None:
         for name in (
@@ -93,9 +95,9 @@ class Beam3D:
             "point_mass_stations_m",
             "point_masses_kg",
         ):
-            object.__setattr__(self, name, _as_tuple(getattr(self, name)))
-        object.__setattr__(self, "n_elements", _as_int(self.n_elements, "beam.n_elements"))
-        _check(self, "beam.")
+            object.__setattr__(self, name, as_tuple(getattr(self, name)))
+        object.__setattr__(self, "n_elements", as_int(self.n_elements, "beam.n_elements"))
+        check_fields(self, "beam.")
         st, L = self.stations_m, self.length_m
         if len(st) < 2 or st[0] != 0.0 or abs(st[-1] - L) > 1e-9 * L:
             raise ConfigError(f"beam.stations_m: must start at 0 and end at length_m={L}, got {st}")
@@ -147,31 +149,33 @@ class Beam3D:
 class Modes3D:
     """Assumed modes of body 1: per lateral plane, their source and their time variation."""
 
-    n_modes: int = _f(2, lo=0, hi=20, doc="modes per lateral plane (mu = 2 n_modes)")
-    source: str = _f(
+    n_modes: int = config_field(2, lo=0, hi=20, doc="modes per lateral plane (mu = 2 n_modes)")
+    source: str = config_field(
         "fe",
         choices=("fe", "cantilever"),
         doc="fe: lumped-mass FE eigenmodes; cantilever: closed forms of Eqs. 54-58 (uniform)",
     )
-    time_variation: str = _f(
+    time_variation: str = config_field(
         "resolve",
         choices=("resolve", "interpolate", "frozen"),
         doc="resolve: eigh at every evaluation; interpolate: from a table of frozen "
         "configurations; frozen: lift-off shapes (exact for uniform loss)",
     )
-    table_size: int = _f(5, lo=2, hi=200, doc="frozen configurations in the table")
-    frequency_source: str = _f(
+    table_size: int = config_field(5, lo=2, hi=200, doc="frozen configurations in the table")
+    frequency_source: str = config_field(
         "from_ei", choices=("from_ei", "stated"), doc="cantilever source only (erratum 8)"
     )
-    stated_frequencies_hz: tuple[float, ...] = _f((), lo=0.0, lo_open=True, unit="Hz")
-    modal_damping: tuple[float, ...] = _f((0.0,), lo=0.0, hi=1.0, doc="zeta per plane mode")
+    stated_frequencies_hz: tuple[float, ...] = config_field((), lo=0.0, lo_open=True, unit="Hz")
+    modal_damping: tuple[float, ...] = config_field(
+        (0.0,), lo=0.0, hi=1.0, doc="zeta per plane mode"
+    )
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "n_modes", _as_int(self.n_modes, "modes.n_modes"))
-        object.__setattr__(self, "table_size", _as_int(self.table_size, "modes.table_size"))
-        object.__setattr__(self, "stated_frequencies_hz", _as_tuple(self.stated_frequencies_hz))
-        object.__setattr__(self, "modal_damping", _as_tuple(self.modal_damping))
-        _check(self, "modes.")
+        object.__setattr__(self, "n_modes", as_int(self.n_modes, "modes.n_modes"))
+        object.__setattr__(self, "table_size", as_int(self.table_size, "modes.table_size"))
+        object.__setattr__(self, "stated_frequencies_hz", as_tuple(self.stated_frequencies_hz))
+        object.__setattr__(self, "modal_damping", as_tuple(self.modal_damping))
+        check_fields(self, "modes.")
         if len(self.modal_damping) not in (1, max(self.n_modes, 1)):
             raise ConfigError(
                 f"modes.modal_damping: give 1 or n_modes={self.n_modes} values, "
@@ -207,12 +211,22 @@ class Aero3D(Aero):
     equals the planar alpha in the plane); ``total`` uses alpha_t (even, axisymmetric).
     """
 
-    axial_alpha: str = _f("signed_pitch", choices=("signed_pitch", "total"))
+    axial_alpha: str = config_field("signed_pitch", choices=("signed_pitch", "total"))
 
 
 @dataclass(frozen=True)
-class Vehicle3D:
-    """A complete 3-D vehicle (SI)."""
+class Vehicle3D(VehicleCommon):
+    """A complete 3-D vehicle (SI): the planar vehicle's propulsion and atmosphere sections,
+    its nozzle and aerodynamics extended by the 3-D fields, a beam and its modes."""
+
+    SECTIONS: ClassVar[dict[str, type]] = {
+        "beam": Beam3D,
+        "modes": Modes3D,
+        "nozzle": Nozzle3D,
+        "propulsion": Propulsion,
+        "aero": Aero3D,
+        "atmosphere": Atmosphere,
+    }
 
     name: str
     beam: Beam3D
@@ -221,12 +235,12 @@ class Vehicle3D:
     propulsion: Propulsion
     aero: Aero3D
     atmosphere: Atmosphere
-    gravity_mps2: float = _f(9.80665, lo=0.0, unit="m/s^2")
-    g0_mps2: float = _f(9.80665, lo=0.0, lo_open=True, unit="m/s^2")
+    gravity_mps2: float = config_field(9.80665, lo=0.0, unit="m/s^2")
+    g0_mps2: float = config_field(9.80665, lo=0.0, lo_open=True, unit="m/s^2")
     description: str = ""
 
     def __post_init__(self) -> None:
-        _check(self, "")
+        check_fields(self, "")
         if self.modes.source == "cantilever" and not self.beam.is_uniform:
             raise ConfigError(
                 "modes.source: 'cantilever' needs a uniform beam (one EI and mass per length, "
@@ -280,88 +294,7 @@ class Vehicle3D:
             description=self.description,
         )
 
-    @property
-    def thrust_N(self) -> float:
-        """T = |mdot| Isp g0 (N)."""
-        return self.propulsion.mass_flow_kgps * self.propulsion.isp_s * self.g0_mps2
-
-
-_NESTED3D = {
-    "beam": Beam3D,
-    "modes": Modes3D,
-    "nozzle": Nozzle3D,
-    "propulsion": Propulsion,
-    "aero": Aero3D,
-    "atmosphere": Atmosphere,
-}
-
 
 def vehicle3d_from_dict(data: Mapping[str, Any]) -> Vehicle3D:
-    """Build a :class:`Vehicle3D` from a nested mapping; unknown or missing keys are errors."""
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"Vehicle3D: must be a mapping, got {data!r}")
-    names = {f.name: f for f in fields(Vehicle3D)}
-    unknown = sorted(set(data) - set(names))
-    if unknown:
-        raise ConfigError(f"{unknown[0]}: unknown key; allowed keys: {sorted(names)}")
-    kwargs: dict[str, Any] = {}
-    for name, f in names.items():
-        if name not in data:
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise ConfigError(f"{name}: required field is missing")
-            continue
-        sub = _NESTED3D.get(name)
-        kwargs[name] = from_dict(sub, data[name], f"{name}.") if sub else data[name]
-    return Vehicle3D(**kwargs)
-
-
-def _vehicle_dir() -> Path:
-    from importlib import resources
-
-    return Path(str(resources.files("configs") / "vehicles"))
-
-
-def builtin_vehicles3d() -> list[str]:
-    """Names of the 3-D vehicles shipped in ``configs/vehicles`` (``*_3d.yaml``)."""
-    return sorted(p.stem for p in _vehicle_dir().glob("*_3d.yaml"))
-
-
-def load_vehicle3d(
-    name_or_path: str | Path, overrides: Mapping[str, Any] | None = None
-) -> Vehicle3D:
-    """Load a built-in 3-D vehicle by name (``paper_high_flex_3d``) or a YAML path.
-
-    ``overrides``: dotted ``key=value`` pairs (``{"modes.n_modes": 3}``); unknown keys raise.
-    """
-    s = str(name_or_path)
-    p = Path(s) if s.endswith((".yaml", ".yml")) or "/" in s else _vehicle_dir() / f"{s}.yaml"
-    if not p.is_file():
-        raise ConfigError(f"vehicle: unknown 3-D vehicle {s!r}; built-in: {builtin_vehicles3d()}")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{p}: not valid YAML ({e})") from None
-    for key, value in (overrides or {}).items():
-        node = data
-        parts = key.split(".")
-        for i, part in enumerate(parts):
-            if not isinstance(node, dict) or part not in node:
-                # allow setting a field that has a default but is absent from the file
-                sub = _NESTED3D.get(parts[0]) if i == 1 and len(parts) == 2 else None
-                if sub is not None and part in {f.name for f in fields(sub)}:
-                    node[part] = value
-                    break
-                raise ConfigError(f"--set {key}: unknown key {'.'.join(parts[: i + 1])!r}")
-            if i == len(parts) - 1:
-                node[part] = value
-            else:
-                node = node[part]
-    try:
-        return vehicle3d_from_dict(data)
-    except ConfigError as e:
-        raise ConfigError(f"{p.name}: {e}") from None
-
-
-def vehicle3d_to_dict(v: Vehicle3D) -> dict[str, Any]:
-    """Plain nested dict (for YAML/JSON metadata)."""
-    return to_dict(v)
+    """Build a :class:`Vehicle3D` from a nested mapping (:func:`.params.from_dict`)."""
+    return from_dict(Vehicle3D, data)

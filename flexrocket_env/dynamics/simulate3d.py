@@ -1,6 +1,6 @@
 """Offline 3-D simulation: a 3-D vehicle, model options and a two-axis gimbal input in.
 
->>> from flexrocket_env.dynamics.params3d import load_vehicle3d
+>>> from flexrocket_env.config import load_vehicle3d
 >>> traj = simulate3d(load_vehicle3d("paper_high_flex_3d"), "paper", "paper", t_end=0.5)
 >>> float(traj["y_m"][-1]) > 0
 True
@@ -283,7 +283,7 @@ def simulate3d(
 
     Parameters
     ----------
-    vehicle3d : the vehicle (:func:`.params3d.load_vehicle3d`).
+    vehicle3d : the vehicle (:func:`flexrocket_env.config.load_vehicle`).
     options : ``"paper"``, ``"physical"`` or a :class:`.params.ModelOptions`.
     gimbal : ``"paper"`` (Eqs. 69-70 on the pitch gimbal), ``"zero"``, a
         :class:`PrescribedGimbal3D` (Eqs. 35-53) or a :class:`TorqueGimbal3D` (A1-A6).

@@ -39,7 +39,7 @@ class AscentCore:
     def __init__(self, num_envs: int, task: AscentTask) -> None:
         self.task = task
         self.num_envs = int(num_envs)
-        self.vehicle = load_vehicle(task.vehicle)
+        self.vehicle = load_vehicle(task.vehicle, kind="planar")
         self.options = model_options(task.model)
         self.modes = planar_basis(self.vehicle.body)
         self.p0 = ix.pack(

@@ -16,12 +16,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..config import load_vehicle3d
 from ..dynamics import layout3d as lx
 from ..dynamics.frequencies3d import frequencies3d
 from ..dynamics.modal3d import modal_source
 from ..dynamics.modal_table3d import ModalTable, modal_table
 from ..dynamics.params import model_options
-from ..dynamics.params3d import Vehicle3D, load_vehicle3d
+from ..dynamics.params3d import Vehicle3D
 from . import _kernels as K
 from . import _kernels3d as K3
 from .core import PARALLEL_MIN_ROWS, AscentCore

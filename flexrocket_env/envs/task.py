@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from ..dynamics import layout as ix
 from ..dynamics.basis import ModeBasis
-from ..dynamics.params import ConfigError, _check, _f
+from ..dynamics.params import ConfigError, check_fields, config_field
 from . import _kernels as K
 
 __all__ = [
@@ -60,30 +60,30 @@ DISPERSION_LEVELS = ("off", "nominal", "dispersed")
 class AscentTask:
     """All keyword arguments of ``FlexRocket-v0`` except ``render_mode`` (SI unless noted)."""
 
-    vehicle: str = _f("paper_high_flex", doc="built-in vehicle name or vehicle YAML path")
-    model: str = _f("physical", choices=("physical", "paper"), doc="model option set")
-    action_mode: str = _f("torque", choices=("torque", "angle"))
-    observation_mode: str = _f("sensors", choices=("sensors", "full_state"))
-    dispersion: str = _f("nominal", choices=DISPERSION_LEVELS)
-    control_hz: float = _f(50.0, lo=1.0, hi=1000.0, unit="Hz")
-    substeps: int = _f(
+    vehicle: str = config_field("paper_high_flex", doc="built-in vehicle name or vehicle YAML path")
+    model: str = config_field("physical", choices=("physical", "paper"), doc="model option set")
+    action_mode: str = config_field("torque", choices=("torque", "angle"))
+    observation_mode: str = config_field("sensors", choices=("sensors", "full_state"))
+    dispersion: str = config_field("nominal", choices=DISPERSION_LEVELS)
+    control_hz: float = config_field(50.0, lo=1.0, hi=1000.0, unit="Hz")
+    substeps: int = config_field(
         0,
         lo=0,
         hi=1000,
         doc="RK4 steps per control step; 0 (default): the fewest (at least 2) with "
         "omega_max h <= 0.85 for the vehicle's highest free-flight mode at burnout",
     )
-    structural_damping: float = _f(
+    structural_damping: float = config_field(
         0.01,
         lo=0.0,
         hi=0.5,
         doc="damping ratio added to every bending mode (the paper's vehicles have none)",
     )
-    sensor_station: float = _f(0.5, lo=0.0, hi=1.0, doc="IMU station x_s / L")
-    theta2_limit_deg: float = _f(6.0, lo=0.0, lo_open=True, hi=30.0, unit="deg")
-    rate_limit_degps: float = _f(20.0, lo=0.0, lo_open=True, hi=500.0, unit="deg/s")
-    torque_limit_Nm: float = _f(2.0e4, lo=0.0, lo_open=True, hi=1.0e7, unit="N m")
-    servo_bandwidth_radps: float = _f(
+    sensor_station: float = config_field(0.5, lo=0.0, hi=1.0, doc="IMU station x_s / L")
+    theta2_limit_deg: float = config_field(6.0, lo=0.0, lo_open=True, hi=30.0, unit="deg")
+    rate_limit_degps: float = config_field(20.0, lo=0.0, lo_open=True, hi=500.0, unit="deg/s")
+    torque_limit_Nm: float = config_field(2.0e4, lo=0.0, lo_open=True, hi=1.0e7, unit="N m")
+    servo_bandwidth_radps: float = config_field(
         20.0,
         lo=0.0,
         lo_open=True,
@@ -91,23 +91,25 @@ class AscentTask:
         unit="rad/s",
         doc="angle mode: servo natural frequency",
     )
-    qalpha_limit_Pa_rad: float = _f(6000.0, lo=0.0, lo_open=True, unit="Pa rad")
-    bending_limit_Nm: float = _f(1.5e5, lo=0.0, lo_open=True, unit="N m")
-    attitude_error_limit_deg: float = _f(15.0, lo=0.0, lo_open=True, hi=180.0, unit="deg")
-    pitch_vertical_s: float = _f(5.0, lo=0.0, unit="s", doc="end of the vertical rise")
-    pitch_kick_end_s: float = _f(15.0, lo=0.0, unit="s", doc="end of the pitch-over")
-    pitch_kick_deg: float = _f(3.0, lo=0.0, hi=45.0, unit="deg")
-    pitch_final_deg: float = _f(70.0, lo=0.0, hi=90.0, unit="deg", doc="pitch at burnout")
-    pitch_shape: float = _f(1.0, lo=0.1, hi=10.0, doc="exponent of the turn after the kick")
-    wind_speed_mps: float = _f(20.0, lo=0.0, hi=200.0, unit="m/s")
-    gust_speed_mps: float = _f(10.0, lo=0.0, hi=100.0, unit="m/s")
-    gust_time_s: float = _f(33.0, lo=0.0, unit="s", doc="centre of the gust start window")
-    w_tracking: float = _f(1.0, lo=0.0)
-    tracking_scale_deg: float = _f(2.0, lo=0.0, lo_open=True, unit="deg")
-    w_load: float = _f(0.5, lo=0.0)
-    w_bending: float = _f(0.5, lo=0.0)
-    w_effort: float = _f(0.05, lo=0.0)
-    w_success: float = _f(100.0, lo=0.0)
+    qalpha_limit_Pa_rad: float = config_field(6000.0, lo=0.0, lo_open=True, unit="Pa rad")
+    bending_limit_Nm: float = config_field(1.5e5, lo=0.0, lo_open=True, unit="N m")
+    attitude_error_limit_deg: float = config_field(15.0, lo=0.0, lo_open=True, hi=180.0, unit="deg")
+    pitch_vertical_s: float = config_field(5.0, lo=0.0, unit="s", doc="end of the vertical rise")
+    pitch_kick_end_s: float = config_field(15.0, lo=0.0, unit="s", doc="end of the pitch-over")
+    pitch_kick_deg: float = config_field(3.0, lo=0.0, hi=45.0, unit="deg")
+    pitch_final_deg: float = config_field(70.0, lo=0.0, hi=90.0, unit="deg", doc="pitch at burnout")
+    pitch_shape: float = config_field(
+        1.0, lo=0.1, hi=10.0, doc="exponent of the turn after the kick"
+    )
+    wind_speed_mps: float = config_field(20.0, lo=0.0, hi=200.0, unit="m/s")
+    gust_speed_mps: float = config_field(10.0, lo=0.0, hi=100.0, unit="m/s")
+    gust_time_s: float = config_field(33.0, lo=0.0, unit="s", doc="centre of the gust start window")
+    w_tracking: float = config_field(1.0, lo=0.0)
+    tracking_scale_deg: float = config_field(2.0, lo=0.0, lo_open=True, unit="deg")
+    w_load: float = config_field(0.5, lo=0.0)
+    w_bending: float = config_field(0.5, lo=0.0)
+    w_effort: float = config_field(0.05, lo=0.0)
+    w_success: float = config_field(100.0, lo=0.0)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -123,7 +125,7 @@ class AscentTask:
             raise ConfigError(
                 f"vehicle: must be a built-in name or a YAML path, got {self.vehicle!r}"
             )
-        _check(self, "")
+        check_fields(self, "")
         if self.pitch_kick_end_s < self.pitch_vertical_s:
             raise ConfigError(
                 f"pitch_kick_end_s: {self.pitch_kick_end_s!r} s must be >= "

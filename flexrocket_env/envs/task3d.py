@@ -40,9 +40,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..config import builtin_vehicles3d, is_3d_vehicle
 from ..dynamics import layout as ix
 from ..dynamics import layout3d as lx
-from ..dynamics.params import ConfigError, _f
+from ..dynamics.params import ConfigError, config_field
 from . import _kernels3d as K3
 from .task import (
     AscentTask,
@@ -72,13 +73,12 @@ class AscentTask3D(AscentTask):
     """All keyword arguments of ``FlexRocket3D-v0`` except ``render_mode`` (SI unless noted);
     the fields and ranges of :class:`~flexrocket_env.envs.task.AscentTask`."""
 
-    vehicle: str = _f("paper_high_flex_3d", doc="built-in 3-D vehicle name or 3-D YAML path")
+    vehicle: str = config_field(
+        "paper_high_flex_3d", doc="built-in 3-D vehicle name or 3-D YAML path"
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        from ..config import is_3d_vehicle
-        from ..dynamics.params3d import builtin_vehicles3d
-
         if not is_3d_vehicle(self.vehicle):
             raise ConfigError(
                 f"vehicle: {self.vehicle!r} is not a 3-D vehicle; FlexRocket3D-v0 needs a "

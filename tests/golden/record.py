@@ -151,7 +151,7 @@ def flight_torque() -> dict:
 
 
 def flight3d() -> dict:
-    from flexrocket_env.dynamics.params3d import load_vehicle3d
+    from flexrocket_env.config import load_vehicle3d
     from flexrocket_env.dynamics.simulate3d import simulate3d
 
     traj = simulate3d(load_vehicle3d("paper_high_flex_3d"), "paper", "paper", t_end=3.0)
