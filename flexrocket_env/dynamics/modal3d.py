@@ -33,9 +33,12 @@ assumption; it vanishes for uniform loss, where the shapes do not change):
 * ``frozen`` -- the lift-off shapes throughout, integrals at the current masses (exact for
   uniform loss: the paper's beam).
 
-Sources of modes: ``fe`` (the lumped-mass beam) or ``cantilever`` (the closed forms of
-:mod:`.modes`, Eqs. 54-58, for the uniform beam), so that the 3-D model can be run with the
-planar kernel's exact modal data.
+The basis and its time variation are separate choices that compose (:class:`ModalSource`):
+a *basis family* gives both planes' :class:`.basis.ModeBasis` at any burn fraction --
+:class:`FEFamily` (the lumped-mass beam, :class:`.basis.FEBasis`) or :class:`CantileverFamily`
+(the closed forms of Eqs. 54-58 for the uniform beam, :class:`.basis.CantileverBasis`, so that
+the 3-D model can be run with the planar kernel's exact modal data) -- and a
+:class:`.basis.TimeVariation` picks which bases are in use at time t.
 """
 
 from __future__ import annotations
