@@ -40,6 +40,7 @@ interpolated in the burned mass between bases solved at ``table_size`` burn frac
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property, wraps
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -116,6 +117,18 @@ class ModeBasis(Protocol):
     def root_moment_per_stiffness(self) -> FloatArray: ...
 
 
+def _answer(f):  # noqa: ANN001, ANN202 - a decorator
+    """A protocol answer: computed once per basis (cached), returned read-only."""
+
+    @wraps(f)
+    def get(self):  # noqa: ANN001, ANN202
+        a = np.array(f(self), dtype=float)
+        a.setflags(write=False)
+        return a
+
+    return cached_property(get)
+
+
 def _frozen(*arrays: FloatArray) -> None:
     for a in arrays:
         a.setflags(write=False)
@@ -161,12 +174,12 @@ class CantileverBasis:
     kg_tip = property(lambda self: self.modes.kg_tip, doc="Eq. (65) tip load, times L")
     kg_axial = property(lambda self: self.modes.kg_axial, doc="axial load T(1 - x/L), times L")
 
-    @property
+    @_answer
     def stiffness(self) -> FloatArray:
         """k_i = lambda_i^4 EI / L^3 (N/m)."""
         return self.modes.stiffness_from_ei(self.ei_Nm2)
 
-    @property
+    @_answer
     def root_moment_per_stiffness(self) -> FloatArray:
         """EI phi_i''(0) / k_i = (L^3 / lambda_i^4) phi_i''(0) (m)."""
         L = self.modes.length_m
@@ -228,55 +241,55 @@ class FEBasis:
     def _m1(self) -> float:
         return float(self.masses.sum())
 
-    @property
+    @_answer
     def b_hat(self) -> FloatArray:
         """Eq. (57) by summation, / m1."""
         return self.masses @ self.modes.w / self._m1
 
-    @property
+    @_answer
     def g_hat(self) -> FloatArray:
         """Eq. (58) by summation, / (m1 L)."""
         return (self.masses * self.mesh.x) @ self.modes.w / (self._m1 * self.length_m)
 
-    @property
+    @_answer
     def e_hat(self) -> FloatArray:
         """Eq. (56) by summation, / m1 (identity: the modes are mass-orthonormal)."""
         w = self.modes.w
         return w.T @ (self.masses[:, None] * w) / self._m1
 
-    @property
+    @_answer
     def phi_tip(self) -> FloatArray:
         """phi_i(L): the nose node."""
         return self.modes.w[-1].copy()
 
-    @property
+    @_answer
     def phi_mid(self) -> FloatArray:
         """phi_i(L/2)."""
         return self.phi(0.5 * self.length_m)
 
-    @property
+    @_answer
     def curv_root(self) -> FloatArray:
         """phi_i''(0) L^2 (first element's Hermite curvature)."""
         return self.phi(0.0, deriv=2) * self.length_m**2
 
-    @property
+    @_answer
     def kg_tip(self) -> FloatArray:
         """Eq. (65)'s tip form L (6/5L) phi_i(L) phi_j(L)."""
         return 1.2 * np.outer(self.phi_tip, self.phi_tip)
 
-    @property
+    @_answer
     def kg_axial(self) -> FloatArray:
         """L Phi^t Kg(N) Phi for the lumped masses' inertia-relieved load per unit thrust."""
         nt, _ = fb.axial_load_per_unit_force(self.masses, self._m1)
         return fb.modal_geometric_stiffness(self.mesh, nt, self.modes) * self.length_m
 
-    @property
+    @_answer
     def stiffness(self) -> FloatArray:
         """Rayleigh quotient diag(Phi^t K* Phi) (N/m)."""
         w = self.modes.w[1:]
         return np.einsum("ki,kl,li->i", w, self.condensed_stiffness, w)
 
-    @property
+    @_answer
     def root_moment_per_stiffness(self) -> FloatArray:
         """EI(0) phi_i''(0) / k_i (m), with the first element's EI."""
         return self.mesh.ei(self.plane)[0] * self.phi(0.0, deriv=2) / self.stiffness
@@ -349,55 +362,55 @@ class TabulatedBasis:
     def _integral(self, f: FloatArray) -> FloatArray:
         return np.tensordot(self._wq, f, axes=(0, 0))
 
-    @property
+    @_answer
     def b_hat(self) -> FloatArray:
         """Eq. (57) / m1 by quadrature."""
         return self._integral(self.phi(self._xq)) / self.length_m
 
-    @property
+    @_answer
     def g_hat(self) -> FloatArray:
         """Eq. (58) / (m1 L) by quadrature."""
         return self._integral(self._xq[:, None] * self.phi(self._xq)) / self.length_m**2
 
-    @property
+    @_answer
     def e_hat(self) -> FloatArray:
         """Eq. (56) / m1 by quadrature."""
         p = self.phi(self._xq)
         return self._integral(p[:, :, None] * p[:, None, :]) / self.length_m
 
-    @property
+    @_answer
     def phi_tip(self) -> FloatArray:
         """phi_i(L)."""
         return self.phi(self.length_m)
 
-    @property
+    @_answer
     def phi_mid(self) -> FloatArray:
         """phi_i(L/2)."""
         return self.phi(0.5 * self.length_m)
 
-    @property
+    @_answer
     def curv_root(self) -> FloatArray:
         """phi_i''(0) L^2."""
         return self.phi(0.0, deriv=2) * self.length_m**2
 
-    @property
+    @_answer
     def kg_tip(self) -> FloatArray:
         """Eq. (65)'s tip form L (6/5L) phi_i(L) phi_j(L)."""
         return 1.2 * np.outer(self.phi_tip, self.phi_tip)
 
-    @property
+    @_answer
     def kg_axial(self) -> FloatArray:
         """L int (1 - x/L) phi_i' phi_j' dx by quadrature."""
         d = self.phi(self._xq, deriv=1)
         n_x = 1.0 - self._xq / self.length_m
         return self._integral(n_x[:, None, None] * d[:, :, None] * d[:, None, :]) * self.length_m
 
-    @property
+    @_answer
     def stiffness(self) -> FloatArray:
         """k_i = int EI phi_i''^2 dx by quadrature (N/m)."""
         return self.ei_Nm2 * self._integral(self.phi(self._xq, deriv=2) ** 2)
 
-    @property
+    @_answer
     def root_moment_per_stiffness(self) -> FloatArray:
         """EI phi_i''(0) / k_i (m)."""
         return self.ei_Nm2 * self.phi(0.0, deriv=2) / self.stiffness

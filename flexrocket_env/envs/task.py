@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -381,8 +382,7 @@ def sample_episodes(
         if task.dispersion == "dispersed":
             slope, phi = modes.phi(xs, deriv=1), modes.phi(xs)
         else:
-            x0 = float(task.sensor_station * L)
-            slope, phi = modes.phi(x0, deriv=1), modes.phi(x0)
+            slope, phi = _station_shapes(modes, float(task.sensor_station * L))
             slope, phi = np.tile(slope, (R, 1)), np.tile(phi, (R, 1))
             if moved.any():
                 slope[moved], phi[moved] = modes.phi(xs[moved], deriv=1), modes.phi(xs[moved])
@@ -392,6 +392,12 @@ def sample_episodes(
         # scaled with the drawn stiffness factor)
         D[:, K.ND0 + 2 * mu : K.ND0 + 3 * mu] = P[:, o["K"]] * modes.root_moment_per_stiffness
     return P, D, seeds
+
+
+@lru_cache(maxsize=32)
+def _station_shapes(modes: ModeBasis, xs: float) -> tuple[NDArray, NDArray]:
+    """(slopes, shapes) at station ``xs`` (the bases hash by identity)."""
+    return modes.phi(xs, deriv=1), modes.phi(xs)
 
 
 # -- pieces of the episode draws shared with the 3-D env (:mod:`.task3d`) -------------------
