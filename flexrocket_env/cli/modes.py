@@ -7,12 +7,11 @@ import json
 import sys
 from collections.abc import Sequence
 
-from flexrocket_env.config import ConfigError, is_3d_vehicle, load_vehicle
+from flexrocket_env.config import ConfigError, is_3d_vehicle, load_vehicle, load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.frequencies import effective_hz, free_flight_hz, natural_hz
 from flexrocket_env.dynamics.frequencies3d import frequencies3d
 from flexrocket_env.dynamics.params import model_options, to_dict
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 
 from .common import add_model_args, split_overrides
 

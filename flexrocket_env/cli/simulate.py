@@ -10,9 +10,14 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from flexrocket_env.config import ConfigError, is_3d_vehicle, load_vehicle, write_resolved_config
+from flexrocket_env.config import (
+    ConfigError,
+    is_3d_vehicle,
+    load_vehicle,
+    load_vehicle3d,
+    write_resolved_config,
+)
 from flexrocket_env.dynamics.params import model_options, to_dict
-from flexrocket_env.dynamics.params3d import load_vehicle3d, vehicle3d_to_dict
 from flexrocket_env.dynamics.simulate import SimulationDiverged, simulate
 from flexrocket_env.dynamics.simulate3d import simulate3d
 
@@ -56,7 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         opts = model_options(a.model, **model_ov)
         if is_3d_vehicle(a.vehicle):
             vehicle = load_vehicle3d(a.vehicle, veh_ov)
-            vdict = vehicle3d_to_dict(vehicle)
+            vdict = to_dict(vehicle)
             freq = vehicle.modes.frequency_source
             traj = simulate3d(
                 vehicle, opts, a.gimbal, t_end=a.t_end, dt=a.dt or 2e-3,

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 
-from flexrocket_env.config import load_vehicle
+from flexrocket_env.config import load_vehicle, load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics._jit import njit
@@ -25,7 +25,6 @@ from flexrocket_env.dynamics.kernel import rhs
 from flexrocket_env.dynamics.kernel3d import rhs3d
 from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.params import model_options
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 from flexrocket_env.dynamics.simulate import simulate
 from flexrocket_env.dynamics.simulate3d import simulate3d
 
