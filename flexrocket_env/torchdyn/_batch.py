@@ -1,0 +1,146 @@
+"""Indices from the declared records and the batching rules shared by the torch modules.
+
+Every index the torch kernel uses is read here, by name, from the same declarations the
+numba kernel is generated from (:data:`flexrocket_env.records.STATE`,
+:data:`~flexrocket_env.records.PARAMS`, :data:`~flexrocket_env.records.EPISODE`), so the two
+implementations cannot disagree about where an entry lives.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import Tensor
+
+from ..dynamics import layout as _layout
+from ..records import EPISODE, PARAMS, STATE
+
+__all__ = [
+    "STATE",
+    "PARAMS",
+    "EPISODE",
+    "P",
+    "S",
+    "E",
+    "n_modes",
+    "as_batch",
+    "param_block",
+    "state_block",
+    "assemble",
+    "record_params",
+]
+
+#: scalar parameter indices (records.PARAMS), e.g. ``P.length_m``
+P = PARAMS.at
+#: fixed state indices (records.STATE), e.g. ``S.theta1_rad``
+S = STATE.at
+#: fixed episode-constant indices (records.EPISODE), e.g. ``E.sensor_station_m``
+E = EPISODE.at
+
+_NUMBER = (int, float)
+
+
+def n_modes(n: int) -> int:
+    """Number of modes mu of a state of length ``n`` (records.STATE: 8 + 2 mu)."""
+    for mu in range(n + 1):
+        if STATE.size(mu) == n:
+            return mu
+        if STATE.size(mu) > n:
+            break
+    raise ValueError(f"y: a state has length STATE.size(mu) = 8 + 2 mu, got last axis {n}")
+
+
+def param_block(p: Tensor, name: str, mu: int) -> Tensor:
+    """Block ``name`` of the parameter batch (records.PARAMS), shape (N, size)."""
+    return p[:, PARAMS.slice(name, mu)]
+
+
+def state_block(y: Tensor, name: str, mu: int) -> Tensor:
+    """Block ``name`` of the state batch (records.STATE), shape (N, size)."""
+    return y[:, STATE.slice(name, mu)]
+
+
+def as_batch(
+    y: Tensor, p: Tensor, **scalars: Tensor | float
+) -> tuple[Tensor, Tensor, int, dict[str, Tensor]]:
+    """Check and broadcast one call's arguments to a batch of N rockets.
+
+    ``y`` must be (N, 8 + 2 mu) floating; ``p`` (PARAMS.size(mu),) or (N, PARAMS.size(mu));
+    every scalar argument a number, a 0-d tensor or an (N,) tensor.  Returns ``(y, p, mu,
+    scalars)`` with ``p`` (N, np) and every scalar (N,), all on ``y``'s device and dtype.
+    """
+    if not isinstance(y, Tensor) or y.ndim != 2 or not y.is_floating_point():
+        shape = tuple(y.shape) if isinstance(y, Tensor) else type(y).__name__
+        raise ValueError(f"y: must be a floating tensor of shape (N, 8 + 2 mu), got {shape}")
+    N, n = y.shape
+    mu = n_modes(n)
+    npar = PARAMS.size(mu)
+    p = torch.as_tensor(p, dtype=y.dtype, device=y.device)
+    if p.ndim == 1:
+        p = p.expand(N, -1)
+    if p.ndim != 2 or p.shape != (N, npar):
+        raise ValueError(
+            f"p: must be ({npar},) or ({N}, {npar}) for mu = {mu} (records.PARAMS), "
+            f"got {tuple(p.shape)}"
+        )
+    out: dict[str, Tensor] = {}
+    for name, v in scalars.items():
+        v = torch.as_tensor(v, dtype=y.dtype, device=y.device)
+        if v.ndim == 0:
+            v = v.expand(N)
+        if v.shape != (N,):
+            raise ValueError(f"{name}: must be a number or a ({N},) tensor, got {tuple(v.shape)}")
+        out[name] = v
+    return y, p, mu, out
+
+
+def assemble(n: int, pieces: dict[int, Tensor]) -> Tensor:
+    """Concatenate ``{start index: (N, k) tensor}`` into an (N, n) tensor; every entry once."""
+    starts = sorted(pieces)
+    pos = 0
+    for s in starts:
+        if s != pos:
+            raise ValueError(f"assemble: entry {pos} missing or overlapped (next piece at {s})")
+        pos += pieces[s].shape[-1]
+    if pos != n:
+        raise ValueError(f"assemble: pieces cover {pos} entries, expected {n}")
+    return torch.cat([pieces[s] for s in starts], dim=-1)
+
+
+# the numba layout's names (dynamics.layout) of the records.PARAMS fields
+_SCALARS = dict(
+    zip(
+        PARAMS.names[:27],
+        "MU L M10 MFLOW TBURN THRUST M2 R2 J2 G RHO0 DECAY AS LM ASCALE CX0 CXA CYA CMA CMX "
+        "XCP O_THRUST O_GRAV O_AERO JETD EXIT TH2LIM".split(),
+    )
+)
+_BLOCKS = {
+    "K": "stiffness_Npm",
+    "ZETA": "zeta",
+    "BH": "b_hat",
+    "GH": "g_hat",
+    "PHI_TIP": "phi_tip",
+    "PHI_MID": "phi_mid",
+    "PHI_CP": "phi_cp",
+    "KG": "kg",
+    "CURV": "curv_root",
+}
+
+
+def record_params(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A vector (or (N, np) rows) packed by :func:`flexrocket_env.dynamics.layout.pack`,
+    moved entry by entry, by name, into the records.PARAMS layout the torch kernel reads.
+
+    The identity once ``dynamics.layout`` is generated from records.PARAMS (its modal blocks
+    start at entry 32 before that, at 27 in the declaration); a new copy either way.
+    """
+    p = np.asarray(p, dtype=float)
+    mu = int(np.ravel(p[..., _layout.MU])[0])
+    out = np.zeros(p.shape[:-1] + (PARAMS.size(mu),))
+    for name, const in _SCALARS.items():
+        out[..., PARAMS.index(name)] = p[..., getattr(_layout, const)]
+    for key, sl in _layout.offsets(mu).items():
+        out[..., PARAMS.slice(_BLOCKS[key], mu)] = p[..., sl]
+    return out

@@ -1,0 +1,465 @@
+"""Differentiable torch dynamics (flexrocket_env.torchdyn, issue 18 item 1).
+
+Two implementations agree: the torch kernel against the numba kernel on random states of
+every model option set (both modes, with and without modes, at and away from the angle
+stops), after RK4 steps, and in the sensor model; autograd against finite differences
+(``torch.autograd.gradcheck``) and against the central-difference Jacobians of
+``dynamics.linearize`` at a frozen time of the nominal flight.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch", reason="torch (the 'diff' or 'rl' extra) not installed")
+
+from flexrocket_env import torchdyn as td  # noqa: E402
+from flexrocket_env.config import load_vehicle  # noqa: E402
+from flexrocket_env.dynamics import integrators, kernel  # noqa: E402
+from flexrocket_env.dynamics import layout as ix  # noqa: E402
+from flexrocket_env.dynamics.linearize import jacobians  # noqa: E402
+from flexrocket_env.dynamics.params import ModelOptions, model_options, with_overrides  # noqa: E402
+from flexrocket_env.records import EPISODE, PARAMS, STATE  # noqa: E402
+from flexrocket_env.torchdyn import bench  # noqa: E402
+from flexrocket_env.torchdyn._batch import record_params  # noqa: E402
+
+ACCEL, TORQUE = ix.MODE_ACCEL, ix.MODE_TORQUE
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """Small element-wise batches: one intra-op thread is much faster on shared cores."""
+    saved = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(saved)
+
+LIM = 0.1  # nozzle angle stops (rad) of the random-state batches
+RTOL = 1e-12  # the agreement asked for (issue 18)
+
+# every value of every model switch (2 x 3 x 3 x 3 x 2^4 = 432 option sets)
+CHOICES = {
+    "thrust_path": ("centroid", "gimbal"),
+    "geometric_stiffness": ("tip_load", "axial_load", "off"),
+    "gravity": ("midpoint", "distributed", "off"),
+    "aero": ("printed", "normal_force", "off"),
+    "thrust": (True, False),
+    "mass_loss": (True, False),
+    "modal_damping": (True, False),
+    "jet_damping": (False, True),
+}
+ALL_OPTIONS = [
+    ModelOptions(**dict(zip(CHOICES, combo))) for combo in itertools.product(*CHOICES.values())
+]
+NAMED = ("paper", "physical")
+
+
+def vehicles() -> dict[str, object]:
+    """Rigid, two modes without damping, four damped modes with a per-radian aero table."""
+    v4 = with_overrides(
+        load_vehicle("paper_high_flex"),
+        {
+            "body.n_modes": 4,
+            "body.modal_damping": [0.02, 0.03, 0.01, 0.05],
+            "aero.alpha_unit": "rad",
+        },
+    )
+    return {
+        "rigid": load_vehicle("paper_rigid"),
+        "low_flex_2": load_vehicle("paper_low_flex"),
+        "high_flex_4": v4,
+    }
+
+
+VEHICLES = vehicles()
+
+
+def random_batch(p_rows: np.ndarray, mode: int, rng: np.random.Generator):
+    """Random states, times, inputs and winds over a flight envelope, one per parameter row;
+    a quarter of the rows sit on a nozzle stop (the torque mode's lock), a few at rest."""
+    N = p_rows.shape[0]
+    mu = int(p_rows[0, ix.MU])
+    Y = np.zeros((N, ix.state_size(mu)))
+    Y[:, ix.X] = rng.normal(0.0, 2e3, N)
+    Y[:, ix.Y] = rng.uniform(0.0, 4e4, N)
+    Y[:, ix.TH1] = rng.uniform(0.3, 1.7, N)
+    Y[:, ix.U1] = rng.uniform(0.0, 1.5e3, N)
+    Y[:, ix.U2] = rng.normal(0.0, 30.0, N)
+    Y[:, ix.W] = rng.normal(0.0, 0.1, N)
+    Y[:, ix.TH2] = rng.uniform(-LIM, LIM, N)
+    Y[:, ix.TH2D] = rng.normal(0.0, 0.3, N)
+    Y[:, ix.NQ0 : ix.NQ0 + mu] = rng.normal(0.0, 0.02, (N, mu))
+    Y[:, ix.NQ0 + mu :] = rng.normal(0.0, 0.2, (N, mu))
+    stop = rng.random(N) < 0.25
+    side = np.where(rng.random(N) < 0.5, 1.0, -1.0)
+    Y[stop, ix.TH2] = side[stop] * LIM
+    Y[stop, ix.TH2D] = side[stop] * np.abs(Y[stop, ix.TH2D]) * (rng.random(stop.sum()) < 0.5)
+    rest = rng.random(N) < 0.05
+    Y[rest, ix.U1] = Y[rest, ix.U2] = 0.0  # at rest: zero airspeed, alpha = 0
+    t = rng.uniform(0.0, 80.0, N)  # before and after burnout (70 s)
+    t[rng.random(N) < 0.05] = 0.0
+    scale = 2.0 if mode == ACCEL else 2e4
+    u = rng.normal(0.0, scale, N)
+    wind = rng.normal(0.0, 15.0, N)
+    wind[rest] = 0.0
+    return Y, t, u, wind
+
+
+def numba_rhs(t, Y, P, mode, u, wind):
+    D = np.empty_like(Y)
+    tau = np.array([kernel.rhs(t[r], Y[r], P[r], mode, u[r], wind[r], D[r]) for r in range(len(Y))])
+    return D, tau
+
+
+def as_t(*arrays):
+    return [torch.as_tensor(a, dtype=torch.float64) for a in arrays]
+
+
+def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
+    """Max over entries of |a - b| / max(|b|, rms of b's column over the batch).
+
+    Relative to the entry, floored by the typical size of that quantity: an entry that is the
+    small difference of large terms (theta2_ddot = (tau - hinge) / J2 of a torque-mode row
+    near balance) carries the round-off of the terms, not of the result.
+    """
+    if b.ndim == 1:  # one quantity over the batch
+        a, b = a[:, None], b[:, None]
+    rms = np.sqrt(np.mean(b * b, axis=0))
+    d = np.abs(a - b)
+    return float(np.max(np.where(d == 0.0, 0.0, d / np.maximum(np.abs(b), rms)), initial=0.0))
+
+
+def rel_diff_entry(a: np.ndarray, b: np.ndarray) -> float:
+    """Max over entries of |a - b| / |b| (reported, not asserted: see :func:`rel_diff`)."""
+    d = np.abs(a - b)
+    return float(np.max(np.where(d == 0.0, 0.0, d / np.maximum(np.abs(b), 1e-300)), initial=0.0))
+
+
+def option_rows(vehicle, options) -> np.ndarray:
+    return np.stack([ix.pack(vehicle, o, theta2_limit_rad=LIM) for o in options])
+
+
+@pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
+@pytest.mark.parametrize("vname", list(VEHICLES))
+def test_rhs_equals_numba_on_every_option_set(vname: str, mode: int) -> None:
+    rng = np.random.default_rng(18 + mode)
+    v = VEHICLES[vname]
+    opts = ALL_OPTIONS + [model_options(n) for n in NAMED] * 8
+    P = np.repeat(option_rows(v, opts), 2, axis=0)  # two random states per option set
+    Y, t, u, wind = random_batch(P, mode, rng)
+    D, tau = numba_rhs(t, Y, P, mode, u, wind)
+    Pr = np.stack([record_params(p) for p in P])
+    dy, tau_t = td.rhs(*as_t(t, Y, Pr), mode, *as_t(u, wind))
+    # rows of every option set, mixed in one batch: the switches are chosen per row
+    assert rel_diff(dy.numpy(), D) < RTOL and rel_diff(tau_t.numpy(), tau) < RTOL
+    if mode == TORQUE:  # the stop lock fired on some rows (dy[TH2] = 0 with a nonzero rate)
+        locked = (D[:, ix.TH2] == 0.0) & (Y[:, ix.TH2D] != 0.0)
+        assert 10 < locked.sum() < len(Y) // 4
+    # one shared parameter vector broadcasts over the batch
+    dy1, _ = td.rhs(*as_t(t, Y, Pr[0]), mode, *as_t(u, wind))
+    D1, _ = numba_rhs(t, Y, np.broadcast_to(P[0], P.shape), mode, u, wind)
+    assert rel_diff(dy1.numpy(), D1) < RTOL
+
+
+@pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
+@pytest.mark.parametrize("vname", ["rigid", "high_flex_4"])
+def test_rk4_steps_equal_numba(vname: str, mode: int) -> None:
+    """50 steps of the env's RK4 (h = 5 ms) from random states, the named option sets and a
+    random sample of the others, inputs varying over the stages: same states and torques."""
+    rng = np.random.default_rng(7)
+    v = VEHICLES[vname]
+    opts = [model_options(n) for n in NAMED] + [
+        ALL_OPTIONS[i] for i in rng.choice(len(ALL_OPTIONS), 30, replace=False)
+    ]
+    P = option_rows(v, opts)
+    Y, t, u, wind = random_batch(P, mode, rng)
+    t = np.minimum(t, 60.0)  # keep the burnout (a step in thrust) out of the 0.25 s window
+    h, nsteps = 5e-3, 50
+    Pr = np.stack([record_params(p) for p in P])
+    Yn, Yt = Y.copy(), torch.as_tensor(Y)
+    k, out = np.empty((5, Y.shape[1])), np.empty(Y.shape[1])
+    for s in range(nsteps):
+        u0, uh, u1 = (u * (1.0 + 0.1 * np.sin(s + f)) for f in (0.0, 0.5, 1.0))
+        ts = t + s * h
+        tau_n = np.empty(len(Y))
+        for r in range(len(Y)):
+            tau_n[r] = integrators.rk4_step(
+                ts[r], Yn[r], P[r], mode, u0[r], uh[r], u1[r], wind[r], h, out, k
+            )
+            Yn[r] = out
+        Yt, tau_t = td.rk4_step(*as_t(ts), Yt, *as_t(Pr), mode, *as_t(u0, uh, u1, wind), h)
+        assert rel_diff(tau_t.numpy(), tau_n) < RTOL
+    assert np.all(np.isfinite(Yn))
+    # the stop held the nozzle inside +-LIM in both
+    assert np.all(np.abs(Yn[:, ix.TH2]) <= LIM) and np.all(np.abs(Yt[:, ix.TH2].numpy()) <= LIM)
+    assert rel_diff(Yt.numpy(), Yn) < RTOL
+
+
+def test_rk4_steps_equal_the_batched_numba_integrator() -> None:
+    """Inputs held over a control interval: the torch rk4_steps against integrators.rk4_batch."""
+    rng = np.random.default_rng(3)
+    v = VEHICLES["low_flex_2"]
+    P = option_rows(v, [model_options(n) for n in NAMED] * 16)
+    for mode in (ACCEL, TORQUE):
+        Y, t, u, wind = random_batch(P, mode, rng)
+        Yn, tau_n = Y.copy(), np.empty(len(Y))
+        integrators.rk4_batch(30.0, Yn, P, mode, u, wind, 4e-3, 5, tau_n)
+        Pr = np.stack([record_params(p) for p in P])
+        Yt, tau_t = td.rk4_steps(30.0, *as_t(Y, Pr), mode, *as_t(u, wind), 4e-3, 5)
+        assert rel_diff(Yt.numpy(), Yn) < RTOL and rel_diff(tau_t.numpy(), tau_n) < RTOL
+
+
+# -- gradients --------------------------------------------------------------------------
+CONTINUOUS = (  # parameter entries a fit may adjust (the flags and n_modes are switches)
+    "length_m",
+    "body_mass_kg",
+    "mass_flow_kgps",
+    "thrust_N",
+    "nozzle_inertia_kgm2",
+    "rho0_kgpm3",
+    "cy_alpha",
+    "cm_alpha",
+    "xcp_m",
+    "stiffness_Npm",
+    "zeta",
+    "phi_cp",
+    "kg",
+)
+
+
+def _gradcheck_inputs(vname: str, options: str, mode: int):
+    rng = np.random.default_rng(11)
+    v = VEHICLES[vname]
+    P = option_rows(v, [model_options(options, jet_damping=True)] * 3)
+    Y, t, u, wind = random_batch(P, mode, rng)
+    Y[:, ix.TH2] = rng.uniform(-0.5 * LIM, 0.5 * LIM, 3)  # away from the stops
+    Y[:, ix.U1] = np.maximum(Y[:, ix.U1], 50.0)  # moving (alpha is smooth)
+    t = rng.uniform(1.0, 60.0, 3)  # away from lift-off and burnout
+    p0 = record_params(P[0])
+    mu = int(p0[PARAMS.index("n_modes")])
+    idx = np.concatenate(
+        [np.arange(PARAMS.size(mu))[PARAMS.slice(n, mu)] for n in CONTINUOUS]
+    ).tolist()
+    return mu, p0, idx, Y, t, u, wind
+
+
+@pytest.mark.parametrize(
+    "vname,options", [("rigid", "paper"), ("high_flex_4", "paper"), ("high_flex_4", "physical")]
+)
+@pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
+def test_gradcheck_rhs_rk4_and_sensors(vname: str, options: str, mode: int) -> None:
+    """Autograd equals finite differences (gradcheck, float64) with respect to the state, the
+    time, the input, the wind and the continuous parameter entries, for the right-hand side,
+    an RK4 step and the sensor outputs."""
+    mu, p0, idx, Y, t, u, wind = _gradcheck_inputs(vname, options, mode)
+    from flexrocket_env.dynamics.linearize import state_scales
+
+    # every input as a dimensionless perturbation z of its base value, x = x0 + s z with
+    # s = max(|x0|, typical size): the finite-difference steps eps s are balanced across
+    # inputs as in dynamics.linearize (a bare 1e-6 s step in time would drown in rounding)
+    T = lambda a: torch.as_tensor(np.asarray(a, dtype=float))  # noqa: E731
+    base = T(p0)
+    sp = T(np.maximum(np.abs(p0[idx]), 1e-3))
+    sy = T(np.maximum(np.abs(Y), state_scales(P_numba_scales(mu))))
+    x0 = (T(Y), T(t), T(u), T(wind))
+    sx = (sy, T(100.0), T(np.maximum(np.abs(u), 1.0)), T(np.maximum(np.abs(wind), 1.0)))
+    zs = [torch.zeros_like(x, requires_grad=True) for x in x0] + [
+        torch.zeros(len(idx), dtype=torch.float64, requires_grad=True)
+    ]
+    d = T(EPISODE.pack(
+        mu,
+        sensor_station_m=9.0,
+        station_slope=np.linspace(0.1, 0.4, mu),
+        station_phi=np.linspace(-1.0, 1.0, mu),
+        root_moment_per_q=np.linspace(1e6, 4e6, mu),
+    ))  # fmt: skip
+
+    def point(zy, zt, zu, zw, zp):
+        y, tt, uu, ww = (x + s * z for x, s, z in zip(x0, sx, (zy, zt, zu, zw)))
+        return y, tt, uu, ww, base.index_put((torch.tensor(idx),), base[idx] + sp * zp)
+
+    def f_rhs(y, tt, uu, ww, p):
+        return td.rhs(tt, y, p, mode, uu, ww)
+
+    def f_rk4(y, tt, uu, ww, p):
+        return td.rk4_step(tt, y, p, mode, uu, 1.1 * uu, 0.9 * uu, ww, 0.01)
+
+    def f_meas(y, tt, uu, ww, p):
+        m = td.measure(tt, y, p, d, mode, uu, ww)
+        return tuple(m[k] for k in td.OUTPUTS)
+
+    for f in (f_rhs, f_rk4, f_meas):
+        with torch.no_grad():  # outputs relative to their size at the base point
+            out_scale = [torch.clamp_min(o.abs(), 1e-6) for o in f(*point(*zs))]
+
+        def g(*z, f=f, out_scale=out_scale):
+            return tuple(o / s for o, s in zip(f(*point(*z)), out_scale))
+
+        assert torch.autograd.gradcheck(g, tuple(zs), eps=1e-6, atol=1e-5, rtol=1e-4)
+
+
+def P_numba_scales(mu: int) -> np.ndarray:
+    """A numba-layout parameter vector of ``mu`` modes (for linearize.state_scales)."""
+    p = np.zeros(ix.param_size(mu))
+    p[ix.MU] = mu
+    return p
+
+
+def test_no_nan_gradient_at_rest_on_the_pad() -> None:
+    """At lift-off the airspeed is zero: alpha is 0 and its gradient finite (no atan2(0, 0))."""
+    v = VEHICLES["low_flex_2"]
+    p = torch.as_tensor(record_params(ix.pack(v, model_options("physical"))))
+    y = torch.as_tensor(ix.initial_state(2))[None].clone().requires_grad_(True)
+    dy, tau = td.rhs(0.0, y, p, ACCEL, 0.0, 0.0)
+    (g,) = torch.autograd.grad(dy.sum() + tau.sum(), y)
+    assert torch.isfinite(g).all() and dy[0, ix.U1] > 0.0  # thrust over weight lifts it
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    from flexrocket_env import linear
+
+    return linear.nominal_trajectory()
+
+
+@pytest.mark.parametrize("t", [10.0, 34.0, 60.0])
+@pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
+def test_jacobians_equal_linearize(nominal, t: float, mode: int) -> None:
+    """State and input Jacobians (and the torque gradient) at a frozen time of the nominal
+    flight: autograd against dynamics.linearize.jacobians (central differences with steps
+    h_j = eps s_j, s_j = max(|z_j|, scale_j), z = (y, u, wind)).
+
+    Tolerance: an entry is compared in the operating scales, |J_ij - FD_ij| s_j, against
+    the row's largest sensitivity max_k |J_ik| s_k.  The central difference errs by
+    truncation (~ eps^2) plus rounding (~ eps_mach |terms of f_i| / eps), so this scaled
+    error traces a V over eps with its floor near eps = 1e-5; the test asks 1e-8 there and
+    1e-7 at linearize's default 1e-6 (measured: 4e-10 and 5e-9), and that the error grows
+    again at 1e-7 (rounding): the disagreement is the finite difference's, not the model's.
+    """
+    from flexrocket_env.dynamics.linearize import operating_steps
+
+    y = nominal.state_at(t)
+    p = nominal.p
+    u = nominal.theta2_ddot_at(t) if mode == ACCEL else 3.0e3
+    pr = torch.as_tensor(record_params(p))
+
+    def f(z):
+        dy, tau = td.rhs(t, z[None, :-2], pr, mode, z[-2:-1], z[-1:])
+        return torch.cat([dy[0], tau])
+
+    z = torch.as_tensor(np.concatenate([y, [u, 0.0]]))
+    J = torch.autograd.functional.jacobian(f, z).numpy()
+    s = operating_steps(p, z.numpy(), 1.0)  # the operating scales s_j
+    row = np.max(np.abs(J) * s, axis=1, keepdims=True)
+
+    def scaled_error(eps: float) -> float:
+        A, B, dtau = jacobians(p, t, y, mode, u, 0.0, eps=eps)
+        fd = np.vstack([np.hstack([A, B]), dtau[None]])
+        return float(np.max(np.abs(J - fd) * s / row))
+
+    e5, e6, e7 = scaled_error(1e-5), scaled_error(1e-6), scaled_error(1e-7)
+    assert e5 < 1e-8 and e6 < 1e-7, (e5, e6)
+    assert e7 > 3 * e5  # the finite difference's rounding shows below the V's floor
+    # and the Jacobian is far from trivial: the modes, the pitch and the nozzle all couple
+    n = y.size
+    assert np.linalg.matrix_rank(J[:n, :n]) >= n - 2
+
+
+def test_sensors_equal_the_env_measurement(nominal) -> None:
+    """IMU, root moment, nose deflection and air data against the env kernel's _measure (noise
+    off), on states around the nominal flight, in both modes."""
+    from flexrocket_env.envs import _kernels as K
+    from flexrocket_env.envs.task import task_constants
+
+    rng = np.random.default_rng(5)
+    C = task_constants(nominal.task, nominal.p)
+    d = nominal.d.copy()
+    mu = nominal.mu
+    for name in ("gyro_noise_radps", "attitude_noise_rad", "accel_noise_mps2"):
+        d[EPISODE.index(name)] = 0.0
+    ts = rng.uniform(1.0, 69.0, 12)
+    Y = np.stack([nominal.state_at(t) for t in ts])
+    Y[:, ix.NQ0 :] += rng.normal(0.0, 0.01, (len(ts), 2 * mu))
+    wind = rng.normal(0.0, 10.0, len(ts))
+    scales = np.array([0.5 * np.pi, 0.1, 9.80665])  # records.SENSORS scales of obs 0-2
+    info_names = ("qbar_Pa", "alpha_rad", "qalpha_Pa_rad", "root_moment_Nm", "tip_deflection_m",
+                  "speed_mps")  # fmt: skip
+    from flexrocket_env.records import INFO
+
+    for mode, angle in ((ACCEL, 1.0), (TORQUE, 0.0)):
+        Cm = C.copy()
+        Cm[K.C_ANGLE] = angle
+        Cm[K.C_FULL] = 0.0
+        u = rng.normal(0.0, 1.0 if mode == ACCEL else 1e4, len(ts))
+        obs = np.zeros((len(ts), K.N_OBS_SENSORS))
+        info = np.zeros((len(ts), K.NI))
+        P = np.repeat(nominal.p[None], len(ts), axis=0)
+        D = np.repeat(d[None], len(ts), axis=0)
+        dy = np.empty(Y.shape[1])
+        seeds, steps = np.zeros(len(ts), np.uint64), np.zeros(len(ts), np.int64)
+        for r in range(len(ts)):
+            K._measure(r, Y, ts, P, D, seeds, steps, Cm, u[r], 0.0, wind[r], dy, obs[r], info[r])
+        m = td.measure(*as_t(ts, Y, record_params(nominal.p), d), mode, *as_t(u, wind))
+        got = np.stack([m[k].numpy() for k in td.OUTPUTS[:3]], axis=1)
+        assert rel_diff(got, obs[:, :3] * scales) < 1e-12
+        for k in info_names:
+            assert rel_diff(m[k].numpy(), info[:, INFO.index(k)]) < 1e-12, k
+
+
+# -- devices, layering, benchmark ----------------------------------------------------------
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+def test_cuda_agrees_with_cpu() -> None:
+    rng = np.random.default_rng(9)
+    P = option_rows(VEHICLES["high_flex_4"], ALL_OPTIONS)
+    Pr = torch.as_tensor(np.stack([record_params(p) for p in P]))
+    for mode in (ACCEL, TORQUE):
+        Y, t, u, wind = random_batch(P, mode, rng)
+        args = (*as_t(t, Y, Pr), mode, *as_t(u, wind))
+        cpu = td.rk4_steps(*args[:4], args[4], args[5], 5e-3, 4)
+        gpu_args = [a.cuda() if torch.is_tensor(a) else a for a in args]
+        gpu = td.rk4_steps(*gpu_args[:4], gpu_args[4], gpu_args[5], 5e-3, 4)
+        for c, g in zip(cpu, gpu):
+            assert g.device.type == "cuda"
+            assert rel_diff(g.cpu().numpy(), c.numpy()) < RTOL
+
+
+def test_bad_arguments_name_the_argument() -> None:
+    p = torch.as_tensor(record_params(ix.pack(VEHICLES["low_flex_2"], model_options())))
+    y = torch.zeros(3, STATE.size(2))
+    with pytest.raises(ValueError, match="y: .*got last axis 11"):
+        td.rhs(0.0, torch.zeros(3, 11, dtype=torch.float64), p, ACCEL, 0.0)
+    npar = PARAMS.size(2)
+    with pytest.raises(ValueError, match=rf"p: must be \({npar},\) or \(3, {npar}\)"):
+        td.rhs(0.0, y.double(), p[:-1], ACCEL, 0.0)
+    with pytest.raises(ValueError, match=r"u: must be a number or a \(3,\) tensor"):
+        td.rhs(0.0, y.double(), p, ACCEL, torch.zeros(2, dtype=torch.float64))
+    with pytest.raises(ValueError, match="mode: must be"):
+        td.rhs(0.0, y.double(), p, 7, 0.0)
+
+
+def test_dynamics_and_envs_do_not_import_torch() -> None:
+    code = (
+        "import sys, json\n"
+        "import flexrocket_env.dynamics.kernel, flexrocket_env.dynamics.integrators\n"
+        "import flexrocket_env.envs, flexrocket_env.envs.vector, flexrocket_env.envs._kernels\n"
+        "print(json.dumps('torch' in sys.modules))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout.strip().splitlines()[-1]) is False
+
+
+def test_benchmark_reports_both_kernels(capsys) -> None:
+    rows = bench.run(n=64, repeats=1, devices=("cpu",))
+    names = {r["kernel"] for r in rows}
+    assert {"numba rhs (rows)", "torch rhs", "numba rk4 (rk4_batch)", "torch rk4"} <= names
+    assert all(r["rockets_per_s"] > 0 and r["n"] == 64 for r in rows)
+    bench.main(["--n", "32", "--repeats", "1"])
+    out = capsys.readouterr().out
+    assert "torch rk4" in out and "rockets/s" in out
