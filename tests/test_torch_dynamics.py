@@ -25,7 +25,14 @@ from flexrocket_env.dynamics import integrators, kernel  # noqa: E402
 from flexrocket_env.dynamics import layout as ix  # noqa: E402
 from flexrocket_env.dynamics.linearize import jacobians  # noqa: E402
 from flexrocket_env.dynamics.params import ModelOptions, model_options, with_overrides  # noqa: E402
-from flexrocket_env.records import EPISODE, PARAMS, STATE  # noqa: E402
+from flexrocket_env.records import (  # noqa: E402
+    EPISODE,
+    INFO,
+    PARAMS,
+    REWARDS,
+    SENSORS,
+    STATE,
+)
 from flexrocket_env.torchdyn import bench  # noqa: E402
 from flexrocket_env.torchdyn._batch import record_params  # noqa: E402
 
@@ -39,6 +46,7 @@ def _one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(saved)
+
 
 LIM = 0.1  # nozzle angle stops (rad) of the random-state batches
 RTOL = 1e-12  # the agreement asked for (issue 18)
@@ -371,45 +379,54 @@ def test_jacobians_equal_linearize(nominal, t: float, mode: int) -> None:
     assert np.linalg.matrix_rank(J[:n, :n]) >= n - 2
 
 
-def test_sensors_equal_the_env_measurement(nominal) -> None:
-    """IMU, root moment, nose deflection and air data against the env kernel's _measure (noise
-    off), on states around the nominal flight, in both modes."""
+def _env_observe(Y, T, P, D, C):
+    """The env kernel's float64 observation and info rows at the given states
+    (``envs._kernels.observe_rows``: input 0 over the step, wind from the episode profile)."""
     from flexrocket_env.envs import _kernels as K
-    from flexrocket_env.envs.task import task_constants
+
+    N = len(Y)
+    rows = np.arange(N)
+    seeds, steps = np.zeros(N, np.uint64), np.zeros(N, np.int64)
+    obs, info = np.zeros((N, len(SENSORS))), np.zeros((N, len(INFO)))
+    if hasattr(K, "Batch"):  # the batch as one record (rd-records)
+        extra = (np.zeros((N, len(REWARDS))), np.zeros(N), np.zeros(N, np.int64))
+        K.observe_rows(rows, K.Batch(Y, T, P, D, seeds, steps, obs, info, *extra), C)
+    else:
+        K.observe_rows(rows, Y, T, P, D, seeds, steps, C, obs, info)
+    wind = np.array([K.wind_speed(Y[r, ix.Y], T[r], D[r]) for r in rows])
+    return obs, info, wind
+
+
+def test_sensors_equal_the_env_measurement(nominal) -> None:
+    """IMU, root moment, nose deflection and air data against the env kernel (noise off), on
+    perturbed states of the nominal flight in a wind, in both modes."""
+    from flexrocket_env.envs.task import make_task, task_constants
 
     rng = np.random.default_rng(5)
-    C = task_constants(nominal.task, nominal.p)
-    d = nominal.d.copy()
     mu = nominal.mu
+    d = nominal.d.copy()
     for name in ("gyro_noise_radps", "attitude_noise_rad", "accel_noise_mps2"):
         d[EPISODE.index(name)] = 0.0
-    ts = rng.uniform(1.0, 69.0, 12)
-    Y = np.stack([nominal.state_at(t) for t in ts])
-    Y[:, ix.NQ0 :] += rng.normal(0.0, 0.01, (len(ts), 2 * mu))
-    wind = rng.normal(0.0, 10.0, len(ts))
-    scales = np.array([0.5 * np.pi, 0.1, 9.80665])  # records.SENSORS scales of obs 0-2
-    info_names = ("qbar_Pa", "alpha_rad", "qalpha_Pa_rad", "root_moment_Nm", "tip_deflection_m",
-                  "speed_mps")  # fmt: skip
-    from flexrocket_env.records import INFO
-
-    for mode, angle in ((ACCEL, 1.0), (TORQUE, 0.0)):
-        Cm = C.copy()
-        Cm[K.C_ANGLE] = angle
-        Cm[K.C_FULL] = 0.0
-        u = rng.normal(0.0, 1.0 if mode == ACCEL else 1e4, len(ts))
-        obs = np.zeros((len(ts), K.N_OBS_SENSORS))
-        info = np.zeros((len(ts), K.NI))
-        P = np.repeat(nominal.p[None], len(ts), axis=0)
-        D = np.repeat(d[None], len(ts), axis=0)
-        dy = np.empty(Y.shape[1])
-        seeds, steps = np.zeros(len(ts), np.uint64), np.zeros(len(ts), np.int64)
-        for r in range(len(ts)):
-            K._measure(r, Y, ts, P, D, seeds, steps, Cm, u[r], 0.0, wind[r], dy, obs[r], info[r])
-        m = td.measure(*as_t(ts, Y, record_params(nominal.p), d), mode, *as_t(u, wind))
+    d[EPISODE.index("wind_peak_mps")] = 25.0
+    d[EPISODE.index("wind_peak_height_m")] = 8e3
+    d[EPISODE.index("wind_width_m")] = 1.5e4
+    T = rng.uniform(1.0, 69.0, 12)
+    Y = np.stack([nominal.state_at(t) for t in T])
+    Y[:, ix.NQ0 :] += rng.normal(0.0, 0.01, (len(T), 2 * mu))
+    P, D = np.repeat(nominal.p[None], len(T), axis=0), np.repeat(d[None], len(T), axis=0)
+    scales = np.array([0.5 * np.pi, 0.1, 9.80665])  # SENSORS scales of its first 3 entries
+    assert SENSORS.names[:3] == td.OUTPUTS[:3]
+    for mode, action_mode in ((ACCEL, "angle"), (TORQUE, "torque")):
+        task = make_task(dispersion="off", action_mode=action_mode, observation_mode="sensors")
+        C = task_constants(task, nominal.p)
+        obs, info, wind = _env_observe(Y, T, P, D, C)
+        assert np.sum(np.abs(wind) > 5.0) >= 8  # the wind is on
+        m = td.measure(*as_t(T, Y, record_params(nominal.p), d), mode, 0.0, *as_t(wind))
         got = np.stack([m[k].numpy() for k in td.OUTPUTS[:3]], axis=1)
-        assert rel_diff(got, obs[:, :3] * scales) < 1e-12
-        for k in info_names:
-            assert rel_diff(m[k].numpy(), info[:, INFO.index(k)]) < 1e-12, k
+        assert rel_diff(got, obs[:, :3] * scales) < RTOL
+        for k in td.OUTPUTS[3:]:
+            assert rel_diff(m[k].numpy(), info[:, INFO.index(k)]) < RTOL, k
+        assert np.all(np.abs(info[:, INFO.index("root_moment_Nm")]) > 0.0)
 
 
 # -- devices, layering, benchmark ----------------------------------------------------------
