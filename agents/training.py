@@ -367,8 +367,16 @@ def resolve_config(
 ) -> TrainConfig:
     """Layer package defaults, the ``--config`` file and command-line values; validate."""
     hp = load_hyperparams(algo, env_id, config)
-    ekw = dict(env_kwargs) if isinstance(env_kwargs, Mapping) else parse_overrides(env_kwargs)
-    hkw = dict(hyperparams) if isinstance(hyperparams, Mapping) else parse_overrides(hyperparams)
+    ekw = (
+        dict(env_kwargs)
+        if isinstance(env_kwargs, Mapping)
+        else parse_overrides(env_kwargs, "--env-kwargs")
+    )
+    hkw = (
+        dict(hyperparams)
+        if isinstance(hyperparams, Mapping)
+        else parse_overrides(hyperparams, "--hyperparams")
+    )
     cli: dict[str, Any] = {}
     for k, v in hkw.items():  # dotted keys into mappings: policy_kwargs.net_arch=[32, 32]
         v = _number(v)

@@ -1,4 +1,4 @@
-"""Loading vehicle configs from YAML (``yaml.safe_load``) into validated dataclasses.
+"""Loading vehicle configs from YAML (core schema, :mod:`.yamlcore`) into validated dataclasses.
 
 Layers: the built-in file (``configs/vehicles/NAME.yaml``) or a user YAML path, then dotted
 ``key=value`` overrides (``--set body.n_modes=4``).  Unknown keys are errors.
@@ -6,7 +6,7 @@ Layers: the built-in file (``configs/vehicles/NAME.yaml``) or a user YAML path, 
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -15,6 +15,7 @@ import yaml
 
 from .atomic import write_atomic
 from .dynamics.params import ConfigError, Vehicle, from_dict, to_dict, with_overrides
+from .yamlcore import load_yaml, parse_overrides
 
 __all__ = [
     "ConfigError",
@@ -56,7 +57,7 @@ def is_3d_vehicle(name_or_path: str | Path) -> bool:
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Parse a YAML mapping with ``yaml.safe_load``; errors name the file.
+    """Parse a YAML mapping (YAML 1.2 core schema: ``off`` is a string); errors name the file.
 
     An empty file is an empty mapping.
     """
@@ -69,10 +70,7 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
 
 
 def _parse_mapping(text: str, where: str) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{where}: not valid YAML ({e})") from None
+    data = load_yaml(text, where)
     if data is None:
         return {}
     if not isinstance(data, dict):
@@ -121,24 +119,13 @@ def load_vehicle(
                 f"vehicle: unknown vehicle {s!r}; built-in: {builtin_vehicles()} "
                 "(or give a path to a YAML file)"
             )
-        data = yaml.safe_load(f.read_text())
         where = f"configs/vehicles/{s}.yaml"
+        data = load_yaml(f.read_text(), where)
     try:
         v = from_dict(Vehicle, data)
     except ConfigError as e:
         raise ConfigError(f"{where}: {e}") from None
     return with_overrides(v, overrides) if overrides else v
-
-
-def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
-    """Parse ``key=value`` strings; values are YAML scalars (``2``, ``1e9``, ``[1, 2]``)."""
-    out: dict[str, Any] = {}
-    for it in items:
-        if "=" not in it:
-            raise ConfigError(f"--set {it!r}: expected dotted.key=value")
-        k, v = it.split("=", 1)
-        out[k.strip()] = yaml.safe_load(v)
-    return out
 
 
 def dump_yaml(obj: Any) -> str:

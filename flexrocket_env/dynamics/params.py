@@ -60,7 +60,13 @@ def _check(obj: Any, prefix: str) -> None:
         m = f.metadata
         if m.get("choices") is not None:
             if v not in m["choices"]:
-                raise ConfigError(f"{name}: must be one of {list(m['choices'])}, got {v!r}")
+                hint = ""
+                if isinstance(v, bool):  # YAML 1.1 (yaml.safe_load) reads off/on/yes/no as bools
+                    words = ("on", "yes", "y", "true") if v else ("off", "no", "n", "false")
+                    c = [c for c in m["choices"] if isinstance(c, str) and c.lower() in words]
+                    if c:
+                        hint = f" (YAML 1.1 reads {c[0]} as {v}: quote it, {f.name}: '{c[0]}')"
+                raise ConfigError(f"{name}: must be one of {list(m['choices'])}, got {v!r}{hint}")
             continue
         if f.type == "str":
             if not isinstance(v, str):
