@@ -1,0 +1,436 @@
+"""Every example of README.md and docs/*.md runs as written, so none can go stale silently.
+
+What is collected (:func:`collect`):
+
+* every fenced ``python`` block: run as a script in a temporary directory; a comment line
+  ``# -> TEXT`` below a ``print`` says what it prints, and the test checks that line;
+* every ``flexrocket ...`` command line, in fenced ``bash`` blocks (one block is one session:
+  its lines run in order in one temporary directory, so ``--resume`` finds the run it resumes)
+  and in inline code spans (each its own session).  Every option of every command must appear
+  in ``flexrocket SUBCOMMAND --help``.  Commands with placeholders (``MODEL.zip``,
+  ``tcp://HOST:8786``) and bare names (``flexrocket bench``) are checked that way only; the
+  others run with the small budgets of :data:`BUDGETS` (the same options, fewer episodes, runs
+  or steps), so the command as written is what is exercised;
+* any other line of a bash block must be covered by a marker on the line above the block:
+  ``<!-- readme-test: skip: REASON -->`` (not run; its flexrocket commands are still
+  help-checked) or ``<!-- readme-test: slow: REASON -->`` (run only with ``-m slow``).
+
+Relative paths in the examples are those of a checkout (``agents/pretrained/...``): the
+temporary directory gets a link to ``agents/pretrained`` and an empty ``docs/images``.
+
+Figures the README quotes are checked against the files their command writes
+(:data:`FIGURES`), and the committed README images against a fresh ``flexrocket reproduce``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+BIN = Path(sys.executable).parent
+
+_FENCE = re.compile(r"^```(\w*)\s*$")
+_MARKER = re.compile(r"^<!--\s*readme-test:\s*(skip|slow):\s*(.+?)\s*-->\s*$")
+_SPAN = re.compile(r"`([^`]+)`")
+#: a placeholder word: MODEL.zip, FILE.yaml, RUN, N, DIR, PATH_TO_X, tcp://HOST:8786
+_PLACEHOLDER = re.compile(r"(?<![\w.-])(?:[A-Z][A-Z_]*[A-Z]|N|S|K|B)(?![a-z])")
+
+#: small budgets, per subcommand: option -> value (replaced if given, appended if not); a
+#: value of None adds the flag.  Training gets tiny rollouts (and the algorithm's fast
+#: hyperparameters, appended after the README's own); campaigns 50 runs; evaluation 1 episode.
+BUDGETS: dict[str, dict[str, str | None]] = {
+    "evaluate": {"--episodes": "1", "--quiet": None},
+    "montecarlo": {"--runs": "50", "--batch-size": "25", "--quiet": None},
+    "montecarlo --replay": {},
+    "design": {"--times": "3"},
+    "bench": {"--quick": None},
+    "train": {"--timesteps": "1000", "--n-envs": "2", "--no-progress-bar": None},
+    "train --resume": {"--timesteps": "2000", "--no-progress-bar": None},
+}
+TRAIN_FAST = {
+    "ppo": [
+        "n_steps=250",
+        "batch_size=250",
+        "n_epochs=1",
+        "eval_freq=1000",
+        "n_eval_episodes=1",
+        "checkpoint_freq=500",
+        "policy_kwargs.net_arch=[16,16]",
+    ],
+    "sac": [
+        "learning_starts=400",
+        "batch_size=64",
+        "buffer_size=20000",
+        "eval_freq=1000",
+        "n_eval_episodes=1",
+        "checkpoint_freq=1000",
+        "policy_kwargs.net_arch=[16,16]",
+    ],
+}
+#: sessions that train, fly a campaign, run the reproduction or the design study (which
+#: designs the LQR at every scheduled time whatever --times is): 20 s to a minute or two each
+#: (the reproduction runs once in the default suite, for the figure and image checks)
+SLOW_SUBCOMMANDS = {"train", "montecarlo", "reproduce", "design"}
+
+
+@dataclass
+class Example:
+    """One fenced block or inline command of a document."""
+
+    doc: str
+    line: int
+    kind: str  # "python", "bash" or "inline"
+    text: str
+    marker: tuple[str, str] | None = None
+    #: shell segments in order (``a && b`` is two), each (is a flexrocket command, text)
+    segments: list[tuple[bool, str]] = field(default_factory=list)
+
+    @property
+    def commands(self) -> list[str]:
+        return [t for ok, t in self.segments if ok]
+
+    @property
+    def others(self) -> list[str]:
+        return [t for ok, t in self.segments if not ok]
+
+    @property
+    def id(self) -> str:
+        return f"{self.doc}:{self.line}:{self.kind}"
+
+
+def _shell_lines(text: str) -> list[str]:
+    """Command lines of a bash block: continuations joined, comments dropped."""
+    out, cur = [], ""
+    for raw in text.splitlines():
+        line = raw.rstrip()
+        if line.endswith("\\"):
+            cur += line[:-1] + " "
+            continue
+        line = cur + line
+        cur = ""
+        line = re.sub(r"\s+#.*$", "", line).strip()
+        if line and not line.startswith("#"):
+            out.append(line)
+    return out
+
+
+def collect(path: Path) -> list[Example]:
+    """Fenced python/bash blocks and inline ``flexrocket ...`` spans of a Markdown file."""
+    lines = path.read_text().splitlines()
+    name = str(path.relative_to(ROOT))
+    found: list[Example] = []
+    prose: list[tuple[int, str]] = []
+    i = 0
+    while i < len(lines):
+        m = _FENCE.match(lines[i])
+        if not m:
+            prose.append((i + 1, lines[i]))
+            i += 1
+            continue
+        lang, start = m.group(1), i
+        j = i + 1
+        while not lines[j].startswith("```"):
+            j += 1
+        body = "\n".join(lines[i + 1 : j])
+        k = start - 1
+        while k >= 0 and not lines[k].strip():
+            k -= 1
+        mk = _MARKER.match(lines[k]) if k >= 0 else None
+        ex = Example(name, start + 1, lang, body, (mk.group(1), mk.group(2)) if mk else None)
+        if lang == "bash":
+            ex.segments = [_classify(seg) for c in _shell_lines(body) for seg in _segments(c)]
+        if lang in ("python", "bash"):
+            found.append(ex)
+        i = j + 1
+    # inline spans may wrap over lines: join each paragraph
+    para: list[tuple[int, str]] = []
+    for n, text in [*prose, (0, "")]:
+        if text.strip():
+            para.append((n, text))
+            continue
+        if para:
+            joined = " ".join(t for _, t in para)
+            for sm in _SPAN.finditer(joined):
+                span = " ".join(sm.group(1).split())
+                if span.startswith("flexrocket ") or re.fullmatch(r"flexrocket(-\w+)?", span):
+                    line = para[min(joined[: sm.start()].count("\n"), len(para) - 1)][0]
+                    segs = [_classify(seg) for seg in _segments(span)]
+                    found.append(Example(name, line, "inline", span, segments=segs))
+        para = []
+    return found
+
+
+def _segments(command: str) -> list[str]:
+    """The simple commands of a shell line (``a && b``)."""
+    return [s.strip() for s in re.split(r"&&|;|\|\|?", command) if s.strip()]
+
+
+def _classify(segment: str) -> tuple[bool, str]:
+    """(True, command) for ``flexrocket ...`` (also as ``.venv/bin/flexrocket ...``)."""
+    seg = re.sub(r"^(\.venv/bin/)(?=flexrocket)", "", segment)
+    return seg.startswith("flexrocket"), seg
+
+
+EXAMPLES = [ex for doc in DOCS for ex in collect(doc)]
+
+
+def _subcommand(argv: list[str]) -> str | None:
+    if argv[0].startswith("flexrocket-"):
+        return {"bench": "bench"}.get(argv[0][11:], argv[0][11:])
+    return argv[1] if len(argv) > 1 and not argv[1].startswith("-") else None
+
+
+def is_reference(command: str) -> bool:
+    """A bare name or a command with placeholders: checked against --help, not run."""
+    return len(shlex.split(command)) <= 2 or bool(_PLACEHOLDER.search(command))
+
+
+def shrink(command: str) -> str:
+    """A flexrocket command with the small budgets of :data:`BUDGETS` (same options else)."""
+    argv = shlex.split(command)
+    sub = _subcommand(argv)
+    key = sub
+    for flag in ("--resume", "--replay"):
+        if f"{sub} {flag}" in BUDGETS and flag in argv:
+            key = f"{sub} {flag}"
+    for opt, val in BUDGETS.get(key or "", {}).items():
+        if opt in argv:
+            if val is not None:
+                argv[argv.index(opt) + 1] = val
+        else:
+            argv += [opt] if val is None else [opt, val]
+    if key == "train" and "--algo" in argv:
+        argv += ["--hyperparams", *TRAIN_FAST[argv[argv.index("--algo") + 1]]]
+    return shlex.join(argv)
+
+
+@cache
+def help_text(sub: str | None) -> str:
+    argv = [str(BIN / "flexrocket"), *([sub] if sub else []), "--help"]
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 0, f"{' '.join(argv)}: {r.stderr}"
+    return r.stdout
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
+    env.setdefault("MPLBACKEND", "Agg")
+    return env
+
+
+def _workdir(tmp_path: Path) -> Path:
+    (tmp_path / "agents").mkdir()
+    (tmp_path / "agents" / "pretrained").symlink_to(ROOT / "agents" / "pretrained")
+    (tmp_path / "docs" / "images").mkdir(parents=True)
+    return tmp_path
+
+
+def run_shell(command: str, cwd: Path, timeout: float = 900) -> subprocess.CompletedProcess:
+    r = subprocess.run(
+        ["bash", "-c", f"set -e -o pipefail; {command}"],
+        cwd=cwd,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+    assert r.returncode == 0, (
+        f"{command}\nexit {r.returncode}\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    )
+    return r
+
+
+def _is_slow(ex: Example) -> bool:
+    if ex.marker and ex.marker[0] == "slow":
+        return True
+    subs = {_subcommand(shlex.split(c)) for c in ex.commands if not is_reference(c)}
+    return bool(subs & SLOW_SUBCOMMANDS)
+
+
+def _params(kind: str):
+    out = []
+    for ex in EXAMPLES:
+        if kind == "python" and ex.kind != "python":
+            continue
+        if kind == "shell" and (ex.kind == "python" or not ex.segments):
+            continue
+        if kind == "shell" and not ex.others and all(is_reference(c) for c in ex.commands):
+            continue  # placeholders or bare names only: test_command_options_exist
+        marks = [pytest.mark.slow] if _is_slow(ex) else []
+        out.append(pytest.param(ex, id=ex.id, marks=marks))
+    return out
+
+
+# -- the collection itself ------------------------------------------------------------------
+def test_collection_finds_the_examples():
+    """The parser sees what a reader sees (a broken fence would silently drop examples)."""
+    readme = [ex for ex in EXAMPLES if ex.doc == "README.md"]
+    assert sum(ex.kind == "python" for ex in readme) >= 5
+    assert sum(ex.kind == "bash" for ex in readme) >= 7
+    inline = [ex.text for ex in readme if ex.kind == "inline"]
+    assert any(t.startswith("flexrocket evaluate --controller pid lqr zero") for t in inline)
+    assert any("--action-mode angle" in t and "FlexRocket3D" in t for t in inline)
+    # every other line of a bash block is accounted for by a marker (inline ones run)
+    for ex in EXAMPLES:
+        if ex.kind == "bash" and ex.others:
+            assert ex.marker, f"{ex.id}: {ex.others[0]!r} is neither flexrocket nor marked"
+
+
+def test_shrink_keeps_the_options_and_lowers_the_budget():
+    c = shrink("flexrocket evaluate --controller pid lqr --episodes 100 --dispersion dispersed")
+    assert shlex.split(c)[:5] == ["flexrocket", "evaluate", "--controller", "pid", "lqr"]
+    assert "--episodes 1 " in c and "--dispersion dispersed" in c
+    c = shrink("flexrocket train --algo sac --env-kwargs dispersion=off --timesteps 200000")
+    assert "--env-kwargs dispersion=off --timesteps 1000" in c and "learning_starts=400" in c
+    assert is_reference("flexrocket evaluate --controller MODEL.zip")
+    assert is_reference("flexrocket bench")
+    assert not is_reference("flexrocket modes --vehicle paper_high_flex --t 30 --json")
+
+
+# -- every command's options exist ----------------------------------------------------------
+_ALL_COMMANDS = sorted({c for ex in EXAMPLES for c in ex.commands})
+
+
+@pytest.mark.parametrize("command", _ALL_COMMANDS)
+def test_command_options_exist(command):
+    argv = shlex.split(command)
+    sub = _subcommand(argv)
+    if argv[0] == "flexrocket" and sub is not None:
+        assert re.search(rf"\b{sub}\b", help_text(None)), f"{command}: no subcommand {sub}"
+    text = help_text(sub) if argv[0] == "flexrocket" else _script_help(argv[0])
+    for opt in (a.split("=")[0] for a in argv if a.startswith("--")):
+        assert re.search(rf"(?<![\w-]){re.escape(opt)}(?![\w-])", text), (
+            f"{command}: {opt} is not an option of {argv[0]} {sub or ''}"
+        )
+
+
+@cache
+def _script_help(name: str) -> str:
+    r = subprocess.run(
+        [str(BIN / name), "--help"], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert r.returncode == 0, f"{name} --help: {r.stderr}"
+    return r.stdout
+
+
+# -- python blocks --------------------------------------------------------------------------
+@pytest.mark.parametrize("ex", _params("python"))
+def test_python_block_runs(ex, tmp_path):
+    if ex.marker and ex.marker[0] == "skip":
+        pytest.skip(ex.marker[1])
+    work = _workdir(tmp_path)
+    script = tmp_path.parent / f"{tmp_path.name}_example.py"
+    script.write_text(ex.text + "\n")
+    r = subprocess.run(
+        [sys.executable, str(script)],
+        cwd=work,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert r.returncode == 0, f"{ex.id}\n{r.stderr[-4000:]}"
+    printed = r.stdout.splitlines()
+    for want in re.findall(r"^# -> (.*)$", ex.text, flags=re.M):
+        assert want in printed, f"{ex.id}: expected the line {want!r}, printed:\n{r.stdout}"
+
+
+# -- command sessions -----------------------------------------------------------------------
+@pytest.mark.parametrize("ex", _params("shell"))
+def test_commands_run(ex, tmp_path):
+    """The session's lines in order; a skip marker leaves out the non-flexrocket ones."""
+    skip_others = ex.marker is not None and ex.marker[0] == "skip"
+    todo = [
+        shrink(t) if ok else t
+        for ok, t in ex.segments
+        if (ok and not is_reference(t)) or (not ok and not skip_others)
+    ]
+    if not todo:
+        pytest.skip(ex.marker[1])
+    work = _workdir(tmp_path)
+    for command in todo:
+        run_shell(command, work)
+
+
+# -- quoted figures -------------------------------------------------------------------------
+README = (ROOT / "README.md").read_text()
+_README_FLAT = " ".join(README.split())
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory) -> Path:
+    """``flexrocket reproduce --out results/paper`` as the README gives it."""
+    work = _workdir(tmp_path_factory.mktemp("paper"))
+    run_shell("flexrocket reproduce --out results/paper --quiet", work)
+    return work / "results" / "paper"
+
+
+def _flat(text: str) -> str:
+    return " ".join(text.split())
+
+
+def test_reproduction_figures_are_those_quoted(paper_run):
+    report = (paper_run / "report.md").read_text()
+    m = re.search(r"\| 1\.05 and 6\.6 \| ([0-9.]+) and ([0-9.]+) ", report)
+    assert m, "the report's frequency row"
+    assert f"({float(m.group(1)):.3g} and {float(m.group(2)):.3g} Hz)" in _README_FLAT
+    lost = re.search(r"all options of the physical set \| lost ([0-9.]+) s", report)
+    assert lost, "the report's sensitivity row of the physical set"
+    assert f"within about {float(lost.group(1)):.0f} s" in _README_FLAT
+
+
+def _png(path: Path) -> np.ndarray:
+    from matplotlib import image
+
+    return np.asarray(image.imread(path), dtype=np.float64)
+
+
+@pytest.mark.parametrize("name", ["fig5_pitch.png", "fig7_freq_high.png"])
+def test_readme_images_match_a_fresh_run(paper_run, name):
+    """docs/images/ holds copies of ``flexrocket reproduce``'s figures (refresh: see README)."""
+    assert f"docs/images/{name}" in README
+    committed, fresh = _png(ROOT / "docs" / "images" / name), _png(paper_run / name)
+    assert committed.shape == fresh.shape, f"{name}: {committed.shape} != {fresh.shape}"
+    # Agg output is deterministic for the same data and matplotlib; allow anti-aliasing noise
+    diff = np.abs(committed - fresh).max(axis=-1)
+    assert np.mean(diff > 0.05) < 1e-4, f"{name}: {np.mean(diff > 0.05):.2%} of pixels differ"
+
+
+@pytest.mark.slow
+def test_design_margins_are_those_quoted(tmp_path):
+    """``flexrocket design --out results/design`` (33 s): the quoted margin ranges."""
+    import csv
+
+    work = _workdir(tmp_path)
+    run_shell("flexrocket design --out results/design", work)
+    rows = list(csv.DictReader((work / "results" / "design" / "margins.csv").open()))
+
+    def peaks(ctrl: str, mode: str) -> list[float]:
+        return [
+            float(r["bending_peak_db"])
+            for r in rows
+            if r["controller"] == ctrl and r["action_mode"] == mode and r["loop"] == "bending"
+        ]
+
+    a, t, p = peaks("lqr", "angle"), peaks("lqr", "torque"), peaks("pid", "angle")
+    p += peaks("pid", "torque")
+    want = (
+        f"{max(a):.1f} to {min(a):.1f} dB in angle mode, "
+        f"+{min(t):.1f} to +{max(t):.1f} dB in torque mode"
+    )
+    assert want in _README_FLAT, want
+    assert f"(<= {max(p):.1f} dB)" in _README_FLAT
