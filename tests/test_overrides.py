@@ -171,3 +171,14 @@ def test_boolean_for_a_choice_says_how_to_quote():
         ConfigError, match=r"YAML 1.1 reads off as False: quote it, dispersion: 'off'"
     ):
         gym.make("flexrocket/FlexRocket-v0", dispersion=False)
+
+
+def test_number_for_a_string_field_says_how_to_quote(tmp_path, capsys):
+    out = tmp_path / "f.csv"
+    assert cli_main(["simulate", "--set", "name=1.5", "--t-end", "0.1", "--out", str(out)]) == 2
+    assert """name: must be a string, got 1.5 (quote it: --set "name='1.5'")""" in (
+        capsys.readouterr().err
+    )
+    argv = ["simulate", "--set", "name='1.5'", "--t-end", "0.1", "--out", str(out)]
+    assert cli_main(argv) == 0
+    assert yaml.safe_load(out.with_suffix(".yaml").read_text())["vehicle"]["name"] == "1.5"

@@ -434,3 +434,112 @@ def test_design_margins_are_those_quoted(tmp_path):
     )
     assert want in _README_FLAT, want
     assert f"(<= {max(p):.1f} dB)" in _README_FLAT
+
+
+# -- the evaluation tables (slow: 100 episodes per controller, minutes) ---------------------
+def _table(header: str) -> list[list[str]]:
+    """Body rows of the README table whose header line starts with ``header``."""
+    lines = README.splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith(header))
+    rows = []
+    for line in lines[i + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+    return rows
+
+
+def _quotes(cell: str, *values: float) -> bool:
+    """The cell's numbers are the values, each rounded as printed (``0.050 deg``, ``3515``)."""
+    nums = re.findall(r"-?\d+(?:\.\d+)?", cell.replace("*", ""))
+    assert len(nums) >= len(values), f"{cell!r}: expected {len(values)} numbers"
+    for text, v in zip(nums, values, strict=False):
+        d = len(text.split(".")[1]) if "." in text else 0
+        if abs(v - float(text)) > 0.5 * 10.0**-d + 1e-12:
+            return False
+    return True
+
+
+def _summary(path: Path) -> list[dict[str, float | str]]:
+    import csv
+
+    rows = list(csv.DictReader(path.open()))
+    return [
+        {k: (v if k in ("controller", "failures") else float(v)) for k, v in r.items()}
+        for r in rows
+    ]
+
+
+def _check_row(cells: dict[str, str], s: dict, limit_kNm: float | None = None) -> None:
+    name = s["controller"]
+    burn = f"{round(s['success_rate'] * s['episodes'])} / {int(s['episodes'])}"
+    assert cells.pop("burnout") == burn, (name, burn)
+    keys = {
+        "mean return": ("mean_return",),
+        "pitch RMS": ("pitch_rms_deg",),
+        "pitch + yaw RMS": ("attitude_rms_deg",),
+        "max q alpha": ("max_qalpha_Pa_rad",),
+        "peak root moment / limit (max, mean)": ("max_bending_frac", "mean_bending_frac"),
+        "max gimbal": ("max_gimbal_deg",),
+    }
+    for col, cell in cells.items():
+        if cell == "-":
+            assert s["success_rate"] == 0.0, (name, col)
+            continue
+        if col == "mean peak root moment":
+            vals = (s["mean_bending_frac"] * limit_kNm, s["mean_bending_frac"])
+        elif col == "max peak root moment":
+            vals = (s["max_bending_frac"] * limit_kNm,)
+        else:
+            vals = tuple(s[k] for k in keys[col])
+        assert _quotes(cell, *vals), f"{name}: {col}: README {cell!r}, fresh run {vals}"
+
+
+@pytest.mark.slow
+def test_shipped_policy_table_is_a_fresh_evaluation(tmp_path):
+    """The planar evaluation table and the ratios quoted below it (about 5 min)."""
+    command = (
+        "flexrocket evaluate --controller agents/pretrained/flexrocket_v0_torque.zip pid lqr "
+        "zero --episodes 100 --dispersion dispersed --action-mode torque"
+    )
+    assert command in _README_FLAT
+    work = _workdir(tmp_path)
+    run_shell(f"{command} --quiet --out results/eval", work)
+    summary = _summary(work / "results" / "eval" / "summary.csv")
+    table = _table("| controller | burnout | mean return |")
+    header = ["controller", "burnout", "mean return", "pitch RMS", "mean peak root moment"]
+    header += ["max peak root moment"]
+    assert len(table) == len(summary) == 4
+    for cells, s in zip(table, summary, strict=True):
+        _check_row(dict(zip(header[1:], cells[1:], strict=True)), s, limit_kNm=150.0)
+    sb3, pid, lqr, _ = summary
+    assert f"{pid['pitch_rms_deg'] / sb3['pitch_rms_deg']:.1f}x lower pitch RMS" in _README_FLAT
+    assert f"(and the LQR's by {lqr['pitch_rms_deg'] / sb3['pitch_rms_deg']:.1f}x)" in _README_FLAT
+    above = 100 * (sb3["mean_bending_frac"] / pid["mean_bending_frac"] - 1)
+    worst = 100 * (sb3["max_bending_frac"] / pid["max_bending_frac"] - 1)
+    assert f"{above:.1f} % above the PID's (the worst episode is within {worst:.1f} %)" in (
+        _README_FLAT
+    )
+
+
+@pytest.mark.slow
+def test_3d_table_is_a_fresh_evaluation(tmp_path):
+    """The 3-D table: torque rows and the angle row, each from the command quoted (3 min)."""
+    base = (
+        "flexrocket evaluate --env flexrocket/FlexRocket3D-v0 --controller {} --episodes 100 "
+        "--seed 10000 --dispersion dispersed"
+    )
+    torque, angle = base.format("pid zero"), base.format("pid") + " --action-mode angle"
+    assert torque in _README_FLAT and angle in _README_FLAT
+    work = _workdir(tmp_path)
+    run_shell(f"{torque} --quiet --out results/torque", work)
+    run_shell(f"{angle} --quiet --out results/angle", work)
+    pid_t, zero_t = _summary(work / "results" / "torque" / "summary.csv")
+    (pid_a,) = _summary(work / "results" / "angle" / "summary.csv")
+    table = _table("| controller | mode | burnout |")
+    header = ["burnout", "pitch RMS", "pitch + yaw RMS", "max q alpha"]
+    header += ["peak root moment / limit (max, mean)", "max gimbal", "mean return"]
+    expected = [("PID", "torque", pid_t), ("PID", "angle", pid_a), ("zero", "torque", zero_t)]
+    assert [r[:2] for r in table] == [[c, m] for c, m, _ in expected]
+    for cells, (_, _, s) in zip(table, expected, strict=True):
+        _check_row(dict(zip(header, cells[2:], strict=True)), s)

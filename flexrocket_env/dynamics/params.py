@@ -70,7 +70,8 @@ def _check(obj: Any, prefix: str) -> None:
             continue
         if f.type == "str":
             if not isinstance(v, str):
-                raise ConfigError(f"{name}: must be a string, got {v!r}")
+                hint = f" (quote it: --set \"{name}='{v}'\")" if isinstance(v, int | float) else ""
+                raise ConfigError(f"{name}: must be a string, got {v!r}{hint}")
             continue
         if f.type == "bool":
             if not isinstance(v, bool):
