@@ -164,7 +164,7 @@ def collect(path: Path) -> list[Example]:
             for sm in _SPAN.finditer(joined):
                 span = " ".join(sm.group(1).split())
                 if span.startswith("flexrocket ") or re.fullmatch(r"flexrocket(-\w+)?", span):
-                    line = para[min(joined[: sm.start()].count("\n"), len(para) - 1)][0]
+                    line = para[0][0]  # the paragraph's first line
                     segs = [_classify(seg) for seg in _segments(span)]
                     found.append(Example(name, line, "inline", span, segments=segs))
         para = []
@@ -186,8 +186,8 @@ EXAMPLES = [ex for doc in DOCS for ex in collect(doc)]
 
 
 def _subcommand(argv: list[str]) -> str | None:
-    if argv[0].startswith("flexrocket-"):
-        return {"bench": "bench"}.get(argv[0][11:], argv[0][11:])
+    if argv[0].startswith("flexrocket-"):  # flexrocket-train is flexrocket train
+        return argv[0][len("flexrocket-") :]
     return argv[1] if len(argv) > 1 and not argv[1].startswith("-") else None
 
 
@@ -412,7 +412,7 @@ def test_readme_images_match_a_fresh_run(paper_run, name):
 
 @pytest.mark.slow
 def test_design_margins_are_those_quoted(tmp_path):
-    """``flexrocket design --out results/design`` (33 s): the quoted margin ranges."""
+    """``flexrocket design --out results/design`` (about a minute): the quoted figures."""
     import csv
 
     work = _workdir(tmp_path)
@@ -434,6 +434,22 @@ def test_design_margins_are_those_quoted(tmp_path):
     )
     assert want in _README_FLAT, want
     assert f"(<= {max(p):.1f} dB)" in _README_FLAT
+    # the rigid instability pole of rigid_pitch.png, at max-q and at its peak over the burn
+    from flexrocket_env.linear import linear_model, nominal_trajectory
+
+    nom = nominal_trajectory(action_mode="angle")
+
+    def pole(t: float) -> float:
+        a = linear_model(t, bending=False, input="theta2_ddot", nominal=nom).A
+        return float(np.linalg.eigvals(a).real.max())
+
+    times = np.arange(20.0, 50.0, 1.0)
+    poles = [pole(t) for t in times]
+    k = int(np.argmax(poles))
+    assert (
+        f"({pole(nom.max_q_time):.2f} 1/s at max-q, peaking at {poles[k]:.2f} 1/s "
+        f"near {times[k]:.0f} s)" in _README_FLAT
+    )
 
 
 # -- the evaluation tables (slow: 100 episodes per controller, minutes) ---------------------
