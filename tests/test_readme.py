@@ -405,9 +405,10 @@ def test_readme_images_match_a_fresh_run(paper_run, name):
     assert f"docs/images/{name}" in README
     committed, fresh = _png(ROOT / "docs" / "images" / name), _png(paper_run / name)
     assert committed.shape == fresh.shape, f"{name}: {committed.shape} != {fresh.shape}"
-    # Agg output is deterministic for the same data and matplotlib; allow anti-aliasing noise
+    # Agg output is deterministic for the same data and matplotlib (a fresh run is byte-equal);
+    # allow a few pixels of anti-aliasing noise. The stale fig7 (burnout marker) had 125.
     diff = np.abs(committed - fresh).max(axis=-1)
-    assert np.mean(diff > 0.05) < 1e-4, f"{name}: {np.mean(diff > 0.05):.2%} of pixels differ"
+    assert np.mean(diff > 0.05) <= 1e-5, f"{name}: {np.mean(diff > 0.05):.2%} of pixels differ"
 
 
 @pytest.mark.slow
@@ -559,3 +560,80 @@ def test_3d_table_is_a_fresh_evaluation(tmp_path):
     assert [r[:2] for r in table] == [[c, m] for c, m, _ in expected]
     for cells, (_, _, s) in zip(table, expected, strict=True):
         _check_row(dict(zip(header, cells[2:], strict=True)), s)
+
+
+# -- names the prose points at --------------------------------------------------------------
+_PATH_SPAN = re.compile(r"^(?:flexrocket_env|agents|configs|docs|tests|scripts|\.ci)/[\w./*{},-]*$")
+_NAME_SPAN = re.compile(r"^((?:flexrocket_env|agents)(?:\.\w+)+)(?:\(.*\))?$")
+
+
+def _spans() -> list[tuple[str, str]]:
+    """(document, inline code span) over README.md and docs/*.md, outside fenced blocks."""
+    out = []
+    for doc in DOCS:
+        text = re.sub(r"^```.*?^```", "", doc.read_text(), flags=re.M | re.S)
+        out += [(doc.name, " ".join(m.group(1).split())) for m in _SPAN.finditer(text)]
+    return out
+
+
+def _expand(pattern: str) -> list[str]:
+    m = re.search(r"\{([^}]*)\}", pattern)
+    if not m:
+        return [pattern]
+    return [p for alt in m.group(1).split(",") for p in _expand(pattern.replace(m.group(0), alt))]
+
+
+_PATHS = sorted({s for _, s in _spans() if _PATH_SPAN.match(s)})
+_NAMES = sorted({m.group(1) for _, s in _spans() if (m := _NAME_SPAN.match(s))})
+
+
+def test_prose_points_at_something():
+    assert len(_PATHS) >= 20 and len(_NAMES) >= 8
+
+
+@pytest.mark.parametrize("path", _PATHS)
+def test_quoted_path_exists(path):
+    """A file or folder named in the prose exists (globs and {a,b} alternatives expanded)."""
+    for p in _expand(path.rstrip("/")):
+        assert list(ROOT.glob(p)), f"{path}: {p} does not exist in the checkout"
+
+
+@pytest.mark.parametrize("name", _NAMES)
+def test_quoted_python_name_resolves(name):
+    """``agents.training.PIPELINE_KEYS``, ``flexrocket_env.linear``...: the import path holds."""
+    import importlib
+
+    parts = name.split(".")
+    for k in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:k]))
+        except ModuleNotFoundError:
+            continue
+        for attr in parts[k:]:
+            assert hasattr(obj, attr), f"{name}: {'.'.join(parts[:k])} has no {attr}"
+            obj = getattr(obj, attr)
+        return
+    pytest.fail(f"{name}: no importable module")
+
+
+_LINKS = sorted(
+    {
+        (doc.name, target)
+        for doc in DOCS
+        for target in re.findall(r"\]\(([^)#\s]+)\)", doc.read_text())
+        if "://" not in target
+    }
+)
+
+
+@pytest.mark.parametrize(("doc", "target"), _LINKS)
+def test_relative_links_resolve(doc, target):
+    base = ROOT if doc == "README.md" else ROOT / "docs"
+    assert (base / target).exists(), f"{doc}: link target {target} does not exist"
+
+
+def test_ci_runs_the_readme_install_command():
+    """README: "`.ci/run` runs exactly the second command in a clean clone"."""
+    assert "`.ci/run` runs exactly the second command" in _README_FLAT
+    second = [ex for ex in EXAMPLES if ex.doc == "README.md" and ex.kind == "bash"][1]
+    assert second.text.strip() in (ROOT / ".ci" / "run").read_text()
