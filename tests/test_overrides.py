@@ -8,6 +8,7 @@ user text goes through :mod:`flexrocket_env.yamlcore` (YAML 1.2 core schema).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import pytest
@@ -17,6 +18,9 @@ import flexrocket_env  # noqa: F401  (registers the envs)
 from flexrocket_env.cli import main as cli_main
 from flexrocket_env.config import ConfigError, load_vehicle, parse_overrides, read_yaml
 from flexrocket_env.yamlcore import load_yaml, parse_value
+
+#: the repository's configs folder (installed as package data)
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 @pytest.mark.parametrize(
@@ -60,11 +64,7 @@ def test_special_floats():
 
 def test_package_configs_read_the_same_under_both_schemas():
     """The shipped YAML files were written schema-neutral; keep them so (and the golden data)."""
-    from importlib import resources
-
-    root = resources.files("configs")
-    files = [f for d in root.iterdir() if d.is_dir() for f in d.iterdir()]
-    files = [f for f in files if f.name.endswith((".yaml", ".yml"))]
+    files = sorted(CONFIGS.glob("*/*.y*ml"))
     assert len(files) >= 10
     for f in files:
         text = f.read_text()
@@ -154,9 +154,7 @@ def test_dispersion_file_with_unquoted_off(tmp_path):
 
 
 def test_vehicle_file_is_read_with_the_core_schema(tmp_path):
-    from importlib import resources
-
-    text = (resources.files("configs") / "vehicles" / "paper_high_flex.yaml").read_text()
+    text = (CONFIGS / "vehicles" / "paper_high_flex.yaml").read_text()
     assert "name: paper_high_flex\n" in text
     f = tmp_path / "v.yaml"
     f.write_text(text.replace("name: paper_high_flex\n", "name: no\n"))
