@@ -487,10 +487,13 @@ def _summary(path: Path) -> list[dict[str, float | str]]:
     ]
 
 
-def _check_row(cells: dict[str, str], s: dict, limit_kNm: float | None = None) -> None:
+def _check_row(cells: dict[str, str], s: dict, limit_kNm: float | None = None) -> list[str]:
+    """The cells that disagree with the fresh summary row ``s`` (empty: all agree)."""
     name = s["controller"]
+    bad = []
     burn = f"{round(s['success_rate'] * s['episodes'])} / {int(s['episodes'])}"
-    assert cells.pop("burnout") == burn, (name, burn)
+    if cells.pop("burnout") != burn:
+        bad.append(f"{name}: burnout: fresh run {burn}")
     keys = {
         "mean return": ("mean_return",),
         "pitch RMS": ("pitch_rms_deg",),
@@ -501,7 +504,8 @@ def _check_row(cells: dict[str, str], s: dict, limit_kNm: float | None = None) -
     }
     for col, cell in cells.items():
         if cell == "-":
-            assert s["success_rate"] == 0.0, (name, col)
+            if s["success_rate"] != 0.0:
+                bad.append(f"{name}: {col}: README '-', fresh run has successes")
             continue
         if col == "mean peak root moment":
             vals = (s["mean_bending_frac"] * limit_kNm, s["mean_bending_frac"])
@@ -509,7 +513,9 @@ def _check_row(cells: dict[str, str], s: dict, limit_kNm: float | None = None) -
             vals = (s["max_bending_frac"] * limit_kNm,)
         else:
             vals = tuple(s[k] for k in keys[col])
-        assert _quotes(cell, *vals), f"{name}: {col}: README {cell!r}, fresh run {vals}"
+        if not _quotes(cell, *vals):
+            bad.append(f"{name}: {col}: README {cell!r}, fresh run {vals}")
+    return bad
 
 
 @pytest.mark.slow
@@ -527,8 +533,10 @@ def test_shipped_policy_table_is_a_fresh_evaluation(tmp_path):
     header = ["controller", "burnout", "mean return", "pitch RMS", "mean peak root moment"]
     header += ["max peak root moment"]
     assert len(table) == len(summary) == 4
+    bad = []
     for cells, s in zip(table, summary, strict=True):
-        _check_row(dict(zip(header[1:], cells[1:], strict=True)), s, limit_kNm=150.0)
+        bad += _check_row(dict(zip(header[1:], cells[1:], strict=True)), s, limit_kNm=150.0)
+    assert not bad, "\n".join(bad)
     sb3, pid, lqr, _ = summary
     assert f"{pid['pitch_rms_deg'] / sb3['pitch_rms_deg']:.1f}x lower pitch RMS" in _README_FLAT
     assert f"(and the LQR's by {lqr['pitch_rms_deg'] / sb3['pitch_rms_deg']:.1f}x)" in _README_FLAT
@@ -558,8 +566,10 @@ def test_3d_table_is_a_fresh_evaluation(tmp_path):
     header += ["peak root moment / limit (max, mean)", "max gimbal", "mean return"]
     expected = [("PID", "torque", pid_t), ("PID", "angle", pid_a), ("zero", "torque", zero_t)]
     assert [r[:2] for r in table] == [[c, m] for c, m, _ in expected]
+    bad = []
     for cells, (_, _, s) in zip(table, expected, strict=True):
-        _check_row(dict(zip(header, cells[2:], strict=True)), s)
+        bad += _check_row(dict(zip(header, cells[2:], strict=True)), s)
+    assert not bad, "\n".join(bad)
 
 
 # -- names the prose points at --------------------------------------------------------------
