@@ -163,7 +163,8 @@ def collect(path: Path) -> list[Example]:
             joined = " ".join(t for _, t in para)
             for sm in _SPAN.finditer(joined):
                 span = " ".join(sm.group(1).split())
-                if span.startswith("flexrocket ") or re.fullmatch(r"flexrocket(-\w+)?", span):
+                # a command, not prose about commands (`flexrocket ...`)
+                if re.match(r"flexrocket [a-z]", span) or re.fullmatch(r"flexrocket(-\w+)?", span):
                     line = para[0][0]  # the paragraph's first line
                     segs = [_classify(seg) for seg in _segments(span)]
                     found.append(Example(name, line, "inline", span, segments=segs))
