@@ -55,6 +55,9 @@ class FlexRocketVectorEnv(VectorEnv):
     _core_class: Any = AscentCore
     _n_actions = 1
     _info_names = K.INFO_NAMES
+    #: set on the class so that ``close`` (called by ``VectorEnv.__del__``) works on an
+    #: instance whose ``__init__`` raised before creating it (e.g. ``num_envs=0``)
+    _renderer: Any = None
 
     def __init__(
         self,

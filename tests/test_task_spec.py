@@ -1,0 +1,896 @@
+"""The task against independent statements of it (issue 19).
+
+Every expected value here is computed from the env docstrings (``flex_rocket_v0.py``,
+``flex_rocket3d_v0.py``), the task module docstrings (``task.py``, ``task3d.py``) and the
+controller configs, never by calling the code under test: the reward terms from their
+formulas with non-default weights and scales, every termination limit at, one ulp below and
+one ulp above its boundary, the sensors against the true state, one env step against the
+dynamics integrator, the gain schedules against an interpolation of the YAML tables, the
+dispersion draws against their stated distributions.
+
+The few internals these checks need (the true state of a rocket, its packed parameters, the
+episode draws, the reward kernel for a NaN input) are read in the helpers right below, so the
+records redesign (issue 12) is a change there only.
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from scipy import stats
+from scipy.spatial.transform import Rotation
+
+import flexrocket_env  # noqa: F401  (registers the env ids)
+from flexrocket_env.config import load_vehicle
+from flexrocket_env.dynamics.modes import cantilever_modes
+
+ENV = "flexrocket/FlexRocket-v0"
+ENV3 = "flexrocket/FlexRocket3D-v0"
+G0 = 9.80665
+
+
+# -- the internals these tests read (one place to change after the records redesign) -------
+def _true_state(env: Any) -> dict[str, Any]:
+    """The true state of the (single) rocket by name, its time, its packed parameter row."""
+    from flexrocket_env.dynamics import layout as ix
+
+    core = env.unwrapped.core
+    y = core.Y[0].copy()
+    mu = int(core.mu)
+    out: dict[str, Any] = dict(zip(ix.state_names(mu), y.tolist()))
+    out.update(y=y, t=float(core.T[0]), p=core.P[0].copy(), mu=mu)
+    return out
+
+
+def _state_derivative(env: Any, torque: float, wind: float) -> dict[str, float]:
+    """dy/dt of the planar rocket at its current state, torque mode, by name."""
+    from flexrocket_env.dynamics import layout as ix
+    from flexrocket_env.dynamics.kernel import rhs
+
+    s = _true_state(env)
+    dy = np.empty_like(s["y"])
+    rhs(s["t"], s["y"], s["p"], ix.MODE_TORQUE, torque, wind, dy)
+    return dict(zip(ix.state_names(s["mu"]), dy.tolist()))
+
+
+def _planar_params(task: Any) -> np.ndarray:
+    """Packed parameters of the task's vehicle at dispersion ``off``, built from the vehicle
+    and the task (not read from the env): structural damping added to every mode."""
+    from flexrocket_env.dynamics import layout as ix
+    from flexrocket_env.dynamics.params import model_options
+
+    v = load_vehicle(task.vehicle)
+    p = ix.pack(v, model_options(task.model), theta2_limit_rad=math.radians(task.theta2_limit_deg))
+    p[ix.offsets(v.body.n_modes)["ZETA"]] += task.structural_damping
+    return p
+
+
+def _set_state(env: Any, y: np.ndarray) -> None:
+    env.unwrapped.core.Y[0] = y
+
+
+def _episode_draws(env: Any) -> dict[str, Any]:
+    """The episode parameters the last reset drew (planar env), by the names of
+    ``EPISODE_PARAMETERS``, plus the packed rows they scale."""
+    from flexrocket_env.dynamics import layout as ix
+    from flexrocket_env.envs import _kernels as K
+
+    core = env.unwrapped.core
+    d, p = core.D[0], core.P[0]
+    return {
+        "wind_peak_mps": d[K.D_WPK],
+        "wind_peak_height_m": d[K.D_WH],
+        "wind_width_m": d[K.D_WSIG],
+        "gust_amplitude_mps": d[K.D_GAMP],
+        "gust_start_s": d[K.D_GT0],
+        "gust_duration_s": d[K.D_GDUR],
+        "gyro_noise_radps": d[K.D_NG],
+        "attitude_noise_rad": d[K.D_NA],
+        "accel_noise_mps2": d[K.D_NF],
+        "sensor_station_m": d[K.D_XS],
+        "p": p.copy(),
+        "p0": core.p0,
+        "offsets": ix.offsets(core.mu),
+        "index": ix,
+    }
+
+
+def _episode_draws3d(env: Any) -> dict[str, float]:
+    from flexrocket_env.envs import _kernels3d as K3
+
+    d = env.unwrapped.core.D[0]
+    names = ("WPK", "WAZ", "WH", "WSIG", "GAMP", "GAZ", "GT0", "GDUR", "NG", "NA", "NF", "FLOW")
+    return {n: float(d[getattr(K3, "D_" + n)]) for n in names + ("EI",)}
+
+
+def _reward_kernel(env: Any, **q: float) -> tuple[int, dict[str, float], float]:
+    """The env's reward/end rule on given quantities (to feed it NaN): (end reason, terms,
+    reward)."""
+    from flexrocket_env.envs import _kernels as K
+
+    tm = np.zeros(K.NR)
+    code, r = K.reward_and_end(
+        q.get("ok", True),
+        q["err"],
+        q["qalpha"],
+        q["mroot"],
+        q["effort2"],
+        q.get("height", 100.0),
+        q.get("t", 10.0),
+        env.unwrapped.core.C,
+        tm,
+    )
+    return K.END_REASONS[code], dict(zip(K.REWARD_NAMES, tm.tolist())), r
+
+
+# -- shared flights ------------------------------------------------------------------------
+def _pid(env: Any, config: Any = None) -> Any:
+    from agents.pid import PIDController
+
+    return PIDController.from_env(env, config)
+
+
+def _fly(env: Any, seed: int, n: int, actions: Any = None) -> tuple[list, list, list]:
+    """(actions, infos, results) of ``n`` steps, PID-flown unless ``actions`` are given."""
+    obs, info = env.reset(seed=seed)
+    ctrl = None
+    if actions is None:
+        ctrl = _pid(env)
+        ctrl.reset()
+    acts, infos, res = [], [info], []
+    for k in range(n):
+        a = ctrl.act(obs, info) if ctrl is not None else actions[k]
+        obs, r, te, tr, info = env.step(a)
+        acts.append(np.asarray(a, dtype=np.float32))
+        infos.append(info)
+        res.append((obs, r, te, tr))
+        if te or tr:
+            break
+    return acts, infos, res
+
+
+WEIGHTS = dict(
+    w_tracking=0.7,
+    tracking_scale_deg=0.1,
+    w_load=1.3,
+    w_bending=2.1,
+    w_effort=0.37,
+    w_success=42.0,
+    qalpha_limit_Pa_rad=5000.0,
+    bending_limit_Nm=1.2e5,
+    torque_limit_Nm=3.0e4,
+)
+
+
+def _expected_terms(info: dict[str, Any], kw: dict[str, float], success: bool) -> dict[str, float]:
+    """The reward terms of the docstring, from the info values."""
+    e = info["pitch_error_rad"] if "attitude_error_rad" not in info else info["attitude_error_rad"]
+    track = kw["w_tracking"] * math.exp(-((e / math.radians(kw["tracking_scale_deg"])) ** 2))
+    load = -kw["w_load"] * min(info["qalpha_Pa_rad"] / kw["qalpha_limit_Pa_rad"], 10.0) ** 2
+    bend = -kw["w_bending"] * min(abs(info["root_moment_Nm"]) / kw["bending_limit_Nm"], 10.0) ** 2
+    tau2 = info["gimbal_torque_Nm"] ** 2 + info.get("yaw_gimbal_torque_Nm", 0.0) ** 2
+    effort = -kw["w_effort"] * min(math.sqrt(tau2) / kw["torque_limit_Nm"], 10.0) ** 2
+    return {
+        "reward_tracking": track,
+        "reward_load": load,
+        "reward_bending": bend,
+        "reward_effort": effort,
+        "reward_success": kw["w_success"] if success else 0.0,
+    }
+
+
+def _check_terms(info: dict[str, Any], r: float, kw: dict[str, float], success: bool) -> None:
+    exp = _expected_terms(info, kw, success)
+    for name, v in exp.items():
+        assert info[name] == pytest.approx(v, rel=1e-12, abs=1e-15), name
+    assert r == pytest.approx(sum(exp.values()), rel=1e-12, abs=1e-14)
+
+
+# -- rewards -------------------------------------------------------------------------------
+@pytest.mark.parametrize("action_mode", ["torque", "angle"])
+def test_reward_terms_follow_their_formulas_to_burnout(action_mode):
+    """Each term against its docstring formula with non-default weights, every step of a
+    PID flight to burnout; the success weight exactly once, on the burnout step (t = 70 s)."""
+    env = gym.make(ENV, action_mode=action_mode, **WEIGHTS)
+    _, infos, res = _fly(env, seed=3, n=4000)
+    assert len(res) == 3500  # 70 s at 50 Hz, not one step more or less
+    seen = np.zeros(4)
+    for k, ((_, r, te, tr), info) in enumerate(zip(res, infos[1:])):
+        last = k == len(res) - 1
+        assert te == last and not tr
+        # the true pitch error is the reference minus theta1 (docstring)
+        assert info["pitch_error_rad"] == pytest.approx(
+            info["pitch_ref_rad"] - info["theta1_rad"], abs=1e-15
+        )
+        _check_terms(info, r, WEIGHTS, success=last)
+        seen += [
+            info["reward_tracking"] < 0.95 * WEIGHTS["w_tracking"],
+            info["reward_load"] < -1e-3,
+            info["reward_bending"] < -1e-4,
+            info["reward_effort"] < -1e-6,
+        ]
+    assert infos[-1]["termination_reason"] == "burnout" and infos[-1]["is_success"]
+    assert infos[-1]["time_s"] == pytest.approx(70.0, abs=1e-9)
+    # every term was exercised away from its trivial value on many steps
+    assert (seen > 20).all(), seen
+
+
+def test_reward_ratios_are_capped_at_ten():
+    """Load and bending ratios beyond 10 count as 10 (the reward stays finite); checked on a
+    step whose ratios are far beyond the cap (tiny limits end the episode on that step)."""
+    kw = dict(WEIGHTS, qalpha_limit_Pa_rad=1e-9)
+    env = gym.make(ENV, dispersion="nominal", **kw)
+    _, infos, res = _fly(env, seed=1, n=400)
+    info, r = infos[-1], res[-1][1]
+    assert info["termination_reason"] == "aero_load_limit"
+    assert info["qalpha_Pa_rad"] / kw["qalpha_limit_Pa_rad"] > 10.0
+    assert info["reward_load"] == -kw["w_load"] * 100.0
+    _check_terms(info, r, kw, success=False)
+    kw = dict(WEIGHTS, bending_limit_Nm=1e-9)
+    env = gym.make(ENV, **kw)
+    _, infos, res = _fly(env, seed=1, n=400)
+    info = infos[-1]
+    assert info["termination_reason"] == "bending_moment_limit"
+    assert info["reward_bending"] == -kw["w_bending"] * 100.0
+    _check_terms(info, res[-1][1], kw, success=False)
+
+
+def test_caps_at_their_boundary():
+    """The caps on the kernel's own inputs: a ratio of 10 - 1 ulp counts as itself, 10 and
+    beyond as 10 (effort: its square 100)."""
+    env = gym.make(ENV, **WEIGHTS)
+    env.reset(seed=0)
+    qa, ml = WEIGHTS["qalpha_limit_Pa_rad"], WEIGHTS["bending_limit_Nm"]
+    below = np.nextafter(10.0, 0.0)
+    for x in (below, 10.0, np.nextafter(10.0, 11.0), 1e6):
+        _, terms, _ = _reward_kernel(
+            env, err=0.0, qalpha=x * qa, mroot=-x * ml, effort2=x * x, height=100.0
+        )
+        c = min(x, 10.0)
+        assert terms["reward_load"] == pytest.approx(-WEIGHTS["w_load"] * c * c, rel=1e-15)
+        assert terms["reward_bending"] == pytest.approx(-WEIGHTS["w_bending"] * c * c, rel=1e-15)
+        assert terms["reward_effort"] == pytest.approx(-WEIGHTS["w_effort"] * c * c, rel=1e-15)
+
+
+def test_nan_quantities_give_a_finite_reward():
+    """A NaN attitude error earns no tracking reward; NaN load, moment or effort count as the
+    capped ratio; the reward stays finite (docstring: 'the reward is always finite')."""
+    env = gym.make(ENV, **WEIGHTS)
+    env.reset(seed=0)
+    nan = math.nan
+    reason, terms, r = _reward_kernel(env, err=nan, qalpha=nan, mroot=nan, effort2=nan)
+    assert terms == {
+        "reward_tracking": 0.0,
+        "reward_load": -WEIGHTS["w_load"] * 100.0,
+        "reward_bending": -WEIGHTS["w_bending"] * 100.0,
+        "reward_effort": -WEIGHTS["w_effort"] * 100.0,
+        "reward_success": 0.0,
+    }
+    assert math.isfinite(r) and r == pytest.approx(sum(terms.values()), rel=1e-15)
+    reason, terms, r = _reward_kernel(env, ok=False, err=0.0, qalpha=0.0, mroot=0.0, effort2=0.0)
+    assert reason == "diverged" and r == WEIGHTS["w_tracking"]
+
+
+# -- termination limits --------------------------------------------------------------------
+def _record_steps(x: np.ndarray) -> list[int]:
+    """Steps whose |x| is larger than at every earlier step (a limit set there is first
+    crossed there), last of each sign first."""
+    out, best = [], -1.0
+    for k, v in enumerate(x):
+        if abs(v) > best:
+            best = abs(v)
+            out.append(k)
+    pos = [k for k in out if x[k] > 0]
+    neg = [k for k in out if x[k] < 0]
+    return [ks[-1] for ks in (pos, neg) if ks]
+
+
+def _end_at(kwargs: dict[str, Any], seed: int, acts: list, k: int) -> tuple[bool, str]:
+    """Replay ``acts`` up to step ``k``: (terminated at step k, reason); no end before."""
+    env = gym.make(ENV, **kwargs)
+    env.reset(seed=seed)
+    for j in range(k + 1):
+        _, _, te, _, info = env.step(acts[j])
+        if j < k:
+            assert not te, (j, info["termination_reason"])
+    return te, info["termination_reason"]
+
+
+LIMITS = [
+    ("bending_limit_Nm", "root_moment_Nm", "bending_moment_limit", 1.0),
+    ("qalpha_limit_Pa_rad", "qalpha_Pa_rad", "aero_load_limit", 1.0),
+    ("attitude_error_limit_deg", "pitch_error_rad", "attitude_error_limit", None),
+]
+
+
+@pytest.mark.parametrize("kw, key, reason, unit", LIMITS)
+def test_limits_are_strict_at_their_boundary(kw, key, reason, unit):
+    """The limit set to a value the flight reaches: not ended at the value (the docstring's
+    comparisons are strict, '>'), ended one ulp below it, not ended one ulp above; on both
+    signs of the quantity where the flight has both."""
+    base = dict(dispersion="nominal", action_mode="torque")
+    seed, n = 5, 1750  # 35 s, past max-q and the gust
+    acts, infos, _ = _fly(gym.make(ENV, **base), seed, n)
+    assert len(acts) == n
+    x = np.array([i[key] for i in infos[1:]])
+    ks = _record_steps(x)
+    assert ks, key
+    exact = 0
+    for k in ks:
+        v = abs(x[k])
+        if unit is not None:
+            cands = [np.nextafter(v, 0.0), v, np.nextafter(v, np.inf)]
+            conv = cands
+        else:  # degrees in the keyword; the docstring's threshold is radians(limit)
+            d = math.degrees(v)
+            while math.radians(d) > v:
+                d = np.nextafter(d, 0.0)
+            while math.radians(np.nextafter(d, np.inf)) <= v:
+                d = np.nextafter(d, np.inf)
+            cands = [np.nextafter(d, 0.0), d, np.nextafter(d, np.inf)]
+            conv = [math.radians(c) for c in cands]
+        for c, lim in zip(cands, conv):
+            te, why = _end_at(dict(base, **{kw: float(c)}), seed, acts, k)
+            assert te == (v > lim), (k, c, lim, v, why)
+            if te:
+                assert why == reason
+            exact += lim == v
+    assert exact >= 1  # the boundary itself was exercised (strict versus non-strict)
+
+
+def test_ground_impact_below_minus_one_metre():
+    """Almost no thrust: the rocket falls from the pad and ends 'ground_impact' on the first
+    step below -1 m, not before."""
+    env = gym.make(ENV, dispersion="off")
+    env.reset(seed=0, options={"dispersion": {"mass_flow_factor": 0.01, "isp_factor": 0.01}})
+    heights = []
+    for _ in range(200):
+        _, r, te, _, info = env.step(np.zeros(1, np.float32))
+        heights.append(info["altitude_m"])
+        assert te == (info["altitude_m"] < -1.0)
+        if te:
+            break
+    assert info["termination_reason"] == "ground_impact" and not info["is_success"]
+    assert heights[-2] >= -1.0 > heights[-1]
+    # free fall from rest: h = -g t^2 / 2 within the tiny thrust's share
+    assert heights[-1] == pytest.approx(-0.5 * G0 * info["time_s"] ** 2, rel=2e-3)
+
+
+def test_diverged_returns_the_last_valid_observation():
+    """RK4 beyond its stability limit (one substep on the low-flex vehicle, whose bending
+    modes need 23): the episode ends 'diverged' with the last valid, finite observation."""
+    big = dict(bending_limit_Nm=1e30, qalpha_limit_Pa_rad=1e30, attitude_error_limit_deg=180.0)
+    env = gym.make(ENV, vehicle="paper_low_flex", substeps=1, dispersion="off", **big)
+    obs, _ = env.reset(seed=0)
+    a = np.zeros(1, np.float32)
+    for _ in range(500):
+        prev = obs
+        obs, r, te, _, info = env.step(a)
+        if te:
+            break
+    assert info["termination_reason"] == "diverged"
+    assert np.isfinite(obs).all() and math.isfinite(r)
+    np.testing.assert_array_equal(obs, prev)  # the state before the failed step, re-measured
+
+
+# -- sensors -------------------------------------------------------------------------------
+def _rot(th: float) -> np.ndarray:
+    """Columns: body axes x1, y1 in inertial (X, Y) coordinates."""
+    c, s = math.cos(th), math.sin(th)
+    return np.array([[c, -s], [s, c]])
+
+
+def _planar_sensors(env: Any, info: dict, torque: float, task: Any) -> np.ndarray:
+    """The 11 sensors entries (unclipped, unscaled SI) from the true state by an independent
+    calculation (no noise)."""
+    v = load_vehicle(task.vehicle)
+    s = _true_state(env)
+    mu, L = s["mu"], v.body.length_m
+    xs = task.sensor_station * L
+    modes = cantilever_modes(mu, L)
+    q = np.array([s[f"q{i + 1}_m"] for i in range(mu)])
+    qd = np.array([s[f"q{i + 1}_rate_mps"] for i in range(mu)])
+    dy = _state_derivative(env, torque, info["wind_mps"])
+    qdd = np.array([dy[f"q{i + 1}_rate_mps"] for i in range(mu)])
+    slope = modes.phi(np.array([xs]), deriv=1)[0]
+    phi = modes.phi(np.array([xs]))[0]
+    th1, w = s["theta1_rad"], s["theta1_rate_radps"]
+    att = th1 + slope @ q
+    gyro = w + slope @ qd
+    # specific force at the IMU (x_s, d) in body axes: a_O + alpha x r + w x (w x r) + 2 w x
+    # r_dot + r_ddot - g, its y1 component; a_O = du/dt + w x u (body-axis velocity)
+    d, dd = phi @ q, phi @ qdd
+    u = np.array([s["u1_mps"], s["u2_mps"], 0.0])
+    wv = np.array([0.0, 0.0, w])
+    aO = np.array([dy["u1_mps"], dy["u2_mps"], 0.0]) + np.cross(wv, u)
+    r = np.array([xs, d, 0.0])
+    al = np.array([0.0, 0.0, dy["theta1_rate_radps"]])
+    acc = aO + np.cross(al, r) + np.cross(wv, np.cross(wv, r)) + np.array([0.0, dd, 0.0])
+    acc += 2 * np.cross(wv, np.array([0.0, phi @ qd, 0.0]))
+    grav_body = _rot(th1).T @ np.array([0.0, -v.gravity_mps2])
+    fy = acc[1] - grav_body[1]
+    # air data: wind +X, Eq. (73) density
+    vel = _rot(th1) @ np.array([s["u1_mps"], s["u2_mps"]])
+    rho = v.atmosphere.rho0_kgpm3 * math.exp(-v.atmosphere.decay_per_m * s["y_m"])
+    qbar = 0.5 * rho * float(np.sum((vel - [info["wind_mps"], 0.0]) ** 2))
+    ref = info["pitch_ref_rad"]
+    tb = v.propulsion.burn_time_s
+    return np.array(
+        [
+            att / (math.pi / 2),
+            gyro / 0.1,
+            fy / G0,
+            s["y_m"] / 5e4,
+            math.hypot(s["u1_mps"], s["u2_mps"]) / 2e3,
+            qbar / 6e4,
+            s["theta2_rad"] / math.radians(task.theta2_limit_deg),
+            s["theta2_rate_radps"] / math.radians(task.rate_limit_degps),
+            ref / (math.pi / 2),
+            (ref - att) / 0.1,
+            (tb - s["t"]) / tb,
+        ]
+    )
+
+
+def _pitch_reference(t: float, task: Any, tb: float) -> float:
+    """The docstring's pitch program."""
+    th0, thk = math.pi / 2, math.pi / 2 - math.radians(task.pitch_kick_deg)
+    if t < task.pitch_vertical_s:
+        return th0
+    if t < task.pitch_kick_end_s:
+        f = (t - task.pitch_vertical_s) / (task.pitch_kick_end_s - task.pitch_vertical_s)
+        return th0 - math.radians(task.pitch_kick_deg) * f
+    s = (t - task.pitch_kick_end_s) / (tb - task.pitch_kick_end_s)
+    return thk + (math.radians(task.pitch_final_deg) - thk) * s**task.pitch_shape
+
+
+@pytest.mark.parametrize("station", [0.5, 0.42])
+def test_planar_sensors_against_the_true_state(station):
+    """Every sensors entry against the true state (no noise at dispersion 'off'), torque
+    mode, a PID flight with wind (so qbar, alpha and the accelerometer see it) and a
+    non-default pitch program and sensor station."""
+    kw = dict(
+        dispersion="off",
+        sensor_station=station,
+        pitch_kick_deg=4.0,
+        pitch_final_deg=65.0,
+        pitch_shape=1.3,
+        theta2_limit_deg=5.0,
+        rate_limit_degps=25.0,
+    )
+    env = gym.make(ENV, **kw)
+    task = env.unwrapped.task
+    tb = load_vehicle(task.vehicle).propulsion.burn_time_s
+    ov = {"wind_peak_mps": 25.0, "wind_peak_height_m": 2000.0, "wind_width_m": 3000.0}
+    obs, info = env.reset(seed=0, options={"dispersion": ov})
+    ctrl = _pid(env)
+    worst = np.zeros(11)
+    checked = 0
+    for k in range(1500):
+        a = ctrl.act(obs, info)
+        obs, _, te, _, info = env.step(a)
+        if te:  # the PID's filter is tuned for the IMU at 0.5 L; the check needs no success
+            break
+        if k % 50 == 7 or k < 5:
+            checked += 1
+            exp = _planar_sensors(env, info, float(a[0]) * task.torque_limit_Nm, task)
+            assert info["pitch_ref_rad"] == pytest.approx(
+                _pitch_reference(info["time_s"], task, tb), abs=1e-14
+            )
+            # float32 observation: relative 2^-24 of the value, 1e-7 of the scale near 0
+            np.testing.assert_allclose(obs, np.clip(exp, -10, 10), rtol=2e-7, atol=1e-6)
+            worst = np.maximum(worst, np.abs(exp))
+    # every entry was away from 0 somewhere (else the check above could not see a bug)
+    assert checked >= 15 and (worst > 1e-3).all(), (checked, worst)
+
+
+def test_planar_full_state_observation():
+    env = gym.make(ENV, observation_mode="full_state", dispersion="nominal")
+    obs, _ = env.reset(seed=2)
+    for _ in range(300):
+        obs, _, _, _, info = env.step(np.array([0.05], np.float32))
+    s = _true_state(env)
+    task = env.unwrapped.task
+    mu = s["mu"]
+    lim, rl = math.radians(task.theta2_limit_deg), math.radians(task.rate_limit_degps)
+    exp = [s["x_m"] / 5e4, s["y_m"] / 5e4, s["theta1_rad"] / (math.pi / 2), s["u1_mps"] / 2e3]
+    exp += [s["u2_mps"] / 100, s["theta1_rate_radps"] / 0.1, s["theta2_rad"] / lim]
+    exp += [s["theta2_rate_radps"] / rl]
+    exp += [s[f"q{i + 1}_m"] / 0.1 for i in range(mu)]
+    exp += [s[f"q{i + 1}_rate_mps"] for i in range(mu)]
+    ref = info["pitch_ref_rad"]
+    exp += [ref / (math.pi / 2), (ref - s["theta1_rad"]) / 0.1, (70.0 - s["t"]) / 70.0]
+    np.testing.assert_allclose(obs, np.clip(exp, -10, 10), rtol=2e-7, atol=1e-7)
+
+
+@pytest.mark.parametrize("level, factor", [("nominal", 1.0), ("dispersed", 2.0)])
+def test_sensor_noise_has_the_stated_sigma(level, factor):
+    """obs - truth on the gyro and attitude: zero mean, 1 sigma 1e-3 (x 2 dispersed); the
+    accelerometer's 0.05 m/s^2.  Over n = 1200 samples the sample sigma has a relative
+    standard error 1/sqrt(2 n) = 2 %, so 10 % is 5 standard errors."""
+    env = gym.make(ENV, dispersion=level)
+    task = env.unwrapped.task
+    obs, info = env.reset(seed=4, options={"dispersion": {"sensor_station": 0.5}})
+    ctrl = _pid(env)
+    res = []
+    for _ in range(1200):
+        a = ctrl.act(obs, info)
+        obs, _, te, _, info = env.step(a)
+        exp = _planar_sensors(env, info, float(a[0]) * task.torque_limit_Nm, task)
+        res.append((obs[:3] - exp[:3]) * [math.pi / 2, 0.1, G0])
+    res = np.array(res)
+    sig = np.array([1e-3, 1e-3, 0.05]) * factor
+    np.testing.assert_allclose(res.std(axis=0), sig, rtol=0.1)
+    assert (np.abs(res.mean(axis=0)) < 5 * sig / math.sqrt(len(res))).all()
+    # independent channels
+    assert abs(np.corrcoef(res[:, 0], res[:, 1])[0, 1]) < 5 / math.sqrt(len(res))
+
+
+def test_3d_sensors_against_the_true_state():
+    """The 3-D sensors' rigid-body entries against the true state (scipy's rotation vector
+    for the attitude errors), and their elastic parts against a rocket held undeformed."""
+    env = gym.make(ENV3, dispersion="off")
+    task = env.unwrapped.task
+    from agents.pid3d import PID3DController
+
+    ov = {"wind_peak_mps": 25.0, "wind_azimuth_rad": 1.2, "wind_peak_height_m": 1500.0}
+    obs, info = env.reset(seed=0, options={"dispersion": dict(ov, wind_width_m=3000.0)})
+    ctrl = PID3DController.from_env(env)
+    ctrl.reset()
+    for _ in range(600):
+        obs, _, te, _, info = env.step(ctrl.act(obs, info))
+        assert not te
+    # undeform the rocket: the elastic terms vanish and the rigid ones remain
+    core = env.unwrapped.core
+    from flexrocket_env.dynamics import layout3d as lx
+
+    y = core.Y[0].copy()
+    y[lx.NQ0 :] = 0.0
+    core.Y[0] = y
+    rows = np.array([0])
+    core._observe(rows)
+    obs = core.obs[0]
+    info = dict(zip(env.unwrapped._info_names, core.info[0].tolist()))
+    q = y[lx.QUAT : lx.QUAT + 4]  # scalar first
+    Cm = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+    t = float(core.T[0])
+    v3 = core.vehicle
+    tb = v3.propulsion.burn_time_s
+    ref = _pitch_reference(t, task, tb)
+    phi = Rotation.from_matrix(Rotation.from_euler("z", ref).as_matrix().T @ Cm).as_rotvec()
+    vel = y[lx.VEL : lx.VEL + 3]
+    w = y[lx.OMG : lx.OMG + 3]
+    lim, rl = math.radians(task.theta2_limit_deg), math.radians(task.rate_limit_degps)
+    exp = {
+        0: (ref + phi[2]) / (math.pi / 2),
+        1: w[2] / 0.1,
+        3: y[lx.POS + 1] / 5e4,
+        4: np.linalg.norm(vel) / 2e3,
+        6: y[lx.GPITCH] / lim,
+        7: y[lx.GPITCHD] / rl,
+        8: ref / (math.pi / 2),
+        9: -phi[2] / 0.1,
+        10: (tb - t) / tb,
+        11: phi[1] / 0.1,
+        12: w[1] / 0.1,
+        14: y[lx.GYAW] / lim,
+        15: y[lx.GYAWD] / rl,
+        16: w[0] / 0.1,
+    }
+    for i, v in exp.items():
+        assert obs[i] == pytest.approx(v, rel=2e-7, abs=2e-7), i
+    assert info["attitude_error_rad"] == pytest.approx(math.hypot(phi[1], phi[2]), rel=1e-9)
+    assert abs(phi[1]) > 1e-4 and abs(w[1]) > 1e-4  # the yaw channel was exercised
+
+
+# -- one step against the integrator -------------------------------------------------------
+def test_env_step_is_substeps_rk4_steps_of_the_dynamics():
+    """One torque-mode control step equals ``substeps`` RK4 steps of the dynamics with the
+    torque held and the rate saturated after each (docstring: 4 for paper_high_flex), and
+    differs from 3 or 5."""
+    from flexrocket_env.dynamics import layout as ix
+    from flexrocket_env.dynamics.integrators import rk4_step
+
+    env = gym.make(ENV, dispersion="off")
+    task = env.unwrapped.task
+    p = _planar_params(task)
+    obs, info = env.reset(seed=0)
+    ctrl = _pid(env)
+    for _ in range(600):
+        obs, _, _, _, info = env.step(ctrl.act(obs, info))
+    s0 = _true_state(env)
+    np.testing.assert_array_equal(s0["p"], p)  # dispersion off: the nominal vehicle
+    rl = math.radians(task.rate_limit_degps)
+
+    def run(nsub: int, a: float) -> np.ndarray:
+        y, out, k = s0["y"].copy(), np.empty_like(s0["y"]), np.empty((5, s0["y"].size))
+        h = task.dt / nsub
+        for j in range(nsub):
+            u = a * task.torque_limit_Nm
+            rk4_step(s0["t"] + j * h, y, p, ix.MODE_TORQUE, u, u, u, 0.0, h, out, k)
+            y = out.copy()
+            y[ix.TH2D] = min(max(y[ix.TH2D], -rl), rl)
+        return y
+
+    for a in (0.3, 1.0):  # 1.0 saturates the rate inside the step
+        _set_state(env, s0["y"])
+        env.unwrapped.core.T[0] = s0["t"]
+        env.step(np.array([a], np.float32))
+        y = _true_state(env)["y"]
+        a32 = float(np.float32(a))  # the env's action space is float32
+        np.testing.assert_allclose(y, run(4, a32), rtol=1e-13, atol=1e-13)
+        for n in (3, 5):
+            assert np.max(np.abs(y - run(n, a32))) > 1e-9
+    assert abs(y[ix.TH2D]) == pytest.approx(rl, rel=1e-15)  # saturated
+    assert _true_state(env)["t"] == pytest.approx(s0["t"] + task.dt, abs=1e-12)
+
+
+# -- gain schedules ------------------------------------------------------------------------
+def _yaml(name: str) -> dict:
+    return yaml.safe_load(resources.files("configs.baselines").joinpath(name).read_text())
+
+
+def _lerp(x: float, xs: list, ys: list) -> float:
+    """Linear interpolation held at the ends, written out."""
+    if x <= xs[0]:
+        return ys[0]
+    for j in range(len(xs) - 1):
+        if x <= xs[j + 1]:
+            f = (x - xs[j]) / (xs[j + 1] - xs[j])
+            return ys[j] + f * (ys[j + 1] - ys[j])
+    return ys[-1]
+
+
+def _schedule_points(xs: list) -> list[float]:
+    pts = list(xs)
+    for a, b in zip(xs[:-1], xs[1:]):
+        pts += [a + 0.25 * (b - a), 0.5 * (a + b), a + 0.8 * (b - a)]
+    return sorted(pts) + [xs[0] - 0.1, xs[-1] + 0.1]
+
+
+def _sensor_obs(s: float, e: float = 0.0, gyro: float = 0.0, accel: float = 0.0) -> np.ndarray:
+    o = np.zeros(11, np.float32)
+    o[0] = 1.0  # attitude pi/2
+    o[1], o[2], o[9], o[10] = gyro / 0.1, accel / G0, e / 0.1, 1.0 - s
+    return o
+
+
+@pytest.mark.parametrize("batch", [False, True])
+def test_pid_gain_schedule_at_and_between_breakpoints(batch):
+    """The PID law in angle mode, filters off: its action at burn fraction s is
+    -(kp(s) + ki(s) dt) e / limit on an error alone and kd(s) g / limit on a rate alone, with
+    kp, ki, kd interpolated linearly from configs/baselines/pid.yaml (held at the ends)."""
+    from agents.pid import PIDConfig
+    from agents.pid_batch import BatchPID
+
+    tab = _yaml("pid.yaml")
+    cfg = PIDConfig.load(filter_type="none", filter_attitude=False)
+    env = gym.make(ENV, action_mode="angle")
+    task = env.unwrapped.task
+    lim, dt = math.radians(task.theta2_limit_deg), task.dt
+    xs = tab["schedule_burn_fraction"]
+    pts = [s for s in _schedule_points(xs) if 0.0 <= s <= 1.0]
+    e, g = 0.01, 0.05
+    obs_e = np.array([_sensor_obs(s, e=e) for s in pts])
+    obs_g = np.array([_sensor_obs(s, gyro=g) for s in pts])
+    if batch:
+        from agents.common import Actuator
+
+        def acts(obs: np.ndarray) -> np.ndarray:
+            c = BatchPID(cfg, Actuator.from_task(task), dt, len(obs))
+            return c.act(obs)[:, 0]
+    else:
+
+        def acts(obs: np.ndarray) -> np.ndarray:
+            out = []
+            for o in obs:
+                c = _pid(env, cfg)
+                c.reset()
+                out.append(c.act(o, {})[0])
+            return np.array(out)
+
+    ae, ag = acts(obs_e), acts(obs_g)
+    for j, s in enumerate(pts):
+        s32 = 1.0 - float(np.float32(1.0 - s))  # the controller reads s from float32 obs 10
+        kp, ki, kd = (_lerp(s32, xs, tab[k]) for k in ("kp", "ki", "kd"))
+        e32, g32 = float(obs_e[j, 9]) * 0.1, float(obs_g[j, 1]) * 0.1
+        assert ae[j] == pytest.approx(-(kp * e32 + ki * e32 * dt) / lim, rel=1e-6), s
+        assert ag[j] == pytest.approx(kd * g32 / lim, rel=1e-6), s
+
+
+def test_pid_load_relief_gain_and_schedule_ends():
+    """cmd += k_lr a_f on the accelerometer alone; beyond the table the gains are held."""
+    from agents.pid import PIDConfig
+
+    env = gym.make(ENV, action_mode="angle")
+    lim = math.radians(env.unwrapped.task.theta2_limit_deg)
+    cfg = PIDConfig.load(filter_type="none", filter_attitude=False, load_relief_gain=0.004)
+    c = _pid(env, cfg)
+    for s in (0.0, 0.4, 1.0):
+        c.reset()
+        o = _sensor_obs(s, accel=3.0)
+        assert c.act(o, {})[0] == pytest.approx(0.004 * float(o[2]) * G0 / lim, rel=1e-6)
+    tab = _yaml("pid.yaml")
+    assert cfg.gains(-0.5) == (tab["kp"][0], tab["ki"][0], tab["kd"][0])
+    assert cfg.gains(1.5) == (tab["kp"][-1], tab["ki"][-1], tab["kd"][-1])
+
+
+@pytest.fixture(scope="module")
+def lqr_angle():
+    from agents.lqr import LQRController
+
+    env = gym.make(ENV, action_mode="angle", observation_mode="full_state", dispersion="off")
+    return env, LQRController.from_env(env)
+
+
+def test_lqr_gain_schedule_at_and_between_breakpoints(lqr_angle):
+    """The design times are the YAML's, moved inside [0.5 s, t_burn - 0.1 s] (module
+    docstring); the gain used at time t is the design gain at a design time and the linear
+    interpolation between them, held beyond; the controller's action uses that gain."""
+    from flexrocket_env.dynamics import layout as ix
+
+    env, c = lqr_angle
+    tab = _yaml("lqr.yaml")
+    times = sorted({min(max(t, 0.5), 69.9) for t in tab["schedule_times_s"]})
+    np.testing.assert_allclose(c.times, times, rtol=1e-12)
+    G = c.gains
+    for t in _schedule_points(times):
+        exp = np.array([_lerp(t, times, list(G[:, i])) for i in range(G.shape[1])])
+        np.testing.assert_allclose(c.gain_at(t), exp, rtol=1e-13, atol=1e-15)
+    # the action at time t is theta2_nom - K(t) dx - K_z z (module docstring), dx on theta1
+    obs, _ = env.reset(seed=0)
+    task = env.unwrapped.task
+    lim = math.radians(task.theta2_limit_deg)
+    for t in (5.0, 12.5, 33.0):
+        y = c.nominal.state_at(t).copy()
+        ref = _pitch_reference(t, task, 70.0)
+        y[ix.TH1] = ref + 0.01  # a pitch deviation of 0.01 rad only
+        o = np.zeros(env.observation_space.shape, np.float32)
+        mu = c.mu
+        o[:8] = [
+            y[ix.X] / 5e4,
+            y[ix.Y] / 5e4,
+            y[ix.TH1] / (math.pi / 2),
+            y[ix.U1] / 2e3,
+            y[ix.U2] / 100,
+            y[ix.W] / 0.1,
+            y[ix.TH2] / lim,
+            y[ix.TH2D] / math.radians(task.rate_limit_degps),
+        ]
+        o[8 : 8 + 2 * mu] = np.concatenate(
+            [y[ix.NQ0 : ix.NQ0 + mu] / 0.1, y[ix.NQ0 + mu : ix.NQ0 + 2 * mu]]
+        )
+        o[8 + 2 * mu :] = [ref / (math.pi / 2), -0.1, (70.0 - t) / 70.0]
+        c.reset()
+        yr, refr, tr = c.state_from_obs(o)
+        k = np.array([_lerp(tr, times, list(G[:, i])) for i in range(G.shape[1])])
+        ynom = c.nominal.state_at(tr)
+        dx = yr[c._kernel_idx] - ynom[c._kernel_idx]
+        dx[0] = yr[ix.TH1] - refr
+        z = c.dt * dx[0]
+        cmd = min(max(ynom[ix.TH2] - k[:-1] @ dx - k[-1] * z, -lim), lim)
+        assert c.act(o, {})[0] == pytest.approx(cmd / lim, rel=1e-6, abs=1e-7)
+
+
+# -- dispersion draws ----------------------------------------------------------------------
+N_DRAWS = 1500
+# KS tests at alpha = 1e-4 (fixed seeds, so each is deterministic; a correct draw passes a
+# random seed with probability 1 - 1e-4, while a range wrong by 5 % of its width shifts the
+# KS distance by ~0.05 against a critical value 1.9 / sqrt(1500) = 0.05 and a range wrong by
+# 10 % fails surely); means within 4.5 standard errors; the sign of the wind and gust is a
+# fair coin (binomial, 4.5 sigma).
+ALPHA = 1e-4
+
+
+def _uniform_ok(x: np.ndarray, lo: float, hi: float) -> None:
+    x = np.asarray(x)
+    assert x.min() >= lo and x.max() <= hi, (x.min(), x.max(), lo, hi)
+    assert stats.kstest(x, stats.uniform(lo, hi - lo).cdf).pvalue > ALPHA, (lo, hi)
+    se = (hi - lo) / math.sqrt(12 * len(x))
+    assert abs(x.mean() - 0.5 * (lo + hi)) < 4.5 * se
+
+
+def _fair_sign(x: np.ndarray) -> None:
+    n = len(x)
+    assert abs((x > 0).sum() - n / 2) < 4.5 * math.sqrt(n / 4)
+
+
+def _draws(level: str, n: int = N_DRAWS) -> list[dict]:
+    env = gym.make(ENV, dispersion=level)
+    env.reset(seed=123)
+    out = [_episode_draws(env)]
+    for _ in range(n - 1):
+        env.reset()
+        out.append(_episode_draws(env))
+    return out
+
+
+@pytest.mark.parametrize("level, gain", [("nominal", 1.0), ("dispersed", 1.5)])
+def test_planar_wind_and_gust_draws(level, gain):
+    """task.py docstring: wind peak U(0.5, 1) x 20 m/s (x 1.5 dispersed), random sign,
+    height U(8, 14) km, width 4 km; gust U(0.5, 1) x 10 m/s, random sign, start U(30, 36) s,
+    duration U(2, 4) s; sensor noise 1e-3, 1e-3, 0.05 (x 2 dispersed)."""
+    d = _draws(level)
+    col = {k: np.array([x[k] for x in d]) for k in d[0] if k not in ("p", "p0", "offsets", "index")}
+    _uniform_ok(np.abs(col["wind_peak_mps"]), 10.0 * gain, 20.0 * gain)
+    _fair_sign(col["wind_peak_mps"])
+    _uniform_ok(col["wind_peak_height_m"], 8e3, 14e3)
+    assert (col["wind_width_m"] == 4e3).all()
+    _uniform_ok(np.abs(col["gust_amplitude_mps"]), 5.0 * gain, 10.0 * gain)
+    _fair_sign(col["gust_amplitude_mps"])
+    _uniform_ok(col["gust_start_s"], 30.0, 36.0)
+    _uniform_ok(col["gust_duration_s"], 2.0, 4.0)
+    noise = 2.0 if level == "dispersed" else 1.0
+    assert (col["gyro_noise_radps"] == 1e-3 * noise).all()
+    assert (col["attitude_noise_rad"] == 1e-3 * noise).all()
+    assert (col["accel_noise_mps2"] == 0.05 * noise).all()
+    # the signs are independent of each other
+    both = np.sign(col["wind_peak_mps"]) * np.sign(col["gust_amplitude_mps"])
+    _fair_sign(both)
+
+
+def test_planar_vehicle_dispersions():
+    """At 'dispersed': EI x U(0.85, 1.15) (every modal stiffness by the same factor), modal
+    damping + U(0, 0.02) per mode on top of the structural 1 %, mass flow and Isp x U(0.98,
+    1.02) (thrust by their product), (cy_alpha, cm_alpha) x one U(0.85, 1.15), (cx0, cx_alpha)
+    x one U(0.9, 1.1), sensor station 0.5 L + U(-0.03, 0.03) L; at 'nominal' none of these."""
+    d = _draws("dispersed")
+    ix = d[0]["index"]
+    o = d[0]["offsets"]
+    p0 = d[0]["p0"]
+    P = np.array([x["p"] for x in d])
+    k = P[:, o["K"]] / p0[o["K"]]
+    np.testing.assert_allclose(k[:, 1], k[:, 0], rtol=1e-14)
+    _uniform_ok(k[:, 0], 0.85, 1.15)
+    zeta0 = p0[o["ZETA"]] + 0.01
+    for i in range(P[:, o["ZETA"]].shape[1]):
+        _uniform_ok(P[:, o["ZETA"]][:, i] - zeta0[i], 0.0, 0.02)
+    flow = P[:, ix.MFLOW] / p0[ix.MFLOW]
+    _uniform_ok(flow, 0.98, 1.02)
+    _uniform_ok(P[:, ix.THRUST] / p0[ix.THRUST] / flow, 0.98, 1.02)  # Isp
+    cn = P[:, ix.CYA] / p0[ix.CYA]
+    np.testing.assert_allclose(P[:, ix.CMA] / p0[ix.CMA], cn, rtol=1e-14)
+    _uniform_ok(cn, 0.85, 1.15)
+    ca = P[:, ix.CX0] / p0[ix.CX0]
+    np.testing.assert_allclose(P[:, ix.CXA] / p0[ix.CXA], ca, rtol=1e-14)
+    _uniform_ok(ca, 0.9, 1.1)
+    L = load_vehicle("paper_high_flex").body.length_m
+    _uniform_ok(np.array([x["sensor_station_m"] for x in d]) / L, 0.47, 0.53)
+    # the factors are drawn independently of each other
+    assert abs(np.corrcoef(k[:, 0], cn)[0, 1]) < 4.5 / math.sqrt(len(d))
+    # nominal: the vehicle is the nominal one plus the structural damping
+    dn = _draws("nominal", 50)
+    pn = p0.copy()
+    pn[o["ZETA"]] += 0.01
+    for x in dn:
+        np.testing.assert_array_equal(x["p"], pn)
+        assert x["sensor_station_m"] == 0.5 * L
+
+
+def test_3d_draws():
+    """task3d.py docstring: azimuths U(0, 360) deg, magnitudes U(0.5, 1) x (20, 10) m/s
+    (positive: the azimuth carries the direction), at 'dispersed' x 1.5, and mass flow x
+    U(0.98, 1.02), EI x U(0.85, 1.15)."""
+    env = gym.make(ENV3, dispersion="dispersed")
+    env.reset(seed=7)
+    rows = [_episode_draws3d(env)]
+    for _ in range(N_DRAWS - 1):
+        env.reset()
+        rows.append(_episode_draws3d(env))
+    c = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+    _uniform_ok(c["WAZ"], 0.0, 2 * math.pi)
+    _uniform_ok(c["GAZ"], 0.0, 2 * math.pi)
+    _uniform_ok(c["WPK"], 15.0, 30.0)
+    _uniform_ok(c["GAMP"], 7.5, 15.0)
+    _uniform_ok(c["WH"], 8e3, 14e3)
+    _uniform_ok(c["GT0"], 30.0, 36.0)
+    _uniform_ok(c["GDUR"], 2.0, 4.0)
+    _uniform_ok(c["FLOW"], 0.98, 1.02)
+    _uniform_ok(c["EI"], 0.85, 1.15)
+    assert (c["NG"] == 2e-3).all() and (c["NA"] == 2e-3).all() and (c["NF"] == 0.1).all()
