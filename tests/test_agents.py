@@ -13,7 +13,7 @@ control = pytest.importorskip("control")
 
 import flexrocket_env  # noqa: E402,F401
 from agents import margins as M  # noqa: E402
-from agents.base import Controller, ZeroController  # noqa: E402
+from agents.base import ZeroController  # noqa: E402
 from agents.common import Actuator  # noqa: E402
 from agents.lqr import LQRConfig, LQRController, lqr_scalar_closed_form  # noqa: E402
 from agents.pid import PIDConfig, PIDController  # noqa: E402
@@ -69,10 +69,23 @@ def test_yaml_path_errors_name_the_file(tmp_path):
 
 
 # -- PID state handling -------------------------------------------------------------------
-def test_pid_is_a_controller(pid_angle):
-    assert isinstance(pid_angle, Controller) and isinstance(ZeroController(), Controller)
-    a = pid_angle.act(_obs(), {})
-    assert a.shape == (1,) and a.dtype == np.float32
+def test_pid_act_and_reset(pid_angle):
+    """act() returns one float32 action in [-1, 1]; reset() clears the integrator and filters,
+    so a reset controller repeats its first action (the Controller protocol's contract)."""
+    c = pid_angle
+    c.reset()
+    a0 = c.act(_obs(err=0.02), {})
+    assert a0.shape == (1,) and a0.dtype == np.float32 and -1.0 <= a0[0] < 0.0
+    for _ in range(20):
+        a = c.act(_obs(err=0.02), {})
+    assert a[0] < a0[0]  # the integrator wound up (more negative command on a positive error)
+    c.reset()
+    np.testing.assert_array_equal(c.act(_obs(err=0.02), {}), a0)
+    for n in (1, 2):
+        z = ZeroController(n)
+        z.reset()
+        np.testing.assert_array_equal(z.act(_obs(), {}), np.zeros(n, np.float32))
+        assert z.act(_obs(), {}).dtype == np.float32
 
 
 @pytest.mark.parametrize("dt", [0.0, -0.02, math.nan, math.inf, 2.0, "0.02", True])

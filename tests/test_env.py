@@ -121,17 +121,31 @@ def test_same_seed_same_trajectory_bit_for_bit(mode):
     assert not np.array_equal(a, c)
 
 
-def test_reward_terms_sum_to_reward():
+def test_reward_terms_follow_the_docstring():
+    """Each reward term against its docstring formula from the info values (default weights;
+    non-default weights, the caps and the limits: tests/test_task_spec.py), the reward their
+    sum.  (A check of the sum alone could not see a wrong weight or formula.)"""
     env = gym.make(ENV_ID, dispersion="dispersed")
+    t = env.unwrapped.task
     obs, _ = env.reset(seed=3)
     rng = np.random.default_rng(0)
     seen = 0
     for _ in range(400):
         act = pd_action(env, obs) + rng.normal(0, 0.05, 1).astype(np.float32)
         obs, r, te, tr, info = env.step(np.clip(act, -1, 1))
-        terms = [v for k, v in info.items() if k.startswith("reward_")]
-        assert len(terms) == 5
-        assert r == pytest.approx(sum(terms), abs=1e-12)
+        e = info["pitch_error_rad"] / np.radians(t.tracking_scale_deg)
+        exp = {
+            "reward_tracking": t.w_tracking * np.exp(-(e**2)),
+            "reward_load": -t.w_load * min(info["qalpha_Pa_rad"] / t.qalpha_limit_Pa_rad, 10) ** 2,
+            "reward_bending": -t.w_bending
+            * min(abs(info["root_moment_Nm"]) / t.bending_limit_Nm, 10) ** 2,
+            "reward_effort": -t.w_effort * (info["gimbal_torque_Nm"] / t.torque_limit_Nm) ** 2,
+            "reward_success": t.w_success if info["is_success"] else 0.0,
+        }
+        assert sorted(k for k in info if k.startswith("reward_")) == sorted(exp)
+        for k, v in exp.items():
+            assert info[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
+        assert r == pytest.approx(sum(exp.values()), abs=1e-12)
         seen += 1
         if te or tr:
             break

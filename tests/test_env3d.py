@@ -250,7 +250,21 @@ def test_reward_is_the_sum_of_its_terms_and_divergence_ends_finite() -> None:
     env = gym.make(ENV_ID).unwrapped
     env.reset(seed=0)
     _, r, _, _, info = env.step(np.array([0.1, -0.1], np.float32))
-    assert abs(r - sum(v for k, v in info.items() if k.startswith("reward_"))) < 1e-12
+    # each term against its docstring formula (non-default weights: tests/test_task_spec.py)
+    t = env.task
+    e = info["attitude_error_rad"] / np.radians(t.tracking_scale_deg)
+    tau2 = info["gimbal_torque_Nm"] ** 2 + info["yaw_gimbal_torque_Nm"] ** 2
+    exp = [
+        t.w_tracking * np.exp(-(e**2)),
+        -t.w_load * min(info["qalpha_Pa_rad"] / t.qalpha_limit_Pa_rad, 10) ** 2,
+        -t.w_bending * min(info["root_moment_Nm"] / t.bending_limit_Nm, 10) ** 2,
+        -t.w_effort * tau2 / t.torque_limit_Nm**2,
+        0.0,
+    ]
+    names = ["reward_tracking", "reward_load", "reward_bending", "reward_effort"]
+    got = [info[k] for k in names + ["reward_success"]]
+    np.testing.assert_allclose(got, exp, rtol=1e-12, atol=1e-15)
+    assert abs(info["reward_effort"]) > 0 and abs(r - sum(exp)) < 1e-12
     env.core.Y[0, lx.VEL] = np.nan
     obs, r, te, tr, info = env.step(np.zeros(2, np.float32))
     assert te and not tr and info["termination_reason"] == "diverged"

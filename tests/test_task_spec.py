@@ -132,8 +132,10 @@ def _reward_kernel(env: Any, **q: float) -> tuple[int, dict[str, float], float]:
 # -- shared flights ------------------------------------------------------------------------
 def _pid(env: Any, config: Any = None) -> Any:
     from agents.pid import PIDController
+    from agents.pid3d import PID3DController
 
-    return PIDController.from_env(env, config)
+    cls = PID3DController if env.action_space.shape == (2,) else PIDController
+    return cls.from_env(env, config)
 
 
 def _fly(env: Any, seed: int, n: int, actions: Any = None) -> tuple[list, list, list]:
@@ -221,6 +223,26 @@ def test_reward_terms_follow_their_formulas_to_burnout(action_mode):
     assert (seen > 20).all(), seen
 
 
+def test_3d_reward_terms_follow_their_formulas():
+    """3-D: e = sqrt(e_pitch^2 + e_yaw^2), the resultant root moment sqrt(M_p^2 + M_y^2), the
+    effort on both axes, with non-default weights, every step of a PID flight with wind."""
+    env = gym.make(ENV3, **WEIGHTS)
+    _, infos, res = _fly(env, seed=2, n=900)
+    assert len(res) == 900
+    for (_, r, te, _), info in zip(res, infos[1:]):
+        assert not te
+        assert info["attitude_error_rad"] == pytest.approx(
+            math.hypot(info["pitch_error_rad"], info["yaw_error_rad"]), rel=1e-14
+        )
+        assert info["root_moment_Nm"] == pytest.approx(
+            math.hypot(info["root_moment_pitch_Nm"], info["root_moment_yaw_Nm"]), rel=1e-14
+        )
+        _check_terms(info, r, WEIGHTS, success=False)
+    yaw = np.array([i["yaw_error_rad"] for i in infos[1:]])
+    tauy = np.array([i["yaw_gimbal_torque_Nm"] for i in infos[1:]])
+    assert np.abs(yaw).max() > 1e-4 and np.abs(tauy).max() > 1.0  # the yaw plane was flown
+
+
 def test_reward_ratios_are_capped_at_ten():
     """Load and bending ratios beyond 10 count as 10 (the reward stays finite); checked on a
     step whose ratios are far beyond the cap (tiny limits end the episode on that step)."""
@@ -280,7 +302,7 @@ def test_nan_quantities_give_a_finite_reward():
 # -- termination limits --------------------------------------------------------------------
 def _record_steps(x: np.ndarray) -> list[int]:
     """Steps whose |x| is larger than at every earlier step (a limit set there is first
-    crossed there), last of each sign first."""
+    crossed there): the last three of each sign."""
     out, best = [], -1.0
     for k, v in enumerate(x):
         if abs(v) > best:
@@ -288,12 +310,14 @@ def _record_steps(x: np.ndarray) -> list[int]:
             out.append(k)
     pos = [k for k in out if x[k] > 0]
     neg = [k for k in out if x[k] < 0]
-    return [ks[-1] for ks in (pos, neg) if ks]
+    return pos[-3:] + neg[-3:]
 
 
-def _end_at(kwargs: dict[str, Any], seed: int, acts: list, k: int) -> tuple[bool, str]:
+def _end_at(
+    kwargs: dict[str, Any], seed: int, acts: list, k: int, env_id: str = ENV
+) -> tuple[bool, str]:
     """Replay ``acts`` up to step ``k``: (terminated at step k, reason); no end before."""
-    env = gym.make(ENV, **kwargs)
+    env = gym.make(env_id, **kwargs)
     env.reset(seed=seed)
     for j in range(k + 1):
         _, _, te, _, info = env.step(acts[j])
@@ -303,20 +327,24 @@ def _end_at(kwargs: dict[str, Any], seed: int, acts: list, k: int) -> tuple[bool
 
 
 LIMITS = [
-    ("bending_limit_Nm", "root_moment_Nm", "bending_moment_limit", 1.0),
-    ("qalpha_limit_Pa_rad", "qalpha_Pa_rad", "aero_load_limit", 1.0),
-    ("attitude_error_limit_deg", "pitch_error_rad", "attitude_error_limit", None),
+    (ENV, "bending_limit_Nm", "root_moment_Nm", "bending_moment_limit", 1.0),
+    (ENV, "qalpha_limit_Pa_rad", "qalpha_Pa_rad", "aero_load_limit", 1.0),
+    (ENV, "attitude_error_limit_deg", "pitch_error_rad", "attitude_error_limit", None),
+    # 3-D: the resultant root moment, the total angle of attack, the pitch-and-yaw error
+    (ENV3, "bending_limit_Nm", "root_moment_Nm", "bending_moment_limit", 1.0),
+    (ENV3, "qalpha_limit_Pa_rad", "qalpha_Pa_rad", "aero_load_limit", 1.0),
+    (ENV3, "attitude_error_limit_deg", "attitude_error_rad", "attitude_error_limit", None),
 ]
 
 
-@pytest.mark.parametrize("kw, key, reason, unit", LIMITS)
-def test_limits_are_strict_at_their_boundary(kw, key, reason, unit):
+@pytest.mark.parametrize("env_id, kw, key, reason, unit", LIMITS)
+def test_limits_are_strict_at_their_boundary(env_id, kw, key, reason, unit):
     """The limit set to a value the flight reaches: not ended at the value (the docstring's
     comparisons are strict, '>'), ended one ulp below it, not ended one ulp above; on both
     signs of the quantity where the flight has both."""
     base = dict(dispersion="nominal", action_mode="torque")
-    seed, n = 5, 1750  # 35 s, past max-q and the gust
-    acts, infos, _ = _fly(gym.make(ENV, **base), seed, n)
+    seed, n = 5, 1750 if env_id == ENV else 900  # past max-q and the gust (planar)
+    acts, infos, _ = _fly(gym.make(env_id, **base), seed, n)
     assert len(acts) == n
     x = np.array([i[key] for i in infos[1:]])
     ks = _record_steps(x)
@@ -336,7 +364,7 @@ def test_limits_are_strict_at_their_boundary(kw, key, reason, unit):
             cands = [np.nextafter(d, 0.0), d, np.nextafter(d, np.inf)]
             conv = [math.radians(c) for c in cands]
         for c, lim in zip(cands, conv):
-            te, why = _end_at(dict(base, **{kw: float(c)}), seed, acts, k)
+            te, why = _end_at(dict(base, **{kw: float(c)}), seed, acts, k, env_id)
             assert te == (v > lim), (k, c, lim, v, why)
             if te:
                 assert why == reason

@@ -15,7 +15,6 @@ import flexrocket_env  # noqa: F401  (registers the env)
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("torch")
 
-from agents.base import Controller  # noqa: E402
 from agents.sb3 import SB3Controller, find_artifacts  # noqa: E402
 from agents.training import resolve_config  # noqa: E402
 from agents.vec_adapter import make_native_vec_env  # noqa: E402
@@ -67,6 +66,28 @@ def _episode(ctrl: SB3Controller, seed: int, **env_kwargs):
         n, ret = n + 1, ret + r
         if te or tr:
             return n, ret, info
+
+
+def _check_episode(ctrl: SB3Controller, seed: int, **env_kwargs) -> None:
+    """An evaluation episode of a loaded policy: replayed exactly (deterministic policy,
+    seeded env), ended for a stated reason at the time its step count gives, its return
+    within the bounds the reward terms allow (at most w_tracking = 1 per step plus the
+    success bonus, at least -(0.5 + 0.5 + 0.05) 10^2 per step)."""
+    n, ret, info = _episode(ctrl, seed, **env_kwargs)
+    assert _episode(ctrl, seed, **env_kwargs)[:2] == (n, ret)
+    reason = info["termination_reason"]
+    assert reason in (
+        "burnout",
+        "bending_moment_limit",
+        "aero_load_limit",
+        "attitude_error_limit",
+        "ground_impact",
+        "diverged",
+        "",
+    )
+    if reason != "diverged":
+        assert info["time_s"] == pytest.approx(0.02 * n, abs=1e-9)
+    assert -105.0 * n <= ret <= n + (100.0 if info["is_success"] else 0.0)
 
 
 def test_adapter_is_single_envs_with_same_step_reset():
@@ -137,11 +158,9 @@ def test_ppo_train_save_reload_evaluate(tmp_path):
     assert {"torch", "stable_baselines3", "gymnasium", "numpy"} <= set(cfg["versions"])
 
     ctrl = SB3Controller.load(run, env=gym.make(ENV_ID))
-    assert isinstance(ctrl, Controller)
     assert ctrl.model.num_timesteps == 2000
     assert ctrl.obs_normalizer is not None and ctrl.obs_normalizer.obs_rms.count > 2000
-    n, ret, info = _episode(ctrl, seed=0)
-    assert n >= 1 and np.isfinite(ret)
+    _check_episode(ctrl, seed=0)
     # deterministic, and the observation is normalised with the saved statistics
     env = gym.make(ENV_ID)
     obs, info = env.reset(seed=1)
@@ -169,8 +188,7 @@ def test_sac_train_save_reload_evaluate(tmp_path):
     assert type(ctrl.model).__name__ == "SAC" and ctrl.model.num_timesteps == 2000
     ckpts = sorted(p.name for p in (run / "checkpoints").iterdir())
     assert "rl_model_replay_buffer_2000_steps.pkl" in ckpts
-    n, ret, _ = _episode(ctrl, seed=0, dispersion="off")
-    assert n >= 1 and np.isfinite(ret)
+    _check_episode(ctrl, seed=0, dispersion="off")
 
 
 def test_resume_continues_steps_and_logs(tmp_path):
