@@ -200,12 +200,15 @@ def test_reward_terms_follow_their_formulas_to_burnout(action_mode):
     """Each term against its docstring formula with non-default weights, every step of a
     PID flight to burnout; the success weight exactly once, on the burnout step (t = 70 s)."""
     env = gym.make(ENV, action_mode=action_mode, **WEIGHTS)
-    _, infos, res = _fly(env, seed=3, n=4000)
+    acts, infos, res = _fly(env, seed=3, n=4000)
     assert len(res) == 3500  # 70 s at 50 Hz, not one step more or less
     seen = np.zeros(4)
     for k, ((_, r, te, tr), info) in enumerate(zip(res, infos[1:])):
         last = k == len(res) - 1
         assert te == last and not tr
+        if action_mode == "torque":  # the mean torque over the step is the commanded one
+            tau = float(np.clip(acts[k][0], -1, 1)) * WEIGHTS["torque_limit_Nm"]
+            assert info["gimbal_torque_Nm"] == pytest.approx(tau, rel=1e-12, abs=1e-9)
         # the true pitch error is the reference minus theta1 (docstring)
         assert info["pitch_error_rad"] == pytest.approx(
             info["pitch_ref_rad"] - info["theta1_rad"], abs=1e-15
@@ -297,6 +300,61 @@ def test_nan_quantities_give_a_finite_reward():
     assert math.isfinite(r) and r == pytest.approx(sum(terms.values()), rel=1e-15)
     reason, terms, r = _reward_kernel(env, ok=False, err=0.0, qalpha=0.0, mroot=0.0, effort2=0.0)
     assert reason == "diverged" and r == WEIGHTS["w_tracking"]
+
+
+def test_end_rule_at_every_boundary_and_in_the_documented_order():
+    """The end rule on its own inputs: each limit at its value (not ended: strict '>', '<'),
+    one ulp beyond (ended, with its reason), both signs of the moment and the error; burnout
+    when t reaches t_burn; where several hold, the first of the docstring's list wins; the
+    success weight only with burnout."""
+    env = gym.make(ENV, **WEIGHTS)
+    env.reset(seed=0)
+    t = env.unwrapped.task
+    ml, qa, el = t.bending_limit_Nm, t.qalpha_limit_Pa_rad, math.radians(t.attitude_error_limit_deg)
+    tb = load_vehicle(t.vehicle).propulsion.burn_time_s
+    calm = dict(err=0.0, qalpha=0.0, mroot=0.0, effort2=0.0, height=100.0, t=10.0)
+
+    def reason(**kw: float) -> str:
+        why, terms, _ = _reward_kernel(env, **dict(calm, **kw))
+        assert terms["reward_success"] == (WEIGHTS["w_success"] if why == "burnout" else 0.0)
+        return why
+
+    up = np.nextafter
+    assert reason() == ""
+    for sign in (1.0, -1.0):
+        assert reason(mroot=sign * ml) == ""
+        assert reason(mroot=sign * up(ml, np.inf)) == "bending_moment_limit"
+        assert reason(err=sign * el) == ""
+        assert reason(err=sign * up(el, np.inf)) == "attitude_error_limit"
+    assert reason(qalpha=qa) == ""
+    assert reason(qalpha=up(qa, np.inf)) == "aero_load_limit"
+    assert reason(height=-1.0) == ""
+    assert reason(height=up(-1.0, -np.inf)) == "ground_impact"
+    assert reason(t=tb) == "burnout" and reason(t=tb + 0.02) == "burnout"
+    assert reason(t=tb - 1e-6) == ""
+    big = dict(mroot=2 * ml, qalpha=2 * qa, err=2 * el, height=-5.0, t=tb)
+    order = ["bending_moment_limit", "aero_load_limit", "attitude_error_limit"]
+    order += ["ground_impact", "burnout"]
+    keys = ["mroot", "qalpha", "err", "height", "t"]
+    for i, why in enumerate(order):
+        assert reason(**{k: big[k] for k in keys[i:]}) == why
+    assert reason(ok=False, **big) == "diverged"
+    # the terms inside the limits, at round ratios of the scales (docstring formulas)
+    sc = math.radians(t.tracking_scale_deg)
+    why, terms, r = _reward_kernel(
+        env, err=-0.5 * sc, qalpha=0.5 * qa, mroot=-0.25 * ml, effort2=0.09, height=9.0, t=tb
+    )
+    exp = {
+        "reward_tracking": WEIGHTS["w_tracking"] * math.exp(-0.25),
+        "reward_load": -WEIGHTS["w_load"] * 0.25,
+        "reward_bending": -WEIGHTS["w_bending"] * 0.0625,
+        "reward_effort": -WEIGHTS["w_effort"] * 0.09,
+        "reward_success": WEIGHTS["w_success"],
+    }
+    assert why == "burnout"
+    for k, v in exp.items():
+        assert terms[k] == pytest.approx(v, rel=1e-14), k
+    assert r == pytest.approx(sum(exp.values()), rel=1e-14)
 
 
 # -- termination limits --------------------------------------------------------------------

@@ -1,0 +1,172 @@
+"""Mutation testing of the task and agents layers with mutmut (a separately run job, not CI).
+
+    python scripts/mutation.py --job task      # task.py, task3d.py: episode draws, constants
+    python scripts/mutation.py --job agents    # PID (scalar, batch), the shared servo stage
+    python scripts/mutation.py --job kernel    # the reward/end rule of the step kernel
+    python scripts/mutation.py --job task --max-children 2 --list   # also list survivors
+
+Each job copies the packages, the configs and its test files into ``.mutation/<job>/`` (a
+scratch folder, git-ignored) with a ``[tool.mutmut]`` section naming the files to mutate and
+the fast tests that guard them, runs ``mutmut run`` there and prints the score (killed /
+(killed + survived); timeouts count as killed, mutants no selected test reaches are reported
+separately) and the survivors.  ``mutmut show <name>`` inside that folder shows a mutant.
+
+Numba: mutmut rewrites each mutated function into a trampoline that picks the active mutant
+at run time, which nopython code cannot call.  The task and agents files have no JIT code
+and run with the JIT on.  The ``kernel`` job mutates ``envs/_kernels.py`` with
+``NUMBA_DISABLE_JIT=1`` (every ``@njit`` is then plain Python, so the trampolines work) and
+a test selection that calls the reward/end rule directly (the env-level tests would take
+minutes per mutant without the JIT); only ``reward_and_end`` is mutated there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: job -> (files to mutate, test selection, extra environment, function-name filter)
+JOBS: dict[str, tuple[list[str], list[str], dict[str, str], str | None]] = {
+    "task": (
+        ["flexrocket_env/envs/task.py", "flexrocket_env/envs/task3d.py"],
+        ["tests/test_task_spec.py", "tests/test_env.py"],
+        {},
+        None,
+    ),
+    "agents": (
+        ["agents/pid.py", "agents/pid_batch.py", "agents/common.py"],
+        ["tests/test_task_spec.py", "tests/test_agents.py"],
+        {},
+        None,
+    ),
+    "kernel": (
+        ["flexrocket_env/envs/_kernels.py"],
+        ["tests/test_task_spec.py::test_caps_at_their_boundary",
+         "tests/test_task_spec.py::test_nan_quantities_give_a_finite_reward",
+         "tests/test_task_spec.py::test_end_rule_at_every_boundary_and_in_the_documented_order"],
+        {"NUMBA_DISABLE_JIT": "1"},
+        "reward_and_end",
+    ),
+}  # fmt: skip
+
+
+def prepare(job: str, max_children: int) -> Path:
+    files, tests, _env, func = JOBS[job]
+    work = ROOT / ".mutation" / job
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "pretrained", "golden")
+    for d in ("flexrocket_env", "agents", "configs", "scripts"):
+        shutil.copytree(ROOT / d, work / d, ignore=ignore)
+    (work / "tests").mkdir()
+    shutil.copy(ROOT / "tests" / "conftest.py", work / "tests" / "conftest.py")
+    for t in {t.split("::")[0] for t in tests}:
+        shutil.copy(ROOT / t, work / t)
+    py = (ROOT / "pyproject.toml").read_text()
+    py = re.sub(r"addopts = .*\n", 'addopts = "-p no:cacheprovider -x -q"\n', py)
+    if _env.get("NUMBA_DISABLE_JIT") == "1":
+        # plain-Python splitmix64 overflows uint64 on purpose (numba wraps silently)
+        py = re.sub(r"filterwarnings = .*\n", "", py)
+    sel = ", ".join(f'"{t}"' for t in tests)
+    only = ", ".join(f'"{f}"' for f in files)
+    py += (
+        "\n[tool.mutmut]\n"
+        'source_paths = ["flexrocket_env", "agents", "configs", "scripts"]\n'
+        f"only_mutate = [{only}]\n"
+        f"pytest_add_cli_args_test_selection = [{sel}]\n"
+        "timeout_multiplier = 5.0\n"
+        # string mutants: the strings here are error messages (their field names are matched
+        # by the error tests; the wording is not behaviour) and dict keys (a wrong key is a
+        # KeyError on the first call, killed by every test), so they add run time, no insight
+        'disable_mutation_types = ["string"]\n'
+        "use_git_change_detection = false\n"
+    )
+    (work / "pyproject.toml").write_text(py)
+    if func is not None:  # keep the other functions of the file out of this job
+        _pragma_all_but(work / files[0], func)
+    return work
+
+
+def _pragma_all_but(path: Path, func: str) -> None:
+    """Fence every top-level definition of ``path`` except ``func`` in mutmut's ``# pragma:
+    no mutate start`` / ``end`` so that only ``func`` is mutated, and drop the ``@njit`` of
+    ``func`` (mutmut leaves decorated functions alone; with ``NUMBA_DISABLE_JIT=1`` the
+    decorator does nothing anyway)."""
+    lines = path.read_text().splitlines()
+    k = next(i for i, line in enumerate(lines) if line.startswith(f"def {func}("))
+    while lines[k - 1].startswith("@"):
+        k -= 1
+    j = next(
+        i
+        for i in range(k + 1, len(lines))
+        if lines[i].startswith(("@", "def ", "class ")) and not lines[i].startswith(f"def {func}(")
+    )
+    body = [line for line in lines[k:j] if not line.startswith("@")]  # mutmut skips decorated
+    out = ["# pragma: no mutate start"] + lines[:k] + ["# pragma: no mutate end"]
+    out += body + ["# pragma: no mutate start"] + lines[j:] + ["# pragma: no mutate end"]
+    path.write_text("\n".join(out) + "\n")
+
+
+def results(work: Path) -> dict[str, list[str]]:
+    r = subprocess.run(
+        [sys.executable, "-m", "mutmut", "results", "--all", "true"],
+        cwd=work,
+        capture_output=True,
+        text=True,
+    )
+    out: dict[str, list[str]] = {}
+    for line in r.stdout.splitlines():
+        m = re.match(r"\s*(\S+): (.+)$", line)
+        if m:
+            out.setdefault(m.group(2).strip(), []).append(m.group(1))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--job", choices=sorted(JOBS), required=True)
+    ap.add_argument("--max-children", type=int, default=2)
+    ap.add_argument("--list", action="store_true", help="print the diff of every survivor")
+    ap.add_argument("--no-run", action="store_true", help="only report an earlier run")
+    a = ap.parse_args(argv)
+    work = ROOT / ".mutation" / a.job
+    env = dict(os.environ, **JOBS[a.job][2])
+    if not a.no_run:
+        work = prepare(a.job, a.max_children)
+        subprocess.run(
+            [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children)],
+            cwd=work,
+            env=env,
+            check=False,
+        )
+    res = results(work)
+    killed = len(res.get("killed", [])) + len(res.get("timeout", []))
+    survived = res.get("survived", [])
+    other = {k: len(v) for k, v in res.items() if k not in ("killed", "timeout", "survived")}
+    total = killed + len(survived)
+    score = killed / total if total else float("nan")
+    print(f"job {a.job}: {killed} killed, {len(survived)} survived, other {other}")
+    print(f"mutation score {score:.1%} ({killed}/{total})")
+    for name in survived:
+        print("survived:", name)
+        if a.list:
+            show = subprocess.run(
+                [sys.executable, "-m", "mutmut", "show", name],
+                cwd=work,
+                env=env,
+                capture_output=True,
+                text=True,
+            )
+            print(show.stdout)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
