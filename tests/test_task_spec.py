@@ -948,8 +948,15 @@ def test_planar_vehicle_dispersions():
     _uniform_ok(ca, 0.9, 1.1)
     L = load_vehicle("paper_high_flex").body.length_m
     _uniform_ok(np.array([x["sensor_station_m"] for x in d]) / L, 0.47, 0.53)
-    # the factors are drawn independently of each other
-    assert abs(np.corrcoef(k[:, 0], cn)[0, 1]) < 4.5 / math.sqrt(len(d))
+    # every drawn quantity is drawn independently of every other (one uniform each): all
+    # pairwise correlations within 4.5 standard errors 1 / sqrt(n) of 0
+    zadd = P[:, o["ZETA"]] - zeta0
+    cols = [k[:, 0], zadd[:, 0], zadd[:, 1], flow, P[:, ix.THRUST] / p0[ix.THRUST] / flow]
+    cols += [cn, ca, np.array([x["sensor_station_m"] for x in d])]
+    cols += [np.array([x[n] for x in d]) for n in ("wind_peak_mps", "gust_start_s")]
+    r = np.corrcoef(np.array(cols))
+    off = np.abs(r[~np.eye(len(cols), dtype=bool)])
+    assert off.max() < 4.5 / math.sqrt(len(d)), off.max()
     # nominal: the vehicle is the nominal one plus the structural damping
     dn = _draws("nominal", 50)
     pn = p0.copy()
@@ -957,6 +964,20 @@ def test_planar_vehicle_dispersions():
     for x in dn:
         np.testing.assert_array_equal(x["p"], pn)
         assert x["sensor_station_m"] == 0.5 * L
+
+
+@pytest.mark.parametrize(
+    "value, ok", [(0.0, True), (1.0, True), (-1e-300, False), (np.nextafter(1.0, 2.0), False)]
+)
+def test_modal_damping_override_range_is_closed(value, ok):
+    """``modal_damping_add_<i>`` accepts [0, 1], both ends included (task.py)."""
+    env = gym.make(ENV, dispersion="off")
+    ov = {"dispersion": {"modal_damping_add_2": value}}
+    if ok:
+        env.reset(seed=0, options=ov)
+    else:
+        with pytest.raises(ValueError, match=r"modal_damping_add_2: .* out of range, allowed \[0"):
+            env.reset(seed=0, options=ov)
 
 
 def test_3d_draws():
@@ -980,3 +1001,5 @@ def test_3d_draws():
     _uniform_ok(c["FLOW"], 0.98, 1.02)
     _uniform_ok(c["EI"], 0.85, 1.15)
     assert (c["NG"] == 2e-3).all() and (c["NA"] == 2e-3).all() and (c["NF"] == 0.1).all()
+    r = np.corrcoef(np.array([v for k, v in c.items() if k not in ("NG", "NA", "NF", "WSIG")]))
+    assert np.abs(r[~np.eye(len(r), dtype=bool)]).max() < 4.5 / math.sqrt(N_DRAWS)
