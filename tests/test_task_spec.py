@@ -980,6 +980,33 @@ def test_modal_damping_override_range_is_closed(value, ok):
             env.reset(seed=0, options=ov)
 
 
+@pytest.mark.parametrize(
+    "ov, match",
+    [
+        ({"gust_amplitude": 1.0}, r"'gust_amplitude': unknown; allowed: \['wind_peak_mps'"),
+        ({"wind_peak_mps": True}, r"wind_peak_mps: must be a number, got True"),
+        ({"wind_peak_mps": "5"}, r"wind_peak_mps: must be a number, got '5'"),
+        ({"wind_peak_mps": np.nextafter(200.0, 300.0)}, r"out of range, allowed \[-200.0, 200.0\]"),
+        ({"wind_peak_mps": np.nextafter(-200.0, -300.0)}, r"out of range, allowed \[-200.0"),
+        ({"wind_peak_mps": math.nan}, r"wind_peak_mps: nan is out of range"),
+        (
+            {"stiffness_factor": 0.0},
+            r"stiffness_factor: 0.0 is out of range, allowed \(0.0, 10.0\]",
+        ),
+        ({"modal_damping_add_3": 0.0}, r"'modal_damping_add_3': unknown"),  # mu = 2
+        ([("wind_peak_mps", 1.0)], r"must be a mapping of episode parameters, got list"),
+    ],
+)
+def test_episode_override_errors(ov, match):
+    """reset(options={"dispersion": ...}): the key or value at fault and the allowed range."""
+    env = gym.make(ENV)
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options={"dispersion": ov})
+    for ok in (200.0, -200.0, 0.0):  # both ends of a closed range are allowed
+        env.reset(seed=0, options={"dispersion": {"wind_peak_mps": ok}})
+    env.reset(seed=0, options={"dispersion": {"stiffness_factor": 10.0}})
+
+
 def test_3d_draws():
     """task3d.py docstring: azimuths U(0, 360) deg, magnitudes U(0.5, 1) x (20, 10) m/s
     (positive: the azimuth carries the direction), at 'dispersed' x 1.5, and mass flow x
