@@ -1007,6 +1007,20 @@ def test_episode_override_errors(ov, match):
     env.reset(seed=0, options={"dispersion": {"stiffness_factor": 10.0}})
 
 
+@pytest.mark.parametrize("name", ["stiffness", "modal_damping_add_x", "abcdefghijklmnopqr12"])
+def test_unknown_episode_parameter_names_are_errors(name):
+    """The range lookup the Monte Carlo specs use (``task.parameter_range``): an unknown name
+    (also one shaped like ``modal_damping_add_<i>`` without the prefix or the number) raises,
+    naming it and the allowed names."""
+    from flexrocket_env.envs.task import parameter_range
+
+    with pytest.raises(ValueError, match=rf"{name}: unknown episode parameter; allowed: \['wind"):
+        parameter_range(name)
+    assert parameter_range("modal_damping_add_7") == (0.0, 1.0, False)
+    assert parameter_range("isp_factor") == (0.0, 2.0, True)
+    assert parameter_range("wind_peak_mps") == (-200.0, 200.0, False)
+
+
 def test_3d_draws():
     """task3d.py docstring: azimuths U(0, 360) deg, magnitudes U(0.5, 1) x (20, 10) m/s
     (positive: the azimuth carries the direction), at 'dispersed' x 1.5, and mass flow x
