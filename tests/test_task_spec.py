@@ -790,6 +790,39 @@ def test_pid_gain_schedule_at_and_between_breakpoints(batch):
         assert ag[j] == pytest.approx(kd * g32 / lim, rel=1e-6), s
 
 
+@pytest.mark.parametrize("mode", ["torque", "angle"])
+def test_batch_pid_equals_scalar_pids_with_filters_and_partial_resets(mode):
+    """agents.pid_batch: N rows are N scalar PIDs bit for bit (module docstring), with the
+    bending filters on, load relief, saturation, and a reset of some rows mid-way."""
+    from agents.common import Actuator
+    from agents.pid import PIDConfig, PIDController
+    from agents.pid_batch import BatchPID
+
+    task = gym.make(ENV, action_mode=mode).unwrapped.task
+    cfg = PIDConfig.load(load_relief_gain=0.003)
+    act = Actuator.from_task(task)
+    n = 5
+    batch = BatchPID(cfg, act, task.dt, n)
+    ones = [PIDController(cfg, act, task.dt) for _ in range(n)]
+    rng = np.random.default_rng(0)
+    base = rng.uniform(-1, 1, (n, 11)).astype(np.float32)
+    base[:, 10] = np.linspace(0.95, 0.05, n)
+    for k in range(60):
+        if k == 25:
+            mask = np.array([True, False, True, False, False])
+            batch.reset(mask)
+            for j in np.flatnonzero(mask):
+                ones[j].reset()
+        obs = (base + 0.3 * rng.standard_normal((n, 11))).astype(np.float32)
+        if k % 10 == 3:
+            obs[:, 9] = 30.0  # saturating error: the anti-windup path
+        a = batch.act(obs)
+        assert a.shape == (n, 1) and a.dtype == np.float32
+        exp = np.array([[c.act(o, {})[0]] for c, o in zip(ones, obs)], np.float32)
+        np.testing.assert_array_equal(a, exp)
+        np.testing.assert_array_equal(batch.xi, [c.xi for c in ones])
+
+
 def test_pid_load_relief_gain_and_schedule_ends():
     """cmd += k_lr a_f on the accelerometer alone; beyond the table the gains are held."""
     from agents.pid import PIDConfig
