@@ -1,4 +1,4 @@
-"""scripts/benchmark.py runs end to end on a tiny budget and prints consistent numbers."""
+"""flexrocket bench runs end to end on a tiny budget and prints consistent numbers."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from scripts.benchmark import main
+from flexrocket_env.cli.bench import main
 
 
 def _num(s: str) -> float:

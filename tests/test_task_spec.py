@@ -16,7 +16,6 @@ records redesign (issue 12) is a change there only.
 from __future__ import annotations
 
 import math
-from importlib import resources
 from typing import Any
 
 import gymnasium as gym
@@ -719,7 +718,10 @@ def test_env_step_is_substeps_rk4_steps_of_the_dynamics():
 
 # -- gain schedules ------------------------------------------------------------------------
 def _yaml(name: str) -> dict:
-    return yaml.safe_load(resources.files("configs.baselines").joinpath(name).read_text())
+    """The built-in baseline config file, read with yaml (not through the config classes)."""
+    from flexrocket_env.config import builtin_config_dir
+
+    return yaml.safe_load((builtin_config_dir("baselines") / name).read_text())
 
 
 def _lerp(x: float, xs: list, ys: list) -> float:
