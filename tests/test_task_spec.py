@@ -805,6 +805,8 @@ def test_batch_pid_equals_scalar_pids_with_filters_and_partial_resets(mode):
     act = Actuator.from_task(task)
     n = 5
     batch = BatchPID(cfg, act, task.dt, n)
+    batch.reset(np.array([True, False, False, False, True]))  # before any act: allowed
+    np.testing.assert_array_equal(batch.last_cmd, np.zeros(n))
     ones = [PIDController(cfg, act, task.dt) for _ in range(n)]
     rng = np.random.default_rng(0)
     base = rng.uniform(-1, 1, (n, 11)).astype(np.float32)
