@@ -1,9 +1,9 @@
 """Mutation testing of the task and agents layers with mutmut (a separately run job, not CI).
 
-    python scripts/mutation.py --job task      # task.py, task3d.py: episode draws, constants
-    python scripts/mutation.py --job agents    # PID (scalar, batch), the shared servo stage
-    python scripts/mutation.py --job kernel    # the reward/end rule of the step kernel
-    python scripts/mutation.py --job task --max-children 2 --list   # also list survivors
+    python tests/mutation.py --job task      # task.py, task3d.py: episode draws, constants
+    python tests/mutation.py --job agents    # PID (scalar, batch), the shared servo stage
+    python tests/mutation.py --job kernel    # the reward/end rule of the step kernel
+    python tests/mutation.py --job task --max-children 2 --list   # also list survivors
 
 Each job copies the packages, the configs and its test files into ``.mutation/<job>/`` (a
 scratch folder, git-ignored) with a ``[tool.mutmut]`` section naming the files to mutate and
