@@ -54,6 +54,7 @@ from .dynamics.kernel import rhs
 from .dynamics.linearize import central_jacobian, jacobians, operating_steps
 from .dynamics.loads import air_data
 from .dynamics.params import ConfigError, model_options, with_overrides
+from .records import END_REASONS, ENDS, EPISODE, TASK
 
 __all__ = [
     "INPUTS",
@@ -171,7 +172,7 @@ def _nominal(items: tuple[tuple[str, Any], ...]) -> NominalTrajectory:
     task = _task(dict(items))
     core = AscentCore(1, task)
     core.reset_rows([0], [np.random.default_rng(0)])
-    lim = float(core.C[K.C_TH2LIM])
+    lim = float(core.C[TASK.at.theta2_limit_rad])
     ts, ys, accs = [0.0], [core.Y[0].copy()], []
     a = np.zeros(1)
     while True:
@@ -183,13 +184,13 @@ def _nominal(items: tuple[tuple[str, Any], ...]) -> NominalTrajectory:
         a[0] = cmd / lim
         core.step(a)
         code = int(core.code[0])
-        if code not in (K.END_NONE, K.END_SUCCESS):
+        if code not in (ENDS.at.none, ENDS.at.success):
             raise RuntimeError(  # pragma: no cover - the reference law flies the default task
-                f"nominal flight failed at t = {core.T[0]:.2f} s: {K.END_REASONS[code]}"
+                f"nominal flight failed at t = {core.T[0]:.2f} s: {END_REASONS[code]}"
             )
         ts.append(float(core.T[0]))
         ys.append(core.Y[0].copy())
-        if code == K.END_SUCCESS:
+        if code == ENDS.at.success:
             break
     accs.append(0.0)
     return NominalTrajectory(
@@ -201,16 +202,14 @@ def _outputs(
     p: NDArray, d: NDArray, t: float, y: NDArray, mode: int, u: float, wind: float
 ) -> NDArray[np.float64]:
     """The env's sensor model without noise, plus load outputs (order of OUTPUT_NAMES)."""
-    from .envs import _kernels as K
 
     mu = int(p[ix.MU])
     dy = np.empty_like(y)
     rhs(t, y, p, mode, u, wind, dy)
     qbar, alpha, _, _ = air_data(y, p, wind)
     q, qd = y[ix.NQ0 : ix.NQ0 + mu], y[ix.NQ0 + mu :]
-    slope = d[K.ND0 : K.ND0 + mu]
-    phi = d[K.ND0 + mu : K.ND0 + 2 * mu]
-    croot = d[K.ND0 + 2 * mu : K.ND0 + 3 * mu]
+    ep = EPISODE.view(d, mu)
+    slope, phi, croot = ep.station_slope, ep.station_phi, ep.root_moment_per_q
     tip = p[ix.offsets(mu)["PHI_TIP"]] if mu else np.zeros(0)
     th1, w = y[ix.TH1], y[ix.W]
     defl = float(phi @ q)
@@ -218,7 +217,7 @@ def _outputs(
     fy = (
         dy[ix.U2]
         + w * y[ix.U1]
-        + dy[ix.W] * d[K.D_XS]
+        + dy[ix.W] * ep.sensor_station_m
         - w * w * defl
         + float(phi @ dy[ix.NQ0 + mu :])
         + p[ix.G] * np.cos(th1)
@@ -318,14 +317,13 @@ def linearize(
 def _rigid(nom: NominalTrajectory) -> tuple[NDArray, NDArray, NDArray]:
     """Packed rigid vehicle, its D row and the rigid part of the nominal states."""
     from .config import load_vehicle
-    from .envs import _kernels as K
 
     task = nom.task
     veh = load_vehicle(task.vehicle)
     if veh.body.n_modes:
         veh = with_overrides(veh, {"body.n_modes": 0, "body.modal_damping": [0.0]})
     p = ix.pack(veh, model_options(task.model), theta2_limit_rad=np.radians(task.theta2_limit_deg))
-    d = nom.d[: K.ND0].copy()
+    d = nom.d[: EPISODE.size(0)].copy()
     return p, d, nom.y[:, : ix.NQ0]
 
 
@@ -364,7 +362,6 @@ def linear_model(
     >>> sys.input_labels, sys.nstates
     (['theta2_cmd_rad', 'wind_mps'], 6)
     """
-    from .envs import _kernels as K
 
     nom = nominal or nominal_trajectory(**env_kwargs)
     task = nom.task
@@ -377,14 +374,15 @@ def linear_model(
         from .dynamics.modes import cantilever_modes
 
         L = float(p[ix.L])
-        d[K.D_XS] = sensor_station * L
+        ep = EPISODE.view(d, mu)
+        ep.sensor_station_m = sensor_station * L
         if mu:
             modes = cantilever_modes(mu, L)
-            d[K.ND0 : K.ND0 + mu] = modes.phi(sensor_station * L, deriv=1)
-            d[K.ND0 + mu : K.ND0 + 2 * mu] = modes.phi(sensor_station * L)
+            ep.station_slope = modes.phi(sensor_station * L, deriv=1)
+            ep.station_phi = modes.phi(sensor_station * L)
     if not bending and mu:
         p, _, _ = _rigid(nom)
-        d = d[: K.ND0]
+        d = d[: EPISODE.size(0)]
         y = y[: ix.NQ0]
     u0 = nom.theta2_ddot_at(t) if input != "torque" else 0.0
     label = f"{'flex' if bending and mu else 'rigid'}_t{t:g}".replace(".", "p")

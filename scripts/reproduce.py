@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from flexrocket_env.atomic import write_atomic
+from flexrocket_env.records import PARAMS
 from flexrocket_env.reproduce import CASES, ReproduceError, ReproduceSettings, reproduce
 
 #: closed-loop figure number -> (file, caption)
@@ -124,7 +125,7 @@ def fly_closed_loop(vehicle: str) -> dict[str, Any]:
     ctrl = PIDController.from_env(env)
     core = env.unwrapped.core
     mu = core.mu
-    phi_mid = core.modes.phi(0.5 * core.p0[1]) if mu else np.zeros(0)
+    phi_mid = core.modes.phi(0.5 * core.p0[PARAMS.at.length_m]) if mu else np.zeros(0)
     rows: list[tuple[float, ...]] = []
 
     def record(info: dict[str, Any]) -> None:

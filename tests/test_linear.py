@@ -13,6 +13,7 @@ from flexrocket_env.dynamics import layout as ix  # noqa: E402
 from flexrocket_env.dynamics.frequencies import free_flight_hz  # noqa: E402
 from flexrocket_env.dynamics.kernel import rhs  # noqa: E402
 from flexrocket_env.dynamics.params import ConfigError, model_options  # noqa: E402
+from flexrocket_env.records import EPISODE  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -108,9 +109,8 @@ def test_output_matrix_matches_sensor_differences(nominal):
     i = sys.output_labels.index("gyro_radps")
     j = sys.state_labels.index("q1_rate_mps")
     # gyro = theta1_dot + phi'(x_s) . qdot: the q1 rate column is the mode slope at x_s
-    from flexrocket_env.envs import _kernels as K
 
-    assert sys.C[i, j] == pytest.approx(nominal.d[K.ND0], rel=1e-6)
+    assert sys.C[i, j] == pytest.approx(nominal.d[EPISODE.at.station_slope], rel=1e-6)
     assert sys.C[i, sys.state_labels.index("theta1_rate_radps")] == pytest.approx(1.0, rel=1e-6)
     assert np.isfinite(y0).all()
 
@@ -120,9 +120,8 @@ def test_elastic_poles_reproduce_free_flight_frequencies(high_flex, t):
     # free flight: nozzle locked, no thrust, aero, gravity or damping (frequencies.py)
     opts = model_options("physical", thrust=False, aero="off", gravity="off", modal_damping=False)
     p = ix.pack(high_flex, opts)
-    from flexrocket_env.envs import _kernels as K
 
-    d = np.zeros(K.ND0 + 3 * high_flex.body.n_modes)
+    d = np.zeros(EPISODE.size(high_flex.body.n_modes))
     y = ix.initial_state(high_flex.body.n_modes)
     sys = lin.linearize(p, d, t, y, input="theta2_ddot")  # theta2_ddot = 0: nozzle locked
     got = [f for f, _ in lin.elastic_poles(sys)]

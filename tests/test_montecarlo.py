@@ -12,9 +12,9 @@ import pytest
 import flexrocket_env  # noqa: F401
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.params import ConfigError
-from flexrocket_env.envs import _kernels as K
 from flexrocket_env.envs.core import AscentCore
 from flexrocket_env.envs.task import make_task, sample_episodes
+from flexrocket_env.records import EPISODE
 
 pytest.importorskip("pyarrow", reason="the mc extra (pyarrow) is not installed")
 mc = pytest.importorskip("agents.montecarlo")
@@ -57,10 +57,13 @@ def test_override_sets_the_episode_parameters():
     c = env.unwrapped.core
     p0, D, P = c.p0, c.D[0], c.P[0]
     o = ix.offsets(c.mu)
-    assert D[K.D_WPK] == -25.0 and D[K.D_WH] == 9000.0 and D[K.D_WSIG] == 3000.0
-    assert D[K.D_GAMP] == 12.0 and D[K.D_GT0] == 1.0 and D[K.D_GDUR] == 3.0
-    assert D[K.D_NG] == 2e-3
-    assert D[K.D_XS] == pytest.approx(0.52 * p0[ix.L])
+    e = EPISODE.at
+    assert D[e.wind_peak_mps] == -25.0 and D[e.wind_peak_height_m] == 9000.0
+    assert D[e.wind_width_m] == 3000.0
+    assert D[e.gust_amplitude_mps] == 12.0 and D[e.gust_start_s] == 1.0
+    assert D[e.gust_duration_s] == 3.0
+    assert D[EPISODE.at.gyro_noise_radps] == 2e-3
+    assert D[EPISODE.at.sensor_station_m] == pytest.approx(0.52 * p0[ix.L])
     np.testing.assert_allclose(P[o["K"]], p0[o["K"]] * 0.9, rtol=1e-15)
     assert P[o["ZETA"]][1] == pytest.approx(p0[o["ZETA"]][1] + 0.01 + 0.015)
     assert P[ix.THRUST] == pytest.approx(p0[ix.THRUST] * 1.01 * 0.99)
@@ -68,7 +71,8 @@ def test_override_sets_the_episode_parameters():
     assert P[ix.CX0] == pytest.approx(p0[ix.CX0] * 0.95)
     # the sensor shapes follow the moved station
     np.testing.assert_allclose(
-        D[K.ND0 : K.ND0 + c.mu], c.modes.phi(np.array([0.52 * p0[ix.L]]), deriv=1)[0]
+        D[EPISODE.slice("station_slope", c.mu)],
+        c.modes.phi(np.array([0.52 * p0[ix.L]]), deriv=1)[0],
     )
     # the draws are still made: the noise seed is the one of the plain reset
     seed_ov = int(c.seeds[0])
@@ -171,15 +175,15 @@ def test_shipped_dispersed_yaml_reproduces_the_env_level():
     P, D, _ = sample_episodes([np.random.default_rng(i) for i in range(R)], task, p0, core.modes)
     flow = P[:, ix.MFLOW] / p0[ix.MFLOW]
     env = {
-        "wind_peak_mps": D[:, K.D_WPK],
-        "wind_peak_height_m": D[:, K.D_WH],
-        "wind_width_m": D[:, K.D_WSIG],
-        "gust_amplitude_mps": D[:, K.D_GAMP],
-        "gust_start_s": D[:, K.D_GT0],
-        "gust_duration_s": D[:, K.D_GDUR],
-        "gyro_noise_radps": D[:, K.D_NG],
-        "attitude_noise_rad": D[:, K.D_NA],
-        "accel_noise_mps2": D[:, K.D_NF],
+        "wind_peak_mps": D[:, EPISODE.at.wind_peak_mps],
+        "wind_peak_height_m": D[:, EPISODE.at.wind_peak_height_m],
+        "wind_width_m": D[:, EPISODE.at.wind_width_m],
+        "gust_amplitude_mps": D[:, EPISODE.at.gust_amplitude_mps],
+        "gust_start_s": D[:, EPISODE.at.gust_start_s],
+        "gust_duration_s": D[:, EPISODE.at.gust_duration_s],
+        "gyro_noise_radps": D[:, EPISODE.at.gyro_noise_radps],
+        "attitude_noise_rad": D[:, EPISODE.at.attitude_noise_rad],
+        "accel_noise_mps2": D[:, EPISODE.at.accel_noise_mps2],
         "stiffness_factor": P[:, o["K"]][:, 0] / p0[o["K"]][0],
         "modal_damping_add_1": P[:, o["ZETA"]][:, 0] - p0[o["ZETA"]][0] - 0.01,
         "modal_damping_add_2": P[:, o["ZETA"]][:, 1] - p0[o["ZETA"]][1] - 0.01,
@@ -187,7 +191,7 @@ def test_shipped_dispersed_yaml_reproduces_the_env_level():
         "isp_factor": P[:, ix.THRUST] / p0[ix.THRUST] / flow,
         "normal_force_factor": P[:, ix.CYA] / p0[ix.CYA],
         "axial_force_factor": P[:, ix.CX0] / p0[ix.CX0],
-        "sensor_station": D[:, K.D_XS] / L,
+        "sensor_station": D[:, EPISODE.at.sensor_station_m] / L,
     }
     spec = mc.load_dispersion("dispersed")
     assert spec.base_level == "off"

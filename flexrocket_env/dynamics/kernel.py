@@ -140,15 +140,10 @@ def rhs(
     th2, th2d = y[ix.TH2], y[ix.TH2D]
     c1, sn1 = math.cos(th1), math.sin(th1)
     C, S = math.cos(th2), math.sin(th2)
-    oK = ix.P0  # modal blocks of the parameter vector (layout.offsets)
-    oZ, oB, oG, oMID, oCP, oKG = (
-        ix.P0 + mu,
-        ix.P0 + 2 * mu,
-        ix.P0 + 3 * mu,
-        ix.P0 + 5 * mu,
-        ix.P0 + 6 * mu,
-        ix.P0 + 7 * mu,
-    )
+    # modal blocks of the parameter vector (records.PARAMS)
+    bs, pb = ix.block_start, ix.PB
+    oK, oZ, oB, oG = bs(pb.stiffness_Npm, mu), bs(pb.zeta, mu), bs(pb.b_hat, mu), bs(pb.g_hat, mu)
+    oMID, oCP, oKG = bs(pb.phi_mid, mu), bs(pb.phi_cp, mu), bs(pb.kg, mu)
     q0, qd0 = ix.NQ0, ix.NQ0 + mu
 
     # Modal integrals of the uniform beam at the current mass: b_i = m1 b_hat_i (Eq. 57),

@@ -95,11 +95,11 @@ def _body_into(
     ``K[i, j] = md[oK + i mu + j]`` (no reshaped views: each costs a call in numba).
     """
     mu = int(p[lx.MU3])
-    m1 = md[o[0]]
-    oS, oI, oB, oG, oN, oP, oD = o[1], o[2], o[3], o[4], o[5], o[7], o[8]
-    oK, oC, oKT, oKD, oRC, oPC = o[9], o[10], o[11], o[12], o[13], o[14]
-    XCM = md[o[15]]
-    oPM, oMID, oCP = o[16], o[17], o[18]
+    m1 = md[o.m1]
+    oS, oI, oB, oG, oN, oP, oD = o.s0, o.i0, o.b, o.g, o.n, o.p, o.d
+    oK, oC, oKT, oKD, oRC, oPC = o.k, o.c, o.kgt, o.kgd, o.rc0, o.phic
+    XCM = md[o.xcm]
+    oPM, oMID, oCP = o.phicm, o.phimid, o.phicp
     q0, qd0 = lx.NQ0, lx.NQ0 + mu  # q_i = y[q0 + i], qdot_i = y[qd0 + i]
 
     w0, w1, w2 = y[lx.OMG], y[lx.OMG + 1], y[lx.OMG + 2]
@@ -273,7 +273,7 @@ def body_terms(t: float, y: np.ndarray, p: np.ndarray, md: np.ndarray, wind: np.
     dc = np.empty((2, 3, 3))
     C, C12 = dc[0], dc[1]
     _body_into(t, y, p, md, o, wind, M1, X1, A1, Z1, gv, NtTw, C, C12)
-    E1 = md[o[6] : o[6] + mu * mu].reshape((mu, mu))
+    E1 = md[o.e : o.e + mu * mu].reshape((mu, mu))
     return M1, X1, A1, E1, Z1, C, C12, gv
 
 
@@ -326,7 +326,7 @@ def rhs3d(
 
     # Eqs. (50)-(51): M1_hat = M1 - A1^t E1^-1 A1, X1_hat = X1 - A1^t E1^-1 Z1
     # (Y = E1^-1 A1, z = E1^-1 Z1 from one elimination; M1_hat into Ab, X1_hat into X1)
-    oE = o[6]
+    oE = o.e
     for i in range(mu):
         for j in range(mu):
             EA[i, j] = md[oE + i * mu + j]

@@ -1,18 +1,11 @@
 """Packed layouts of the kernel's state vector and parameter vector.
 
 The order-n kernel works on flat float64 arrays so that it can be JIT-compiled and batched
-over many rockets.  This module is the one place that knows the index of every entry.
+over many rockets.  The layouts are declared once in :mod:`flexrocket_env.records`
+(:data:`~flexrocket_env.records.STATE`, :data:`~flexrocket_env.records.PARAMS`); the integer
+constants below are generated from those declarations (numba freezes them at compile time).
 
-State ``y`` (length ``8 + 2 mu``), SI:
-    0 X     inertial downrange position of O (m)
-    1 Y     inertial height of O (m)
-    2 TH1   pitch theta1 of x1 from the horizontal (rad)
-    3 U1    velocity of O along x1 (m/s)
-    4 U2    velocity of O along y1 (m/s)
-    5 W     pitch rate theta1_dot (rad/s)
-    6 TH2   nozzle angle theta2 relative to body 1 (rad)
-    7 TH2D  nozzle rate theta2_dot (rad/s)
-    8 ...   modal coordinates q_1..q_mu (m), then modal rates (m/s)
+Field tables: ``STATE.table()``, ``PARAMS.table()``.
 """
 
 from __future__ import annotations
@@ -20,100 +13,106 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ..records import PARAMS, STATE
+from ..records import fields as _fields
+from ._jit import njit
 from .modes import cantilever_modes
 from .params import ModelOptions, Vehicle
 
-# -- state ---------------------------------------------------------------------------------
-X, Y, TH1, U1, U2, W, TH2, TH2D = range(8)
-NQ0 = 8
-STATE_NAMES_RIGID = (
-    "x_m",
-    "y_m",
-    "theta1_rad",
-    "u1_mps",
-    "u2_mps",
-    "theta1_rate_radps",
-    "theta2_rad",
-    "theta2_rate_radps",
-)
+# -- state (generated from records.STATE) ------------------------------------------------------
+_s = STATE.at
+X, Y, TH1, U1, U2, W = _s.x_m, _s.y_m, _s.theta1_rad, _s.u1_mps, _s.u2_mps, _s.theta1_rate_radps
+TH2, TH2D = _s.theta2_rad, _s.theta2_rate_radps
+NQ0 = _s.q  # first modal coordinate; the modal rates follow the mu coordinates
+STATE_NAMES_RIGID = STATE.item_names(0)
+
+#: start (a, b, c) = a + b mu + c mu^2 of every parameter block (records.PARAMS)
+PB = PARAMS.blocks
+#: block start for ``mu`` modes, callable from a JIT kernel: ``p[block_start(PB.zeta, mu) + i]``
+block_start = njit(_fields.block_start)
 
 
 def state_size(mu: int) -> int:
     """Length of the state vector for ``mu`` modes."""
-    return NQ0 + 2 * mu
+    return STATE.size(mu)
 
 
 def state_names(mu: int) -> tuple[str, ...]:
     """Names of the state entries (SI units in the suffix)."""
-    return (
-        STATE_NAMES_RIGID
-        + tuple(f"q{i + 1}_m" for i in range(mu))
-        + tuple(f"q{i + 1}_rate_mps" for i in range(mu))
-    )
+    return STATE.item_names(mu)
 
 
 def initial_state(
     mu: int, *, theta1: float = np.pi / 2, theta2: float = 0.0, theta2_rate: float = 0.0
 ) -> NDArray[np.float64]:
     """At rest on the ground, vertical by default (physics notes, erratum 7)."""
-    y = np.zeros(state_size(mu))
-    y[TH1] = theta1
-    y[TH2] = theta2
-    y[TH2D] = theta2_rate
-    return y
+    return STATE.pack(mu, theta1_rad=theta1, theta2_rad=theta2, theta2_rate_radps=theta2_rate)
 
 
-# -- parameters ----------------------------------------------------------------------------
-(
-    MU,
-    L,
-    M10,
-    MFLOW,
-    TBURN,
-    THRUST,
-    M2,
-    R2,
-    J2,
-    G,
-    RHO0,
-    DECAY,
-    AS,
-    LM,
-    ASCALE,
-    CX0,
-    CXA,
-    CYA,
-    CMA,
-    CMX,
-    XCP,
-    O_THRUST,
-    O_GRAV,
-    O_AERO,
-    JETD,
-    EXIT,
-    TH2LIM,
-    NSCALAR,
-) = range(28)
-P0 = 32  # first modal entry
+# -- parameters (generated from records.PARAMS) --------------------------------------------
+_p = PARAMS.at
+MU, L, M10, MFLOW, TBURN = (
+    _p.n_modes,
+    _p.length_m,
+    _p.body_mass_kg,
+    _p.mass_flow_kgps,
+    _p.burn_time_s,
+)
+THRUST, M2, R2, J2, G = (
+    _p.thrust_N,
+    _p.nozzle_mass_kg,
+    _p.nozzle_cg_m,
+    _p.nozzle_inertia_kgm2,
+    _p.gravity_mps2,
+)
+RHO0, DECAY, AS, LM, ASCALE = (
+    _p.rho0_kgpm3,
+    _p.decay_per_m,
+    _p.ref_area_m2,
+    _p.moment_length_m,
+    _p.alpha_scale,
+)
+CX0, CXA, CYA, CMA, CMX, XCP = (
+    _p.cx0,
+    _p.cx_alpha,
+    _p.cy_alpha,
+    _p.cm_alpha,
+    _p.cm_printed,
+    _p.xcp_m,
+)
+O_THRUST, O_GRAV, O_AERO, JETD = (
+    _p.thrust_at_gimbal,
+    _p.distributed_gravity,
+    _p.normal_force_aero,
+    _p.jet_damping,
+)
+EXIT, TH2LIM = _p.exit_m, _p.theta2_limit_rad
 
 #: kernel modes
 MODE_TORQUE = 0
 MODE_ACCEL = 1
 
+_BLOCKS = {
+    "K": "stiffness_Npm",
+    "ZETA": "zeta",
+    "BH": "b_hat",
+    "GH": "g_hat",
+    "PHI_TIP": "phi_tip",
+    "PHI_MID": "phi_mid",
+    "PHI_CP": "phi_cp",
+    "KG": "kg",
+    "CURV": "curv_root",
+}
+
 
 def offsets(mu: int) -> dict[str, slice]:
     """Slices of the modal blocks in the parameter vector."""
-    names = ("K", "ZETA", "BH", "GH", "PHI_TIP", "PHI_MID", "PHI_CP")
-    out = {n: slice(P0 + i * mu, P0 + (i + 1) * mu) for i, n in enumerate(names)}
-    start = P0 + len(names) * mu
-    out["KG"] = slice(start, start + mu * mu)
-    out["CURV"] = slice(start + mu * mu, start + mu * mu + mu)
-    return out
+    return {k: PARAMS.slice(n, mu) for k, n in _BLOCKS.items()}
 
 
 def param_size(mu: int) -> int:
     """Length of the parameter vector for ``mu`` modes."""
-    return P0 + 8 * mu + mu * mu
+    return PARAMS.size(mu)
 
 
 def modal_stiffness(vehicle: Vehicle) -> NDArray[np.float64]:

@@ -1,31 +1,24 @@
 """Packed layouts of the 3-D kernel: state, scalar parameters and the modal-data vector.
 
-State ``y`` (length ``17 + 2 mu``), SI:
-
-====  =========  ==================================================================
-0-2   POS        inertial position of O: X downrange, Y up, Z = X x Y (m)
-3-6   QUAT       unit quaternion (scalar first) of frame 1: r_inertial = C(q) r_1
-7-9   VEL        velocity of O in frame 1, v^O (m/s): generalized speeds u1-u3
-10-12 OMG        angular velocity of frame 1 in frame 1, w^1 (rad/s): u4-u6
-13    GYAW       first gimbal rotation delta_1 about y1 (yaw gimbal, rad)
-14    GPITCH     second gimbal rotation delta_2 about z2 (pitch gimbal = planar theta2)
-15,16 GYAWD..    gimbal rates
-17..  q, qdot    mu modal coordinates (m) then their rates: pitch-plane modes first
-====  =========  ==================================================================
-
-Parameters ``p``: entries ``0 .. layout.P0 - 1`` are *the planar scalar block* of
-:func:`.layout.pack` (same indices, so :mod:`.loads` works on it unchanged), followed by the
-3-D scalars below.  Modal data ``md`` (time-varying, from :mod:`.modal3d`): the blocks of
-:func:`modal_offsets`, each C-ordered.
+Declared once in :mod:`flexrocket_env.records` (:data:`~flexrocket_env.records.STATE_3D`,
+:data:`~flexrocket_env.records.PARAMS_3D`, :data:`~flexrocket_env.records.MODAL_3D`); the
+integer constants here are generated from them.  The 3-D parameters start with the planar
+scalar block of :func:`.layout.pack` (same indices, so :mod:`.loads` works on it unchanged),
+followed by the 3-D scalars.  Modal data ``md`` (time-varying, from :mod:`.modal3d`): the
+blocks of :func:`modal_offsets`, each C-ordered.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..records import MODAL_3D, PARAMS_3D, STATE_3D
+from ..records.params import PLANAR_SCALARS
+from ..records.state import pitch_yaw_names
 from . import layout as ix
 from ._jit import njit
 
@@ -38,19 +31,26 @@ __all__ = [
     "param_size3d",
 ]
 
-POS, QUAT, VEL, OMG = 0, 3, 7, 10
-GYAW, GPITCH, GYAWD, GPITCHD = 13, 14, 15, 16
-NQ0 = 17
+_s = STATE_3D.at
+POS, QUAT, VEL, OMG = _s.position_m, _s.quat, _s.velocity_mps, _s.omega_radps
+GYAW, GPITCH = _s.yaw_gimbal_rad, _s.theta2_rad
+GYAWD, GPITCHD = _s.yaw_gimbal_rate_radps, _s.theta2_rate_radps
+NQ0 = _s.q
 
-# 3-D scalars after the planar block
-J2X = ix.P0  # nozzle inertia about its axis x2 (kg m^2)
-O_AXALPHA = ix.P0 + 1  # 0: Cx with the pitch-plane signed alpha, 1: with the total alpha
-MU3 = ix.P0 + 2  # number of modes mu (both planes)
-NP3 = ix.P0 + 4
+# 3-D scalars after the planar block (records.PARAMS_3D)
+J2X = PARAMS_3D.at.nozzle_roll_inertia_kgm2  # nozzle inertia about its axis x2 (kg m^2)
+O_AXALPHA = PARAMS_3D.at.total_alpha_axial  # 0: Cx with the pitch-plane alpha, 1: total
+MU3 = PARAMS_3D.at.n_modes_total  # number of modes mu (both planes)
+NP3 = len(PARAMS_3D)
 
 #: kernel modes (same values as the planar kernel)
 MODE_TORQUE = ix.MODE_TORQUE
 MODE_ACCEL = ix.MODE_ACCEL
+
+#: starts of the modal-data blocks by name (records.MODAL_3D), then the total length
+ModalOffsets = namedtuple("ModalOffsets", MODAL_3D.names + ("end",))  # noqa: PYI024
+_MB = MODAL_3D.blocks
+_END = MODAL_3D.size_poly
 
 
 def param_size3d() -> int:
@@ -65,15 +65,8 @@ def state_size(mu: int) -> int:
 
 def state_names(mu: int, n_pitch: int | None = None) -> tuple[str, ...]:
     """Names of the state entries; ``n_pitch`` pitch-plane modes (default mu/2)."""
-    npch = mu // 2 if n_pitch is None else n_pitch
-    qn = [f"q{i + 1}_m" for i in range(npch)] + [f"q{i + 1}_yaw_m" for i in range(mu - npch)]
-    return (
-        ("x_m", "y_m", "z_m", "quat0", "quat1", "quat2", "quat3")
-        + ("u1_mps", "u2_mps", "u3_mps", "omega1_radps", "omega2_radps", "omega3_radps")
-        + ("yaw_gimbal_rad", "theta2_rad", "yaw_gimbal_rate_radps", "theta2_rate_radps")
-        + tuple(qn)
-        + tuple(n[:-2] + "_rate_mps" for n in qn)
-    )
+    rigid = STATE_3D.item_names(0)
+    return rigid + pitch_yaw_names(mu, "_m", n_pitch) + pitch_yaw_names(mu, "_rate_mps", n_pitch)
 
 
 def initial_state(
@@ -97,69 +90,24 @@ def initial_state(
 
 
 @njit
-def modal_offsets(mu: int) -> tuple:
-    """Start of each block of the modal-data vector (and its total length, last).
-
-    Order: M1, S0 (3), I0 (3x3), B (3, mu) Eq. 23, G (3, mu) Eq. 24, N (mu, 3, 3) Eq. 26,
-    E (mu, mu) Eq. 30, P (mu, mu, 3, 3) second-order inertia, D (mu, mu, 3) Eq. 34,
-    K (mu, mu), C (mu, mu) damping, KGT (mu, mu) geometric stiffness per unit thrust,
-    KGD (mu, mu) per unit nose axial force, RC0 (3), PHIC (3, mu) thrust centroid,
-    XCM (1), PHICM (3, mu) mass-centre station, PHIMID (3, mu) at L/2, PHICP (3, mu) at x_cp.
+def modal_offsets(mu: int) -> ModalOffsets:
+    """Start of each block of the modal-data vector by name (and its total length, ``end``):
+    M1, S0 (3), I0 (3x3), B (3, mu) Eq. 23, G (3, mu) Eq. 24, N (mu, 3, 3) Eq. 26,
+    E (mu, mu) Eq. 30, P (mu, mu, 3, 3), D (mu, mu, 3) Eq. 34, K, C, KGT, KGD (mu, mu),
+    RC0 (3), PHIC (3, mu), XCM, PHICM, PHIMID, PHICP (3, mu); see ``MODAL_3D.table()``.
     """
-    sizes = (
-        1,
-        3,
-        9,
-        3 * mu,
-        3 * mu,
-        9 * mu,
-        mu * mu,
-        9 * mu * mu,
-        3 * mu * mu,
-        mu * mu,
-        mu * mu,
-        mu * mu,
-        mu * mu,
-        3,
-        3 * mu,
-        1,
-        3 * mu,
-        3 * mu,
-        3 * mu,
-    )
-    out = np.empty(len(sizes) + 1, dtype=np.int64)
-    o = 0
-    for k in range(len(sizes)):
-        out[k] = o
-        o += sizes[k]
-    out[len(sizes)] = o
-    return (
-        out[0],
-        out[1],
-        out[2],
-        out[3],
-        out[4],
-        out[5],
-        out[6],
-        out[7],
-        out[8],
-        out[9],
-        out[10],
-        out[11],
-        out[12],
-        out[13],
-        out[14],
-        out[15],
-        out[16],
-        out[17],
-        out[18],
-        out[19],
-    )
+    bs, b = ix.block_start, _MB
+    return ModalOffsets(
+        bs(b.m1, mu), bs(b.s0, mu), bs(b.i0, mu), bs(b.b, mu), bs(b.g, mu), bs(b.n, mu),
+        bs(b.e, mu), bs(b.p, mu), bs(b.d, mu), bs(b.k, mu), bs(b.c, mu), bs(b.kgt, mu),
+        bs(b.kgd, mu), bs(b.rc0, mu), bs(b.phic, mu), bs(b.xcm, mu), bs(b.phicm, mu),
+        bs(b.phimid, mu), bs(b.phicp, mu), bs(_END, mu),
+    )  # fmt: skip
 
 
 def modal_size(mu: int) -> int:
     """Length of the modal-data vector for ``mu`` modes."""
-    return int(modal_offsets(mu)[-1])
+    return MODAL_3D.size(mu)
 
 
 def pack3d(vehicle, options) -> NDArray[np.float64]:
@@ -171,7 +119,8 @@ def pack3d(vehicle, options) -> NDArray[np.float64]:
     """
     base = ix.pack(vehicle.planar_equivalent(n_modes=0), options)
     p = np.zeros(NP3)
-    p[: ix.P0] = base[: ix.P0]
+    n = len(PLANAR_SCALARS)
+    p[:n] = base[:n]
     p[J2X] = vehicle.nozzle.roll_inertia_kgm2
     p[O_AXALPHA] = 0.0 if vehicle.aero.axial_alpha == "signed_pitch" else 1.0
     p[MU3] = vehicle.n_modes_total

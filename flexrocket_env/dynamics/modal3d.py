@@ -166,7 +166,7 @@ def pack_modal(d: ModalData) -> FloatArray:
         d.phi_cp,
     )
     out = np.concatenate([np.ravel(np.asarray(a, dtype=float)) for a in parts])
-    assert out.size == modal_offsets(d.mu)[-1]
+    assert out.size == modal_offsets(d.mu).end
     return out
 
 
@@ -447,9 +447,9 @@ class ModalSource:
             self._f0 = pack_modal(self._d0)
             o = modal_offsets(self._d0.mu)
             self._fmass = np.zeros(self._f0.size)
-            self._fmass[o[0] : o[9]] = 1.0
+            self._fmass[o.m1 : o.k] = 1.0
             self._fdamp = np.zeros(self._f0.size)
-            self._fdamp[o[10] : o[11]] = 1.0
+            self._fdamp[o.c : o.kgt] = 1.0
         elif method in ("frozen", "interpolate"):
             assert body is not None
             betas = np.linspace(0.0, self._beta_max(), table_size if method == "interpolate" else 1)

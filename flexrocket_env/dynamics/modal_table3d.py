@@ -119,9 +119,9 @@ def modal_table(
         d = src.data(float(t))
         row = src.flat(float(t)).copy()
         if damping_add and mu:
-            K = row[o[9] : o[9] + mu * mu].reshape(mu, mu)
-            E = row[o[6] : o[6] + mu * mu].reshape(mu, mu)
-            Cd = row[o[10] : o[10] + mu * mu].reshape(mu, mu)
+            K = row[o.k : o.k + mu * mu].reshape(mu, mu)
+            E = row[o.e : o.e + mu * mu].reshape(mu, mu)
+            Cd = row[o.c : o.c + mu * mu].reshape(mu, mu)
             Cd[np.diag_indices(mu)] += (
                 2.0 * damping_add * np.sqrt(np.maximum(np.diag(K) * np.diag(E), 0.0))
             )

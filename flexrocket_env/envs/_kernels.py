@@ -7,14 +7,20 @@ dynamics are :func:`flexrocket_env.dynamics.integrators.rk4_step` (the order-n k
 :func:`flexrocket_env.dynamics.kernel.rhs`): nothing here is a copy of the physics, only the
 env's adapter (actuator model, wind, sensor model, reward and termination) around it.
 
-Array layouts (indices below): ``C`` task constants (float64), ``D`` per-rocket episode
-constants drawn at reset (float64, (N, nd)), ``info`` per-rocket diagnostics (float64,
-(N, NI)), ``terms`` reward terms (float64, (N, NR)).
+Array layouts are declared in :mod:`flexrocket_env.records` and read here through the
+generated index namedtuples (numba freezes them as constants): ``C`` task constants
+(:data:`~flexrocket_env.records.TASK`, index ``T``), ``D`` per-rocket episode constants drawn
+at reset (:data:`~flexrocket_env.records.EPISODE`, ``E``), ``info`` diagnostics
+(:data:`~flexrocket_env.records.INFO`, ``I``), ``terms`` reward terms
+(:data:`~flexrocket_env.records.REWARDS`, ``R``), observations
+(:data:`~flexrocket_env.records.SENSORS`, :data:`~flexrocket_env.records.FULL_STATE`) and end
+codes (:data:`~flexrocket_env.records.ENDS`).  The batch travels as one :class:`Batch`.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -23,109 +29,35 @@ from ..dynamics._jit import njit, prange
 from ..dynamics.integrators import rk4_step
 from ..dynamics.kernel import rhs
 from ..dynamics.loads import air_data
+from ..records import END_REASONS, ENDS, EPISODE, FULL_STATE, INFO, REWARDS, SENSORS, TASK
 
-# -- task constants C ------------------------------------------------------------------------
-(
-    C_DT,
-    C_H,
-    C_NSUB,
-    C_ANGLE,
-    C_TAUMAX,
-    C_TH2LIM,
-    C_RATELIM,
-    C_WN,
-    C_ACCMAX,
-    C_TV,
-    C_TK,
-    C_KICK,
-    C_THF,
-    C_PSHAPE,
-    C_TB,
-    C_QALIM,
-    C_MLIM,
-    C_ELIM,
-    C_WTRACK,
-    C_ESCALE,
-    C_WLOAD,
-    C_WBEND,
-    C_WEFF,
-    C_WSUCC,
-    C_FULL,
-    C_CLIP,
-    NC,
-) = range(27)
+__all__ = ["Batch", "END_REASONS", "INFO_NAMES", "REWARD_NAMES", "N_OBS_SENSORS", "n_obs_full"]
 
-# -- per-rocket episode constants D (then 3 blocks of mu: slope, phi, root-moment coefficient)
-(D_WPK, D_WH, D_WSIG, D_GAMP, D_GT0, D_GDUR, D_XS, D_NG, D_NA, D_NF, ND0) = range(11)
+# generated indices (records): C[T.dt_s], D[E.wind_peak_mps], info[IN.time_s], terms[R...]
+T, E, IN, R, END = TASK.at, EPISODE.at, INFO.at, REWARDS.at, ENDS.at
+EB = EPISODE.blocks
+OS, OS_SCALE = SENSORS.at, SENSORS.scale  # sensors observation: index, numeric scale
+OF, OF_SCALE, OFB = FULL_STATE.at, FULL_STATE.scale, FULL_STATE.blocks
+OF_END = FULL_STATE.size_poly
+NR = len(REWARDS)
+bs = ix.block_start
 
-# -- diagnostics ---------------------------------------------------------------------------
-(
-    I_T,
-    I_TH1,
-    I_REF,
-    I_ERR,
-    I_QBAR,
-    I_ALPHA,
-    I_QALPHA,
-    I_MROOT,
-    I_TAU,
-    I_TH2,
-    I_TH2D,
-    I_ALT,
-    I_SPEED,
-    I_WIND,
-    I_TIP,
-    I_XDOWN,
-    NI,
-) = range(17)
-INFO_NAMES = (
-    "time_s",
-    "theta1_rad",
-    "pitch_ref_rad",
-    "pitch_error_rad",
-    "qbar_Pa",
-    "alpha_rad",
-    "qalpha_Pa_rad",
-    "root_moment_Nm",
-    "gimbal_torque_Nm",
-    "theta2_rad",
-    "theta2_rate_radps",
-    "altitude_m",
-    "speed_mps",
-    "wind_mps",
-    "tip_deflection_m",
-    "downrange_m",
-)
-
-# -- reward terms --------------------------------------------------------------------------
-R_TRACK, R_LOAD, R_BEND, R_EFFORT, R_SUCCESS, NR = range(6)
-REWARD_NAMES = (
-    "reward_tracking",
-    "reward_load",
-    "reward_bending",
-    "reward_effort",
-    "reward_success",
-)
-
-# -- end codes -----------------------------------------------------------------------------
-END_NONE, END_SUCCESS, END_BENDING, END_LOAD, END_ATTITUDE, END_GROUND, END_DIVERGED = range(7)
-END_REASONS = (
-    "",
-    "burnout",
-    "bending_moment_limit",
-    "aero_load_limit",
-    "attitude_error_limit",
-    "ground_impact",
-    "diverged",
-)
+INFO_NAMES = INFO.names
+REWARD_NAMES = REWARDS.names
 
 #: observation sizes
-N_OBS_SENSORS = 11
+N_OBS_SENSORS = len(SENSORS)
 
 
 def n_obs_full(mu: int) -> int:
     """Length of the ``full_state`` observation for ``mu`` modes."""
-    return ix.state_size(mu) + 3
+    return FULL_STATE.size(mu)
+
+
+#: the per-rocket arrays of a batch of N rockets (one argument to the step kernels)
+Batch = namedtuple(  # noqa: PYI024
+    "Batch", ("Y", "T", "P", "D", "seeds", "steps", "obs", "info", "terms", "reward", "code")
+)
 
 
 # -- counter-based Gaussian noise (reproducible, independent of the batch layout) ---------
@@ -156,27 +88,28 @@ def _gauss(seed: np.uint64, step: int, channel: int) -> float:
 @njit
 def pitch_reference(t: float, C: np.ndarray) -> float:
     """Pitch program theta_ref(t) (rad): vertical, linear kick, then a power-law turn."""
-    tv, tk, tb = C[C_TV], C[C_TK], C[C_TB]
+    tv, tk, tb = C[T.pitch_vertical_s], C[T.pitch_kick_end_s], C[T.burn_time_s]
     th0 = 0.5 * math.pi
-    thk = th0 - C[C_KICK]
+    thk = th0 - C[T.pitch_kick_rad]
     if t < tv:
         return th0
     if t < tk:
-        return th0 - C[C_KICK] * (t - tv) / (tk - tv)
+        return th0 - C[T.pitch_kick_rad] * (t - tv) / (tk - tv)
     s = min((t - tk) / (tb - tk), 1.0) if tb > tk else 1.0
-    return thk + (C[C_THF] - thk) * s ** C[C_PSHAPE]
+    return thk + (C[T.pitch_final_rad] - thk) * s ** C[T.pitch_shape]
 
 
 @njit
 def wind_speed(height: float, t: float, d: np.ndarray) -> float:
     """Horizontal wind (m/s, +X): Gaussian-in-height profile plus a 1-cosine gust in time."""
     w = 0.0  # a width of 0 means no wind profile (as a gust duration of 0 means no gust)
-    if d[D_WSIG] > 0.0:
-        z = (height - d[D_WH]) / d[D_WSIG]
-        w = d[D_WPK] * math.exp(-0.5 * z * z)
-    dt = t - d[D_GT0]
-    if d[D_GDUR] > 0.0 and 0.0 <= dt < d[D_GDUR]:
-        w += d[D_GAMP] * 0.5 * (1.0 - math.cos(2.0 * math.pi * dt / d[D_GDUR]))
+    if d[E.wind_width_m] > 0.0:
+        z = (height - d[E.wind_peak_height_m]) / d[E.wind_width_m]
+        w = d[E.wind_peak_mps] * math.exp(-0.5 * z * z)
+    dt = t - d[E.gust_start_s]
+    if d[E.gust_duration_s] > 0.0 and 0.0 <= dt < d[E.gust_duration_s]:
+        gd = d[E.gust_duration_s]
+        w += d[E.gust_amplitude_mps] * 0.5 * (1.0 - math.cos(2.0 * math.pi * dt / gd))
     return w
 
 
@@ -184,17 +117,17 @@ def wind_speed(height: float, t: float, d: np.ndarray) -> float:
 def _servo_accel(th2: float, th2d: float, cmd: float, C: np.ndarray) -> float:
     """theta2_ddot of the angle servo, held over one control step (rad/s^2).
 
-    Critically damped second order towards ``cmd`` (natural frequency C_WN), then limited in
-    acceleration, in the rate reached at the end of the step, and so that the angle at the end
-    of the step stays inside the stops.
+    Critically damped second order towards ``cmd`` (natural frequency
+    ``servo_bandwidth_radps``), then limited in acceleration, in the rate reached at the end
+    of the step, and so that the angle at the end of the step stays inside the stops.
     """
-    dt, wn = C[C_DT], C[C_WN]
+    dt, wn = C[T.dt_s], C[T.servo_bandwidth_radps]
     a = wn * wn * (cmd - th2) - 2.0 * wn * th2d
-    amax = C[C_ACCMAX]
+    amax = C[T.servo_accel_limit_radps2]
     a = min(max(a, -amax), amax)
-    rl = C[C_RATELIM]
+    rl = C[T.rate_limit_radps]
     a = min(max(a, (-rl - th2d) / dt), (rl - th2d) / dt)
-    lim = C[C_TH2LIM]
+    lim = C[T.theta2_limit_rad]
     hi = 2.0 * (lim - th2 - th2d * dt) / (dt * dt)
     lo = 2.0 * (-lim - th2 - th2d * dt) / (dt * dt)
     return min(max(a, lo), hi)
@@ -203,26 +136,19 @@ def _servo_accel(th2: float, th2d: float, cmd: float, C: np.ndarray) -> float:
 @njit
 def _measure(
     r: int,
-    Y: np.ndarray,
-    Tm: np.ndarray,
-    P: np.ndarray,
-    D: np.ndarray,
-    seeds: np.ndarray,
-    steps: np.ndarray,
+    b: Batch,
     C: np.ndarray,
     u: float,
     tau: float,
     wind: float,
     dy: np.ndarray,
-    obs: np.ndarray,
-    info: np.ndarray,
 ) -> None:
     """Observation and diagnostics of rocket ``r`` at its current state; ``dy`` is scratch."""
-    y, p, d = Y[r], P[r], D[r]
-    t = Tm[r]
+    y, p, d, obs, info = b.Y[r], b.P[r], b.D[r], b.obs[r], b.info[r]
+    t = b.T[r]
     mu = int(p[ix.MU])
     q0, qd0 = ix.NQ0, ix.NQ0 + mu
-    mode = ix.MODE_ACCEL if C[C_ANGLE] != 0.0 else ix.MODE_TORQUE
+    mode = ix.MODE_ACCEL if C[T.angle_mode] != 0.0 else ix.MODE_TORQUE
     # state derivative at the sample for the accelerometer, with the input held over the step
     rhs(t, y, p, mode, u, wind, dy)
     qbar, alpha, _a1, _a2 = air_data(y, p, wind)
@@ -232,82 +158,87 @@ def _measure(
     defl_acc = 0.0
     mroot = 0.0
     tip = 0.0
+    oS, oP, oM = E.station_slope, bs(EB.station_phi, mu), bs(EB.root_moment_per_q, mu)
+    oT = bs(ix.PB.phi_tip, mu)
     for i in range(mu):
-        slope += d[ND0 + i] * y[q0 + i]
-        slope_rate += d[ND0 + i] * y[qd0 + i]
-        defl += d[ND0 + mu + i] * y[q0 + i]
-        defl_acc += d[ND0 + mu + i] * dy[qd0 + i]
-        mroot += d[ND0 + 2 * mu + i] * y[q0 + i]
-        tip += p[ix.P0 + 4 * mu + i] * y[q0 + i]
+        slope += d[oS + i] * y[q0 + i]
+        slope_rate += d[oS + i] * y[qd0 + i]
+        defl += d[oP + i] * y[q0 + i]
+        defl_acc += d[oP + i] * dy[qd0 + i]
+        mroot += d[oM + i] * y[q0 + i]
+        tip += p[oT + i] * y[q0 + i]
     th1, w = y[ix.TH1], y[ix.W]
     ref = pitch_reference(t, C)
-    k = int(steps[r])
-    s = seeds[r]
-    att = th1 + slope + d[D_NA] * _gauss(s, k, 0)
-    gyro = w + slope_rate + d[D_NG] * _gauss(s, k, 1)
+    k = int(b.steps[r])
+    s = b.seeds[r]
+    att = th1 + slope + d[E.attitude_noise_rad] * _gauss(s, k, 0)
+    gyro = w + slope_rate + d[E.gyro_noise_radps] * _gauss(s, k, 1)
     # lateral specific force at the station: a_O2 + alpha x_s - w^2 d + d_ddot - g_y1
     aO2 = dy[ix.U2] + w * y[ix.U1]
     fy = (
         aO2
-        + dy[ix.W] * d[D_XS]
+        + dy[ix.W] * d[E.sensor_station_m]
         - w * w * defl
         + defl_acc
         + p[ix.G] * math.cos(th1)
-        + d[D_NF] * _gauss(s, k, 2)
+        + d[E.accel_noise_mps2] * _gauss(s, k, 2)
     )
     speed = math.sqrt(y[ix.U1] * y[ix.U1] + y[ix.U2] * y[ix.U2])
-    clip = C[C_CLIP]
-    if C[C_FULL] == 0.0:
-        obs[0] = att / (0.5 * math.pi)
-        obs[1] = gyro / 0.1
-        obs[2] = fy / 9.80665
-        obs[3] = y[ix.Y] / 5.0e4
-        obs[4] = speed / 2.0e3
-        obs[5] = qbar / 6.0e4
-        obs[6] = y[ix.TH2] / C[C_TH2LIM]
-        obs[7] = y[ix.TH2D] / C[C_RATELIM]
-        obs[8] = ref / (0.5 * math.pi)
-        obs[9] = (ref - att) / 0.1
-        obs[10] = (C[C_TB] - t) / C[C_TB]
+    clip = C[T.clip]
+    if C[T.full_state] == 0.0:
+        o, sc = OS, OS_SCALE
+        obs[o.attitude_at_sensor] = att / sc.attitude_at_sensor
+        obs[o.rate_gyro_at_sensor] = gyro / sc.rate_gyro_at_sensor
+        obs[o.lateral_accelerometer] = fy / sc.lateral_accelerometer
+        obs[o.altitude] = y[ix.Y] / sc.altitude
+        obs[o.speed] = speed / sc.speed
+        obs[o.dynamic_pressure] = qbar / sc.dynamic_pressure
+        obs[o.nozzle_angle] = y[ix.TH2] / C[T.theta2_limit_rad]
+        obs[o.nozzle_rate] = y[ix.TH2D] / C[T.rate_limit_radps]
+        obs[o.pitch_reference] = ref / sc.pitch_reference
+        obs[o.pitch_error_measured] = (ref - att) / sc.pitch_error_measured
+        obs[o.time_to_burnout_fraction] = (C[T.burn_time_s] - t) / C[T.burn_time_s]
         nobs = N_OBS_SENSORS
     else:
-        obs[0] = y[ix.X] / 5.0e4
-        obs[1] = y[ix.Y] / 5.0e4
-        obs[2] = th1 / (0.5 * math.pi)
-        obs[3] = y[ix.U1] / 2.0e3
-        obs[4] = y[ix.U2] / 100.0
-        obs[5] = w / 0.1
-        obs[6] = y[ix.TH2] / C[C_TH2LIM]
-        obs[7] = y[ix.TH2D] / C[C_RATELIM]
+        f, sf = OF, OF_SCALE
+        obs[f.x] = y[ix.X] / sf.x
+        obs[f.y] = y[ix.Y] / sf.y
+        obs[f.theta1] = th1 / sf.theta1
+        obs[f.u1] = y[ix.U1] / sf.u1
+        obs[f.u2] = y[ix.U2] / sf.u2
+        obs[f.theta1_rate] = w / sf.theta1_rate
+        obs[f.theta2] = y[ix.TH2] / C[T.theta2_limit_rad]
+        obs[f.theta2_rate] = y[ix.TH2D] / C[T.rate_limit_radps]
+        oqd = bs(OFB.q_rate, mu)
         for i in range(mu):
-            obs[8 + i] = y[q0 + i] / 0.1
-            obs[8 + mu + i] = y[qd0 + i] / 1.0
-        j = 8 + 2 * mu
-        obs[j] = ref / (0.5 * math.pi)
-        obs[j + 1] = (ref - th1) / 0.1
-        obs[j + 2] = (C[C_TB] - t) / C[C_TB]
-        nobs = j + 3
+            obs[f.q + i] = y[q0 + i] / sf.q
+            obs[oqd + i] = y[qd0 + i] / sf.q_rate
+        obs[bs(OFB.pitch_reference, mu)] = ref / sf.pitch_reference
+        obs[bs(OFB.pitch_error, mu)] = (ref - th1) / sf.pitch_error
+        tb = C[T.burn_time_s]
+        obs[bs(OFB.time_to_burnout_fraction, mu)] = (tb - t) / tb
+        nobs = bs(OF_END, mu)
     for j in range(nobs):
         v = obs[j]
         if v != v:  # never expected (states are checked finite); keep the space's contract
             v = 0.0
         obs[j] = min(max(v, -clip), clip)
-    info[I_T] = t
-    info[I_TH1] = th1
-    info[I_REF] = ref
-    info[I_ERR] = ref - th1
-    info[I_QBAR] = qbar
-    info[I_ALPHA] = alpha
-    info[I_QALPHA] = qbar * abs(alpha)
-    info[I_MROOT] = mroot
-    info[I_TAU] = tau
-    info[I_TH2] = y[ix.TH2]
-    info[I_TH2D] = y[ix.TH2D]
-    info[I_ALT] = y[ix.Y]
-    info[I_SPEED] = speed
-    info[I_WIND] = wind
-    info[I_TIP] = tip
-    info[I_XDOWN] = y[ix.X]
+    info[IN.time_s] = t
+    info[IN.theta1_rad] = th1
+    info[IN.pitch_ref_rad] = ref
+    info[IN.pitch_error_rad] = ref - th1
+    info[IN.qbar_Pa] = qbar
+    info[IN.alpha_rad] = alpha
+    info[IN.qalpha_Pa_rad] = qbar * abs(alpha)
+    info[IN.root_moment_Nm] = mroot
+    info[IN.gimbal_torque_Nm] = tau
+    info[IN.theta2_rad] = y[ix.TH2]
+    info[IN.theta2_rate_radps] = y[ix.TH2D]
+    info[IN.altitude_m] = y[ix.Y]
+    info[IN.speed_mps] = speed
+    info[IN.wind_mps] = wind
+    info[IN.tip_deflection_m] = tip
+    info[IN.downrange_m] = y[ix.X]
 
 
 @njit
@@ -316,6 +247,20 @@ def _finite_row(y: np.ndarray) -> bool:
         if not math.isfinite(y[j]):
             return False
     return True
+
+
+@njit
+def _capped(x: float, cap: float) -> float:
+    """min(x, cap), a NaN counting as the cap."""
+    x = min(x, cap)
+    return cap if x != x else x
+
+
+@njit
+def _penalty(w: float, ratio: float, cap: float) -> float:
+    """-w min(ratio, cap)^2 (a NaN ratio counts as the cap)."""
+    x = _capped(ratio, cap)
+    return -w * x * x
 
 
 @njit
@@ -338,55 +283,35 @@ def reward_and_end(
     capped at 10 (the effort at 100) and a NaN error earns no tracking reward, so the reward
     is finite whatever the state.
     """
-    e = err / C[C_ESCALE]
-    tm[R_TRACK] = C[C_WTRACK] * math.exp(-e * e) if e == e else 0.0
-    x = min(qalpha / C[C_QALIM], 10.0)
-    if x != x:
-        x = 10.0
-    tm[R_LOAD] = -C[C_WLOAD] * x * x
-    x = min(abs(mroot) / C[C_MLIM], 10.0)
-    if x != x:
-        x = 10.0
-    tm[R_BEND] = -C[C_WBEND] * x * x
-    x = min(effort2, 100.0)
-    if x != x:
-        x = 100.0
-    tm[R_EFFORT] = -C[C_WEFF] * x
-    c = END_NONE
+    c = END.none
     if not ok:
-        c = END_DIVERGED
-    elif abs(mroot) > C[C_MLIM]:
-        c = END_BENDING
-    elif qalpha > C[C_QALIM]:
-        c = END_LOAD
-    elif abs(err) > C[C_ELIM]:
-        c = END_ATTITUDE
+        c = END.diverged
+    elif abs(mroot) > C[T.bending_limit_Nm]:
+        c = END.bending
+    elif qalpha > C[T.qalpha_limit_Pa_rad]:
+        c = END.load
+    elif abs(err) > C[T.attitude_error_limit_rad]:
+        c = END.attitude
     elif height < -1.0:
-        c = END_GROUND
-    elif t >= C[C_TB] - 1e-9:
-        c = END_SUCCESS
-    tm[R_SUCCESS] = C[C_WSUCC] if c == END_SUCCESS else 0.0
-    return c, tm[R_TRACK] + tm[R_LOAD] + tm[R_BEND] + tm[R_EFFORT] + tm[R_SUCCESS]
+        c = END.ground
+    elif t >= C[T.burn_time_s] - 1e-9:
+        c = END.success
+    # one line per declared term (records.REWARDS), the weight the term's task constant
+    e = err / C[T.tracking_scale_rad]
+    tm[R.reward_tracking] = C[T.w_tracking] * math.exp(-e * e) if e == e else 0.0
+    tm[R.reward_load] = _penalty(C[T.w_load], qalpha / C[T.qalpha_limit_Pa_rad], 10.0)
+    tm[R.reward_bending] = _penalty(C[T.w_bending], abs(mroot) / C[T.bending_limit_Nm], 10.0)
+    tm[R.reward_effort] = -C[T.w_effort] * _capped(effort2, 100.0)
+    tm[R.reward_success] = C[T.w_success] if c == END.success else 0.0
+    total = 0.0
+    for j in range(NR):  # the reward is the sum over the declared terms
+        total += tm[j]
+    return c, total
 
 
 @njit
-def _step_one(
-    r: int,
-    action: np.ndarray,
-    Y: np.ndarray,
-    Tm: np.ndarray,
-    P: np.ndarray,
-    D: np.ndarray,
-    seeds: np.ndarray,
-    steps: np.ndarray,
-    C: np.ndarray,
-    obs: np.ndarray,
-    info: np.ndarray,
-    terms: np.ndarray,
-    reward: np.ndarray,
-    code: np.ndarray,
-) -> None:
-    y, p, d = Y[r], P[r], D[r]
+def _step_one(r: int, action: np.ndarray, b: Batch, C: np.ndarray) -> None:
+    y, p, d, Tm = b.Y[r], b.P[r], b.D[r], b.T
     n = y.shape[0]
     mu = int(p[ix.MU])
     k = np.empty((5, n))
@@ -395,15 +320,15 @@ def _step_one(
     t0 = Tm[r]
     a = min(max(action[r], -1.0), 1.0)
     wind = wind_speed(y[ix.Y], t0, d)
-    if C[C_ANGLE] != 0.0:
+    if C[T.angle_mode] != 0.0:
         mode = ix.MODE_ACCEL
-        u = _servo_accel(y[ix.TH2], y[ix.TH2D], a * C[C_TH2LIM], C)
+        u = _servo_accel(y[ix.TH2], y[ix.TH2D], a * C[T.theta2_limit_rad], C)
     else:
         mode = ix.MODE_TORQUE
-        u = a * C[C_TAUMAX]
-    h = C[C_H]
-    nsub = int(C[C_NSUB])
-    rl = C[C_RATELIM]
+        u = a * C[T.torque_limit_Nm]
+    h = C[T.substep_s]
+    nsub = int(C[T.substeps])
+    rl = C[T.rate_limit_radps]
     acc = 0.0
     ok = True
     for s in range(nsub):
@@ -429,36 +354,43 @@ def _step_one(
         if not math.isfinite(tau):
             tau = 0.0
     else:
-        Tm[r] = t0 + C[C_DT]
-    steps[r] += 1
-    _measure(r, Y, Tm, P, D, seeds, steps, C, u, tau, wind, ynew, obs[r], info[r])
-    inf = info[r]
-    x = abs(tau) / C[C_TAUMAX]
-    code[r], reward[r] = reward_and_end(
-        ok, inf[I_ERR], inf[I_QALPHA], inf[I_MROOT], x * x, y[ix.Y], Tm[r], C, terms[r]
+        Tm[r] = t0 + C[T.dt_s]
+    b.steps[r] += 1
+    _measure(r, b, C, u, tau, wind, ynew)
+    inf = b.info[r]
+    x = abs(tau) / C[T.torque_limit_Nm]
+    b.code[r], b.reward[r] = reward_and_end(
+        ok,
+        inf[IN.pitch_error_rad],
+        inf[IN.qalpha_Pa_rad],
+        inf[IN.root_moment_Nm],
+        x * x,
+        y[ix.Y],
+        Tm[r],
+        C,
+        b.terms[r],
     )
 
 
 @njit
-def step_serial(action, Y, Tm, P, D, seeds, steps, C, obs, info, terms, reward, code):  # noqa: ANN001
+def step_serial(action: np.ndarray, b: Batch, C: np.ndarray) -> None:
     """One control step of every rocket, one thread (small batches, the single env)."""
-    for r in range(Y.shape[0]):
-        _step_one(r, action, Y, Tm, P, D, seeds, steps, C, obs, info, terms, reward, code)
+    for r in range(b.Y.shape[0]):
+        _step_one(r, action, b, C)
 
 
 @njit(parallel=True)
-def step_parallel(action, Y, Tm, P, D, seeds, steps, C, obs, info, terms, reward, code):  # noqa: ANN001
+def step_parallel(action: np.ndarray, b: Batch, C: np.ndarray) -> None:
     """One control step of every rocket, numba threads over the rows."""
-    for r in prange(Y.shape[0]):
-        _step_one(r, action, Y, Tm, P, D, seeds, steps, C, obs, info, terms, reward, code)
+    for r in prange(b.Y.shape[0]):
+        _step_one(r, action, b, C)
 
 
 @njit
-def observe_rows(rows, Y, Tm, P, D, seeds, steps, C, obs, info):  # noqa: ANN001
+def observe_rows(rows: np.ndarray, b: Batch, C: np.ndarray) -> None:
     """Observation and diagnostics of the given rows at their current state (after reset)."""
-    n = Y.shape[1]
-    dy = np.empty(n)
+    dy = np.empty(b.Y.shape[1])
     for j in range(rows.shape[0]):
         r = rows[j]
-        wind = wind_speed(Y[r, ix.Y], Tm[r], D[r])
-        _measure(r, Y, Tm, P, D, seeds, steps, C, 0.0, 0.0, wind, dy, obs[r], info[r])
+        wind = wind_speed(b.Y[r, ix.Y], b.T[r], b.D[r])
+        _measure(r, b, C, 0.0, 0.0, wind, dy)

@@ -6,7 +6,7 @@ The 3-D counterpart of :mod:`._kernels`: actuator (two axes), RK4 over the 3-D o
 rocket (:func:`_step_one3`), run over the rows of a batch by :func:`step3d_serial` /
 :func:`step3d_parallel`.  The pitch program, the angle servo and the noise generator are the
 planar env's (:mod:`._kernels`), so the task constants ``C`` keep the planar indices and add
-:data:`X_NT`, :data:`X_XS` after them.
+:data:`T3.table_rows`, :data:`T3.sensor_station_m` after them.
 
 Gimbal stops in torque mode: after every RK4 step an axis beyond its stop is put back on it
 with its outward rate removed (an inelastic stop), as the rate limit is applied; in angle mode
@@ -20,6 +20,7 @@ unit q; ``SPHI``, ``SSLP``, ``TIP`` (nt, 3 mu) station shapes, station slopes an
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -30,104 +31,36 @@ from ..dynamics.kernel3d import rhs3d
 from ..dynamics.kinematics3d import quat_to_dcm
 from ..dynamics.loads3d import air_data3d
 from ..dynamics.modal_table3d import table_coordinate, table_row
+from ..records import EPISODE_3D, FULL_STATE_3D, INFO_3D, SENSORS_3D, TASK_3D
 from . import _kernels as K
 from ._kernels import _finite_row, _gauss, _servo_accel, pitch_reference, reward_and_end
 
-# -- task constants: the planar ones, then
-X_NT, X_XS, NC3 = K.NC, K.NC + 1, K.NC + 2
-
-# -- per-rocket episode constants D (then mu added damping ratios)
-(
-    D_WPK,
-    D_WAZ,
-    D_WH,
-    D_WSIG,
-    D_GAMP,
-    D_GAZ,
-    D_GT0,
-    D_GDUR,
-    D_NG,
-    D_NA,
-    D_NF,
-    D_FLOW,
-    D_EI,
-    ND3,
-) = range(14)
-
-# -- diagnostics (info) ----------------------------------------------------------------------
-INFO_NAMES3 = (
-    "time_s",
-    "theta1_rad",
-    "pitch_ref_rad",
-    "pitch_error_rad",
-    "yaw_rad",
-    "yaw_error_rad",
-    "roll_rad",
-    "roll_rate_radps",
-    "attitude_error_rad",
-    "qbar_Pa",
-    "alpha_rad",
-    "qalpha_Pa_rad",
-    "root_moment_Nm",
-    "root_moment_pitch_Nm",
-    "root_moment_yaw_Nm",
-    "gimbal_torque_Nm",
-    "yaw_gimbal_torque_Nm",
-    "theta2_rad",
-    "theta2_rate_radps",
-    "yaw_gimbal_rad",
-    "yaw_gimbal_rate_radps",
-    "altitude_m",
-    "speed_mps",
-    "wind_mps",
-    "wind_x_mps",
-    "wind_z_mps",
-    "tip_deflection_m",
-    "tip_deflection_z_m",
-    "downrange_m",
-    "crossrange_m",
+# generated indices (records): task constants, episode draws, info row, observations
+T, T3 = K.T, TASK_3D.at
+E3, E3B = EPISODE_3D.at, EPISODE_3D.blocks
+IN = INFO_3D.at
+OS, OS_SCALE = SENSORS_3D.at, SENSORS_3D.scale
+OF, OF_SCALE, OFB, OF_END = (
+    FULL_STATE_3D.at,
+    FULL_STATE_3D.scale,
+    FULL_STATE_3D.blocks,
+    FULL_STATE_3D.size_poly,
 )
-(
-    I_T,
-    I_TH1,
-    I_REF,
-    I_ERR,
-    I_YAW,
-    I_YERR,
-    I_ROLL,
-    I_ROLLR,
-    I_AERR,
-    I_QBAR,
-    I_ALPHA,
-    I_QALPHA,
-    I_MROOT,
-    I_MP,
-    I_MY,
-    I_TAU,
-    I_TAUY,
-    I_TH2,
-    I_TH2D,
-    I_D1,
-    I_D1D,
-    I_ALT,
-    I_SPEED,
-    I_WIND,
-    I_WX,
-    I_WZ,
-    I_TIP,
-    I_TIPZ,
-    I_XDOWN,
-    I_ZCROSS,
-    NI3,
-) = range(31)
+bs = K.bs
+
+INFO_NAMES3 = INFO_3D.names
 
 #: observation size in ``sensors`` mode
-N_OBS_SENSORS3 = 17
+N_OBS_SENSORS3 = len(SENSORS_3D)
 
 
 def n_obs_full3(mu: int) -> int:
     """Length of the ``full_state`` observation for ``mu`` modes."""
-    return 21 + 2 * mu
+    return FULL_STATE_3D.size(mu)
+
+
+#: the modal tables of a 3-D core (one argument to the step kernels)
+Tables = namedtuple("Tables", ("TAB", "ROOT", "SPHI", "SSLP", "TIP"))  # noqa: PYI024
 
 
 @njit
@@ -135,17 +68,18 @@ def wind3(height: float, t: float, d: np.ndarray, out: np.ndarray) -> None:
     """Inertial wind (m/s) into ``out`` (3,): the planar profile and gust of
     :func:`._kernels.wind_speed`, each blowing along its own azimuth (cos psi, 0, sin psi)."""
     w = 0.0
-    if d[D_WSIG] > 0.0:
-        z = (height - d[D_WH]) / d[D_WSIG]
-        w = d[D_WPK] * math.exp(-0.5 * z * z)
-    out[0] = w * math.cos(d[D_WAZ])
+    if d[E3.wind_width_m] > 0.0:
+        z = (height - d[E3.wind_peak_height_m]) / d[E3.wind_width_m]
+        w = d[E3.wind_peak_mps] * math.exp(-0.5 * z * z)
+    out[0] = w * math.cos(d[E3.wind_azimuth_rad])
     out[1] = 0.0
-    out[2] = w * math.sin(d[D_WAZ])
-    dt = t - d[D_GT0]
-    if d[D_GDUR] > 0.0 and 0.0 <= dt < d[D_GDUR]:
-        g = d[D_GAMP] * 0.5 * (1.0 - math.cos(2.0 * math.pi * dt / d[D_GDUR]))
-        out[0] += g * math.cos(d[D_GAZ])
-        out[2] += g * math.sin(d[D_GAZ])
+    out[2] = w * math.sin(d[E3.wind_azimuth_rad])
+    dt = t - d[E3.gust_start_s]
+    if d[E3.gust_duration_s] > 0.0 and 0.0 <= dt < d[E3.gust_duration_s]:
+        gd = d[E3.gust_duration_s]
+        g = d[E3.gust_amplitude_mps] * 0.5 * (1.0 - math.cos(2.0 * math.pi * dt / gd))
+        out[0] += g * math.cos(d[E3.gust_azimuth_rad])
+        out[2] += g * math.sin(d[E3.gust_azimuth_rad])
 
 
 @njit
@@ -155,22 +89,22 @@ def modal_at(
     """Modal data of rocket (p, d) at time t into ``md``: the table row interpolated at the
     rocket's nominal burn time, its EI factor on the stiffness block (damping x sqrt), its
     added damping ratios on the diagonal.  Returns the table coordinate (j, f)."""
-    j, f = table_coordinate(t, C[K.C_TB], d[D_FLOW], int(C[X_NT]))
+    j, f = table_coordinate(t, C[T.burn_time_s], d[E3.flow_factor], int(C[T3.table_rows]))
     table_row(TAB, j, f, md)
     mu = int(p[lx.MU3])
     o = lx.modal_offsets(mu)
-    fe = d[D_EI]
+    fe = d[E3.ei_factor]
     if fe != 1.0:
         sf = math.sqrt(fe)
         for k in range(mu * mu):
-            md[o[9] + k] *= fe
-            md[o[10] + k] *= sf
+            md[o.k + k] *= fe
+            md[o.c + k] *= sf
     for i in range(mu):
-        dz = d[ND3 + i]
+        dz = d[E3.modal_damping_add + i]
         if dz != 0.0:
-            kii = md[o[9] + i * mu + i]
-            eii = md[o[6] + i * mu + i]
-            md[o[10] + i * mu + i] += 2.0 * dz * math.sqrt(max(kii * eii, 0.0))
+            kii = md[o.k + i * mu + i]
+            eii = md[o.e + i * mu + i]
+            md[o.c + i * mu + i] += 2.0 * dz * math.sqrt(max(kii * eii, 0.0))
     return j, f
 
 
@@ -225,32 +159,22 @@ def _rk4(
 @njit
 def _measure3(
     r: int,
-    Y: np.ndarray,
-    Tm: np.ndarray,
-    P: np.ndarray,
-    D: np.ndarray,
-    TAB: np.ndarray,
-    ROOT: np.ndarray,
-    SPHI: np.ndarray,
-    SSLP: np.ndarray,
-    TIP: np.ndarray,
-    seeds: np.ndarray,
-    steps: np.ndarray,
+    b: K.Batch,
+    tabs: Tables,
     C: np.ndarray,
     u: np.ndarray,
     tau: np.ndarray,
     wind: np.ndarray,
     dy: np.ndarray,
     md: np.ndarray,
-    obs: np.ndarray,
-    info: np.ndarray,
 ) -> None:
     """Observation and diagnostics of rocket ``r`` at its current state (dy, md: scratch)."""
-    y, p, d = Y[r], P[r], D[r]
-    t = Tm[r]
+    y, p, d, obs, info = b.Y[r], b.P[r], b.D[r], b.obs[r], b.info[r]
+    TAB, ROOT, SPHI, SSLP, TIP = tabs.TAB, tabs.ROOT, tabs.SPHI, tabs.SSLP, tabs.TIP
+    t = b.T[r]
     mu = int(p[lx.MU3])
     q0, qd0 = lx.NQ0, lx.NQ0 + mu
-    mode = lx.MODE_ACCEL if C[K.C_ANGLE] != 0.0 else lx.MODE_TORQUE
+    mode = lx.MODE_ACCEL if C[T.angle_mode] != 0.0 else lx.MODE_TORQUE
     j, f = modal_at(t, p, d, C, TAB, md)
     tq = np.empty(2)
     # a non-finite state (only one set from outside) gives a non-finite dy, never an
@@ -293,7 +217,7 @@ def _measure3(
         rzd += sl1 * qdi
         ry -= sl2 * qi  # rotation about y1: - d(w_z)/dx
         ryd -= sl2 * qdi
-        m = _lerp(ROOT, j, f, i) * d[D_EI] * qi
+        m = _lerp(ROOT, j, f, i) * d[E3.ei_factor] * qi
         if i < n_p:
             mp += m
         else:
@@ -302,107 +226,109 @@ def _measure3(
         tip2 += _lerp(TIP, j, f, 2 * mu + i) * qi
     mroot = math.sqrt(mp * mp + my * my)
     w0, w1, w2 = y[lx.OMG], y[lx.OMG + 1], y[lx.OMG + 2]
-    k = int(steps[r])
-    s = seeds[r]
-    att_p = ref + phz + rz + d[D_NA] * _gauss(s, k, 0)
-    gyro_p = w2 + rzd + d[D_NG] * _gauss(s, k, 1)
-    att_y = phy + ry + d[D_NA] * _gauss(s, k, 3)
-    gyro_y = w1 + ryd + d[D_NG] * _gauss(s, k, 4)
+    k = int(b.steps[r])
+    s = b.seeds[r]
+    att_p = ref + phz + rz + d[E3.attitude_noise_rad] * _gauss(s, k, 0)
+    gyro_p = w2 + rzd + d[E3.gyro_noise_radps] * _gauss(s, k, 1)
+    att_y = phy + ry + d[E3.attitude_noise_rad] * _gauss(s, k, 3)
+    gyro_y = w1 + ryd + d[E3.gyro_noise_radps] * _gauss(s, k, 4)
     # specific force at the station r = (x_s, d1, d2): a^O + alpha x r + w x (w x r) + d_ddot - g
     v0, v1, v2 = y[lx.VEL], y[lx.VEL + 1], y[lx.VEL + 2]
     a1 = dy[lx.VEL + 1] + (w2 * v0 - w0 * v2)
     a2 = dy[lx.VEL + 2] + (w0 * v1 - w1 * v0)
     al0, al1, al2 = dy[lx.OMG], dy[lx.OMG + 1], dy[lx.OMG + 2]
-    rx, r1, r2 = C[X_XS], dv1, dv2
+    rx, r1, r2 = C[T3.sensor_station_m], dv1, dv2
     c0 = w1 * r2 - w2 * r1  # w x r
     c1 = w2 * rx - w0 * r2
     c2 = w0 * r1 - w1 * rx
     g = p[ix.G]
     fy = a1 + (al2 * rx - al0 * r2) + (w2 * c0 - w0 * c2) + da1 + g * Cm[1, 1]
     fz = a2 + (al0 * r1 - al1 * rx) + (w0 * c1 - w1 * c0) + da2 + g * Cm[1, 2]
-    fy += d[D_NF] * _gauss(s, k, 2)
-    fz += d[D_NF] * _gauss(s, k, 5)
+    fy += d[E3.accel_noise_mps2] * _gauss(s, k, 2)
+    fz += d[E3.accel_noise_mps2] * _gauss(s, k, 5)
     speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-    lim, rl, tb = C[K.C_TH2LIM], C[K.C_RATELIM], C[K.C_TB]
-    if C[K.C_FULL] == 0.0:
-        obs[0] = att_p / (0.5 * math.pi)
-        obs[1] = gyro_p / 0.1
-        obs[2] = fy / 9.80665
-        obs[3] = y[lx.POS + 1] / 5.0e4
-        obs[4] = speed / 2.0e3
-        obs[5] = qbar / 6.0e4
-        obs[6] = y[lx.GPITCH] / lim
-        obs[7] = y[lx.GPITCHD] / rl
-        obs[8] = ref / (0.5 * math.pi)
-        obs[9] = (ref - att_p) / 0.1
-        obs[10] = (tb - t) / tb
-        obs[11] = att_y / 0.1
-        obs[12] = gyro_y / 0.1
-        obs[13] = fz / 9.80665
-        obs[14] = y[lx.GYAW] / lim
-        obs[15] = y[lx.GYAWD] / rl
-        obs[16] = w0 / 0.1
+    lim, rl, tb = C[T.theta2_limit_rad], C[T.rate_limit_radps], C[T.burn_time_s]
+    if C[T.full_state] == 0.0:
+        o, sc = OS, OS_SCALE
+        obs[o.attitude_at_sensor] = att_p / sc.attitude_at_sensor
+        obs[o.rate_gyro_at_sensor] = gyro_p / sc.rate_gyro_at_sensor
+        obs[o.lateral_accelerometer] = fy / sc.lateral_accelerometer
+        obs[o.altitude] = y[lx.POS + 1] / sc.altitude
+        obs[o.speed] = speed / sc.speed
+        obs[o.dynamic_pressure] = qbar / sc.dynamic_pressure
+        obs[o.nozzle_angle] = y[lx.GPITCH] / lim
+        obs[o.nozzle_rate] = y[lx.GPITCHD] / rl
+        obs[o.pitch_reference] = ref / sc.pitch_reference
+        obs[o.pitch_error_measured] = (ref - att_p) / sc.pitch_error_measured
+        obs[o.time_to_burnout_fraction] = (tb - t) / tb
+        obs[o.yaw_attitude_at_sensor] = att_y / sc.yaw_attitude_at_sensor
+        obs[o.yaw_rate_gyro_at_sensor] = gyro_y / sc.yaw_rate_gyro_at_sensor
+        obs[o.lateral_accelerometer_z] = fz / sc.lateral_accelerometer_z
+        obs[o.yaw_nozzle_angle] = y[lx.GYAW] / lim
+        obs[o.yaw_nozzle_rate] = y[lx.GYAWD] / rl
+        obs[o.roll_rate] = w0 / sc.roll_rate
         nobs = N_OBS_SENSORS3
     else:
+        f, sf = OF, OF_SCALE
         for a in range(3):
-            obs[a] = y[lx.POS + a] / 5.0e4
+            obs[f.position + a] = y[lx.POS + a] / sf.position
         for a in range(4):
-            obs[3 + a] = y[lx.QUAT + a]
-        obs[7] = v0 / 2.0e3
-        obs[8] = v1 / 100.0
-        obs[9] = v2 / 100.0
-        obs[10] = w0 / 0.1
-        obs[11] = w1 / 0.1
-        obs[12] = w2 / 0.1
-        obs[13] = y[lx.GPITCH] / lim
-        obs[14] = y[lx.GYAW] / lim
-        obs[15] = y[lx.GPITCHD] / rl
-        obs[16] = y[lx.GYAWD] / rl
+            obs[f.quat + a] = y[lx.QUAT + a]
+        obs[f.u1] = v0 / sf.u1
+        obs[f.u2] = v1 / sf.u2
+        obs[f.u3] = v2 / sf.u3
+        obs[f.omega] = w0 / sf.omega
+        obs[f.omega + 1] = w1 / sf.omega
+        obs[f.omega + 2] = w2 / sf.omega
+        obs[f.theta2] = y[lx.GPITCH] / lim
+        obs[f.yaw_gimbal] = y[lx.GYAW] / lim
+        obs[f.theta2_rate] = y[lx.GPITCHD] / rl
+        obs[f.yaw_gimbal_rate] = y[lx.GYAWD] / rl
+        oqd = bs(OFB.q_rate, mu)
         for i in range(mu):
-            obs[17 + i] = y[q0 + i] / 0.1
-            obs[17 + mu + i] = y[qd0 + i] / 1.0
-        jj = 17 + 2 * mu
-        obs[jj] = ref / (0.5 * math.pi)
-        obs[jj + 1] = e_p / 0.1
-        obs[jj + 2] = e_y / 0.1
-        obs[jj + 3] = (tb - t) / tb
-        nobs = jj + 4
-    clip = C[K.C_CLIP]
+            obs[f.q + i] = y[q0 + i] / sf.q
+            obs[oqd + i] = y[qd0 + i] / sf.q_rate
+        obs[bs(OFB.pitch_reference, mu)] = ref / sf.pitch_reference
+        obs[bs(OFB.pitch_error, mu)] = e_p / sf.pitch_error
+        obs[bs(OFB.yaw_error, mu)] = e_y / sf.yaw_error
+        obs[bs(OFB.time_to_burnout_fraction, mu)] = (tb - t) / tb
+        nobs = bs(OF_END, mu)
+    clip = C[T.clip]
     for jj in range(nobs):
         v = obs[jj]
         if v != v:  # never expected (states are checked finite); keep the space's contract
             v = 0.0
         obs[jj] = min(max(v, -clip), clip)
-    info[I_T] = t
-    info[I_TH1] = math.atan2(Cm[1, 0], Cm[0, 0])
-    info[I_REF] = ref
-    info[I_ERR] = e_p
-    info[I_YAW] = -math.asin(max(-1.0, min(1.0, Cm[2, 0])))
-    info[I_YERR] = e_y
-    info[I_ROLL] = math.atan2(Cm[2, 1], Cm[2, 2])
-    info[I_ROLLR] = w0
-    info[I_AERR] = math.sqrt(e_p * e_p + e_y * e_y)
-    info[I_QBAR] = qbar
-    info[I_ALPHA] = alpha
-    info[I_QALPHA] = qbar * abs(alpha)
-    info[I_MROOT] = mroot
-    info[I_MP] = mp
-    info[I_MY] = my
-    info[I_TAU] = tau[1]
-    info[I_TAUY] = tau[0]
-    info[I_TH2] = y[lx.GPITCH]
-    info[I_TH2D] = y[lx.GPITCHD]
-    info[I_D1] = y[lx.GYAW]
-    info[I_D1D] = y[lx.GYAWD]
-    info[I_ALT] = y[lx.POS + 1]
-    info[I_SPEED] = speed
-    info[I_WIND] = math.sqrt(wind[0] * wind[0] + wind[2] * wind[2])
-    info[I_WX] = wind[0]
-    info[I_WZ] = wind[2]
-    info[I_TIP] = tip1
-    info[I_TIPZ] = tip2
-    info[I_XDOWN] = y[lx.POS]
-    info[I_ZCROSS] = y[lx.POS + 2]
+    info[IN.time_s] = t
+    info[IN.theta1_rad] = math.atan2(Cm[1, 0], Cm[0, 0])
+    info[IN.pitch_ref_rad] = ref
+    info[IN.pitch_error_rad] = e_p
+    info[IN.yaw_rad] = -math.asin(max(-1.0, min(1.0, Cm[2, 0])))
+    info[IN.yaw_error_rad] = e_y
+    info[IN.roll_rad] = math.atan2(Cm[2, 1], Cm[2, 2])
+    info[IN.roll_rate_radps] = w0
+    info[IN.attitude_error_rad] = math.sqrt(e_p * e_p + e_y * e_y)
+    info[IN.qbar_Pa] = qbar
+    info[IN.alpha_rad] = alpha
+    info[IN.qalpha_Pa_rad] = qbar * abs(alpha)
+    info[IN.root_moment_Nm] = mroot
+    info[IN.root_moment_pitch_Nm] = mp
+    info[IN.root_moment_yaw_Nm] = my
+    info[IN.gimbal_torque_Nm] = tau[1]
+    info[IN.yaw_gimbal_torque_Nm] = tau[0]
+    info[IN.theta2_rad] = y[lx.GPITCH]
+    info[IN.theta2_rate_radps] = y[lx.GPITCHD]
+    info[IN.yaw_gimbal_rad] = y[lx.GYAW]
+    info[IN.yaw_gimbal_rate_radps] = y[lx.GYAWD]
+    info[IN.altitude_m] = y[lx.POS + 1]
+    info[IN.speed_mps] = speed
+    info[IN.wind_mps] = math.sqrt(wind[0] * wind[0] + wind[2] * wind[2])
+    info[IN.wind_x_mps] = wind[0]
+    info[IN.wind_z_mps] = wind[2]
+    info[IN.tip_deflection_m] = tip1
+    info[IN.tip_deflection_z_m] = tip2
+    info[IN.downrange_m] = y[lx.POS]
+    info[IN.crossrange_m] = y[lx.POS + 2]
 
 
 @njit
@@ -432,28 +358,9 @@ def _normalise_quat(y: np.ndarray) -> None:
 
 
 @njit
-def _step_one3(
-    r: int,
-    action: np.ndarray,
-    Y: np.ndarray,
-    Tm: np.ndarray,
-    P: np.ndarray,
-    D: np.ndarray,
-    TAB: np.ndarray,
-    ROOT: np.ndarray,
-    SPHI: np.ndarray,
-    SSLP: np.ndarray,
-    TIP: np.ndarray,
-    seeds: np.ndarray,
-    steps: np.ndarray,
-    C: np.ndarray,
-    obs: np.ndarray,
-    info: np.ndarray,
-    terms: np.ndarray,
-    reward: np.ndarray,
-    code: np.ndarray,
-) -> None:
-    y, p, d = Y[r], P[r], D[r]
+def _step_one3(r: int, action: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarray) -> None:
+    y, p, d, Tm = b.Y[r], b.P[r], b.D[r], b.T
+    TAB = tabs.TAB
     n = y.shape[0]
     mu = int(p[lx.MU3])
     k = np.empty((5, n))
@@ -468,18 +375,18 @@ def _step_one3(
     wind = np.empty(3)
     wind3(y[lx.POS + 1], t0, d, wind)
     u = np.empty(2)  # kernel order: (delta_1 yaw, delta_2 pitch)
-    lim, rl = C[K.C_TH2LIM], C[K.C_RATELIM]
-    torque = C[K.C_ANGLE] == 0.0
+    lim, rl = C[T.theta2_limit_rad], C[T.rate_limit_radps]
+    torque = C[T.angle_mode] == 0.0
     if torque:
         mode = lx.MODE_TORQUE
-        u[0] = ayw * C[K.C_TAUMAX]
-        u[1] = ap * C[K.C_TAUMAX]
+        u[0] = ayw * C[T.torque_limit_Nm]
+        u[1] = ap * C[T.torque_limit_Nm]
     else:
         mode = lx.MODE_ACCEL
         u[0] = _servo_accel(y[lx.GYAW], y[lx.GYAWD], ayw * lim, C)
         u[1] = _servo_accel(y[lx.GPITCH], y[lx.GPITCHD], ap * lim, C)
-    h = C[K.C_H]
-    nsub = int(C[K.C_NSUB])
+    h = C[T.substep_s]
+    nsub = int(C[T.substeps])
     ok = True
     for st in range(nsub):
         _rk4(t0 + st * h, y, p, d, C, TAB, mode, u, wind, h, ynew, k, md, tq, tacc)
@@ -505,64 +412,47 @@ def _step_one3(
             if not math.isfinite(tau[a]):
                 tau[a] = 0.0
     else:
-        Tm[r] = t0 + C[K.C_DT]
-    steps[r] += 1
-    _measure3(
-        r, Y, Tm, P, D, TAB, ROOT, SPHI, SSLP, TIP, seeds, steps, C, u, tau, wind, ynew, md,
-        obs[r], info[r],
-    )  # fmt: skip
-    inf = info[r]
-    tmax2 = C[K.C_TAUMAX] * C[K.C_TAUMAX]
-    code[r], reward[r] = reward_and_end(
+        Tm[r] = t0 + C[T.dt_s]
+    b.steps[r] += 1
+    _measure3(r, b, tabs, C, u, tau, wind, ynew, md)
+    inf = b.info[r]
+    tmax2 = C[T.torque_limit_Nm] * C[T.torque_limit_Nm]
+    b.code[r], b.reward[r] = reward_and_end(
         ok,
-        inf[I_AERR],
-        inf[I_QALPHA],
-        inf[I_MROOT],
+        inf[IN.attitude_error_rad],
+        inf[IN.qalpha_Pa_rad],
+        inf[IN.root_moment_Nm],
         (tau[0] * tau[0] + tau[1] * tau[1]) / tmax2,
         y[lx.POS + 1],
         Tm[r],
         C,
-        terms[r],
+        b.terms[r],
     )
 
 
 @njit
-def step3d_serial(
-    action, Y, Tm, P, D, TAB, ROOT, SPHI, SSLP, TIP, seeds, steps, C, obs, info, terms, reward, code
-):  # noqa: ANN001, E501
+def step3d_serial(action: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarray) -> None:
     """One control step of every rocket, one thread."""
-    for r in range(Y.shape[0]):
-        _step_one3(
-            r, action, Y, Tm, P, D, TAB, ROOT, SPHI, SSLP, TIP, seeds, steps, C, obs, info,
-            terms, reward, code,
-        )  # fmt: skip
+    for r in range(b.Y.shape[0]):
+        _step_one3(r, action, b, tabs, C)
 
 
 @njit(parallel=True)
-def step3d_parallel(
-    action, Y, Tm, P, D, TAB, ROOT, SPHI, SSLP, TIP, seeds, steps, C, obs, info, terms, reward, code
-):  # noqa: ANN001, E501
+def step3d_parallel(action: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarray) -> None:
     """One control step of every rocket, numba threads over the rows."""
-    for r in prange(Y.shape[0]):
-        _step_one3(
-            r, action, Y, Tm, P, D, TAB, ROOT, SPHI, SSLP, TIP, seeds, steps, C, obs, info,
-            terms, reward, code,
-        )  # fmt: skip
+    for r in prange(b.Y.shape[0]):
+        _step_one3(r, action, b, tabs, C)
 
 
 @njit
-def observe_rows3(rows, Y, Tm, P, D, TAB, ROOT, SPHI, SSLP, TIP, seeds, steps, C, obs, info):  # noqa: ANN001
+def observe_rows3(rows: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarray) -> None:
     """Observation and diagnostics of the given rows at their current state (after reset)."""
-    n = Y.shape[1]
-    dy = np.empty(n)
-    md = np.empty(TAB.shape[1])
+    dy = np.empty(b.Y.shape[1])
+    md = np.empty(tabs.TAB.shape[1])
     u = np.zeros(2)
     tau = np.zeros(2)
     wind = np.empty(3)
     for j in range(rows.shape[0]):
         r = rows[j]
-        wind3(Y[r, lx.POS + 1], Tm[r], D[r], wind)
-        _measure3(
-            r, Y, Tm, P, D, TAB, ROOT, SPHI, SSLP, TIP, seeds, steps, C, u, tau, wind, dy, md,
-            obs[r], info[r],
-        )  # fmt: skip
+        wind3(b.Y[r, lx.POS + 1], b.T[r], b.D[r], wind)
+        _measure3(r, b, tabs, C, u, tau, wind, dy, md)

@@ -18,6 +18,7 @@ from ..config import load_vehicle
 from ..dynamics import layout as ix
 from ..dynamics.modes import cantilever_modes
 from ..dynamics.params import model_options
+from ..records import EPISODE, FULL_STATE, INFO, REWARDS, SENSORS, TASK
 from . import _kernels as K
 from .task import AscentTask, sample_episodes, task_constants
 
@@ -48,10 +49,10 @@ class AscentCore:
         self.modes = cantilever_modes(self.mu, self.vehicle.body.length_m)
         self.C = task_constants(task, self.p0)
         self.n_state = ix.state_size(self.mu)
-        self.n_obs = (
-            K.n_obs_full(self.mu) if task.observation_mode == "full_state" else K.N_OBS_SENSORS
-        )
-        self._allocate(K.ND0 + 3 * self.mu, K.NI)
+        self.obs_record = FULL_STATE if task.observation_mode == "full_state" else SENSORS
+        self.n_obs = self.obs_record.size(self.mu)
+        self.info_record = INFO
+        self._allocate(EPISODE.size(self.mu), len(INFO))
         self._step = K.step_parallel if self.num_envs >= PARALLEL_MIN_ROWS else K.step_serial
 
     def _allocate(self, n_episode: int, n_info: int) -> None:
@@ -66,9 +67,24 @@ class AscentCore:
         self.steps = np.zeros(N, dtype=np.int64)
         self.obs = np.zeros((N, self.n_obs), dtype=np.float32)
         self.info = np.zeros((N, n_info))
-        self.terms = np.zeros((N, K.NR))
+        self.terms = np.zeros((N, len(REWARDS)))
         self.reward = np.zeros(N)
         self.code = np.zeros(N, dtype=np.int8)
+        #: the same arrays as one argument of the step kernels
+        self.batch = K.Batch(
+            self.Y, self.T, self.P, self.D, self.seeds, self.steps, self.obs, self.info,
+            self.terms, self.reward, self.code,
+        )  # fmt: skip
+
+    @property
+    def constants(self) -> dict[str, float]:
+        """The task constants by name (:data:`flexrocket_env.records.TASK`)."""
+        return TASK.unpack(self.C[: len(TASK)])
+
+    @property
+    def obs_scales(self):  # noqa: ANN201
+        """Scale of every observation entry: physical value = obs x scale."""
+        return self.obs_record.scales(self.mu, self.constants)
 
     def reset_rows(
         self,
@@ -93,7 +109,7 @@ class AscentCore:
         self.steps[rows] = 0
         self.terms[rows] = 0.0
         self.reward[rows] = 0.0
-        self.code[rows] = K.END_NONE
+        self.code[rows] = K.END.none
         self._observe(rows)
 
     # -- what the 3-D core (:mod:`.core3d`) replaces ----------------------------------------
@@ -106,36 +122,11 @@ class AscentCore:
         return ix.initial_state(self.mu)
 
     def _observe(self, rows: NDArray[np.int64]) -> None:
-        K.observe_rows(
-            rows,
-            self.Y,
-            self.T,
-            self.P,
-            self.D,
-            self.seeds,
-            self.steps,
-            self.C,
-            self.obs,
-            self.info,
-        )
+        K.observe_rows(rows, self.batch, self.C)
 
     def step(self, action: NDArray[np.float64]) -> None:
         """Advance every rocket by one control step; results land in obs/reward/terms/code/info.
 
         ``action`` (N,) float64, already checked finite; it is clipped to [-1, 1] here.
         """
-        self._step(
-            action,
-            self.Y,
-            self.T,
-            self.P,
-            self.D,
-            self.seeds,
-            self.steps,
-            self.C,
-            self.obs,
-            self.info,
-            self.terms,
-            self.reward,
-            self.code,
-        )
+        self._step(action, self.batch, self.C)

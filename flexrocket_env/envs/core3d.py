@@ -22,7 +22,7 @@ from ..dynamics.modal3d import modal_source
 from ..dynamics.modal_table3d import ModalTable, modal_table
 from ..dynamics.params import model_options
 from ..dynamics.params3d import Vehicle3D, load_vehicle3d
-from . import _kernels as K
+from ..records import EPISODE_3D, FULL_STATE_3D, INFO_3D, SENSORS_3D, TASK_3D
 from . import _kernels3d as K3
 from .core import PARALLEL_MIN_ROWS, AscentCore
 from .task3d import AscentTask3D, sample_episodes3d, task_constants3d
@@ -61,24 +61,25 @@ class AscentCore3D(AscentCore):
         self.mu = self.vehicle.n_modes_total
         self.C = task_constants3d(task, self.p0, self.free_flight_hz_max, self.table.n)
         self.n_state = lx.state_size(self.mu)
-        self.n_obs = (
-            K3.n_obs_full3(self.mu) if task.observation_mode == "full_state" else K3.N_OBS_SENSORS3
-        )
+        full = task.observation_mode == "full_state"
+        self.obs_record = FULL_STATE_3D if full else SENSORS_3D
+        self.n_obs = self.obs_record.size(self.mu)
         t = self.table
-        self._tabs = (
+        self._tabs = K3.Tables(
             np.ascontiguousarray(t.flat),
             np.ascontiguousarray(t.root),
             np.ascontiguousarray(t.station_phi.reshape(t.n, -1)),
             np.ascontiguousarray(t.station_slope.reshape(t.n, -1)),
             np.ascontiguousarray(t.tip.reshape(t.n, -1)),
         )
-        self._allocate(K3.ND3 + self.mu, K3.NI3)
+        self.info_record = INFO_3D
+        self._allocate(EPISODE_3D.size(self.mu), len(INFO_3D))
         self._step = K3.step3d_parallel if N >= PARALLEL_MIN_ROWS else K3.step3d_serial
 
     @property
     def substeps(self) -> int:
         """RK4 steps per control step."""
-        return int(self.C[K.C_NSUB])
+        return int(self.C[TASK_3D.at.substeps])
 
     def _sample(
         self, rngs: Sequence[np.random.Generator], overrides: Sequence[Any] | None
@@ -89,15 +90,9 @@ class AscentCore3D(AscentCore):
         return lx.initial_state(self.mu)
 
     def _observe(self, rows: NDArray[np.int64]) -> None:
-        K3.observe_rows3(
-            rows, self.Y, self.T, self.P, self.D, *self._tabs, self.seeds, self.steps, self.C,
-            self.obs, self.info,
-        )  # fmt: skip
+        K3.observe_rows3(rows, self.batch, self._tabs, self.C)
 
     def step(self, action: NDArray[np.float64]) -> None:
         """Advance every rocket by one control step; ``action`` (N, 2) float64 (pitch, yaw),
         already checked finite; clipped to [-1, 1] here."""
-        self._step(
-            action, self.Y, self.T, self.P, self.D, *self._tabs, self.seeds, self.steps,
-            self.C, self.obs, self.info, self.terms, self.reward, self.code,
-        )  # fmt: skip
+        self._step(action, self.batch, self._tabs, self.C)

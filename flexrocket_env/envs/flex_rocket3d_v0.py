@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _kernels3d as K3
+from ..records import FULL_STATE_3D, INFO_3D, SENSORS_3D
 from .core3d import AscentCore3D
 from .flex_rocket_v0 import FlexRocketEnv, info_dict
 from .task3d import make_task3d
@@ -21,48 +21,22 @@ from .task3d import make_task3d
 __all__ = ["FlexRocket3DEnv", "SENSOR_OBS_3D", "full_state_names3d", "info_dict3d"]
 
 #: (name, unit, scale) of the ``sensors`` observation: obs[i] = value / scale, clipped to +-10.
-#: Entries 0-10 are the planar env's (pitch plane), 11-16 the yaw plane and roll.
-SENSOR_OBS_3D = (
-    ("pitch_attitude_at_sensor", "rad", "pi/2"),
-    ("pitch_rate_gyro_at_sensor", "rad/s", "0.1"),
-    ("lateral_accelerometer_y", "m/s^2", "g0 = 9.80665"),
-    ("altitude", "m", "5e4"),
-    ("speed", "m/s", "2e3"),
-    ("dynamic_pressure", "Pa", "6e4"),
-    ("pitch_gimbal_angle", "rad", "theta2_limit"),
-    ("pitch_gimbal_rate", "rad/s", "rate_limit"),
-    ("pitch_reference", "rad", "pi/2"),
-    ("pitch_error_measured", "rad", "0.1"),
-    ("time_to_burnout_fraction", "-", "t_burn"),
-    ("yaw_attitude_at_sensor", "rad", "0.1"),
-    ("yaw_rate_gyro_at_sensor", "rad/s", "0.1"),
-    ("lateral_accelerometer_z", "m/s^2", "g0 = 9.80665"),
-    ("yaw_gimbal_angle", "rad", "theta2_limit"),
-    ("yaw_gimbal_rate", "rad/s", "rate_limit"),
-    ("roll_rate", "rad/s", "0.1"),
-)
+#: Entries 0-10 are the planar env's (pitch plane), 11-16 the yaw plane and roll
+#: (from :data:`flexrocket_env.records.SENSORS_3D`).
+SENSOR_OBS_3D = tuple((f.name, f.unit, f.scale_doc or str(f.scale)) for f in SENSORS_3D.fields)
 
 
 def full_state_names3d(mu: int) -> tuple[str, ...]:
     """Names of the ``full_state`` observation entries for ``mu`` modes (pitch-plane modes
     first)."""
-    n = mu // 2
-    qn = [f"q{i + 1}" for i in range(n)] + [f"q{i + 1}_yaw" for i in range(mu - n)]
-    return (
-        ("x", "y", "z", "quat0", "quat1", "quat2", "quat3", "u1", "u2", "u3")
-        + ("omega1", "omega2", "omega3", "theta2", "yaw_gimbal", "theta2_rate")
-        + ("yaw_gimbal_rate",)
-        + tuple(qn)
-        + tuple(f"{q}_rate" for q in qn)
-        + ("pitch_reference", "pitch_error", "yaw_error", "time_to_burnout_fraction")
-    )
+    return FULL_STATE_3D.item_names(mu)
 
 
 def info_dict3d(
     info_row: NDArray[np.float64], terms_row: NDArray[np.float64], code: int
 ) -> dict[str, Any]:
     """The ``info`` of one 3-D rocket (diagnostics in SI, reward terms, end reason)."""
-    return info_dict(info_row, terms_row, code, K3.INFO_NAMES3)
+    return info_dict(info_row, terms_row, code, INFO_3D.names)
 
 
 class FlexRocket3DEnv(FlexRocketEnv):
@@ -181,4 +155,3 @@ class FlexRocket3DEnv(FlexRocketEnv):
     _make_task = staticmethod(make_task3d)
     _core_class: Any = AscentCore3D
     _n_actions = 2
-    _info_names = K3.INFO_NAMES3

@@ -14,6 +14,9 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from ..dynamics import layout as ix
+from ..records import END_REASONS, FULL_STATE, INFO, REWARDS, SENSORS
+from ..records.info import RENDER_HISTORY
 from . import _kernels as K
 from .core import AscentCore
 from .task import AscentTask, make_task
@@ -21,43 +24,27 @@ from .task import AscentTask, make_task
 __all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict"]
 
 #: (name, unit, scale) of the ``sensors`` observation: obs[i] = value / scale, clipped to +-10
-SENSOR_OBS = (
-    ("attitude_at_sensor", "rad", "pi/2"),
-    ("rate_gyro_at_sensor", "rad/s", "0.1"),
-    ("lateral_accelerometer", "m/s^2", "g0 = 9.80665"),
-    ("altitude", "m", "5e4"),
-    ("speed", "m/s", "2e3"),
-    ("dynamic_pressure", "Pa", "6e4"),
-    ("nozzle_angle", "rad", "theta2_limit"),
-    ("nozzle_rate", "rad/s", "rate_limit"),
-    ("pitch_reference", "rad", "pi/2"),
-    ("pitch_error_measured", "rad", "0.1"),
-    ("time_to_burnout_fraction", "-", "t_burn"),
-)
+#: (from :data:`flexrocket_env.records.SENSORS`)
+SENSOR_OBS = tuple((f.name, f.unit, f.scale_doc or str(f.scale)) for f in SENSORS.fields)
 
 
 def full_state_names(mu: int) -> tuple[str, ...]:
     """Names of the ``full_state`` observation entries for ``mu`` modes."""
-    return (
-        ("x", "y", "theta1", "u1", "u2", "theta1_rate", "theta2", "theta2_rate")
-        + tuple(f"q{i + 1}" for i in range(mu))
-        + tuple(f"q{i + 1}_rate" for i in range(mu))
-        + ("pitch_reference", "pitch_error", "time_to_burnout_fraction")
-    )
+    return FULL_STATE.item_names(mu)
 
 
 def info_dict(
     info_row: NDArray[np.float64],
     terms_row: NDArray[np.float64],
     code: int,
-    names: tuple[str, ...] = K.INFO_NAMES,
+    names: tuple[str, ...] = INFO.names,
 ) -> dict[str, Any]:
     """The ``info`` of one rocket (diagnostics in SI named by ``names``, reward terms, end
     reason)."""
     out: dict[str, Any] = dict(zip(names, info_row.tolist()))
-    out.update(zip(K.REWARD_NAMES, terms_row.tolist()))
-    out["termination_reason"] = K.END_REASONS[code]
-    out["is_success"] = code == K.END_SUCCESS
+    out.update(zip(REWARDS.names, terms_row.tolist()))
+    out["termination_reason"] = END_REASONS[code]
+    out["is_success"] = code == K.END.success
     return out
 
 
@@ -216,7 +203,6 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     _make_task = staticmethod(make_task)
     _core_class: Any = AscentCore
     _n_actions = 1
-    _info_names = K.INFO_NAMES
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -233,6 +219,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.observation_space = spaces.Box(-10.0, 10.0, (self.core.n_obs,), dtype=np.float32)
         self._a = np.zeros(1) if m == 1 else np.zeros((1, m))
         self._history: list[tuple[float, ...]] = []
+        self._history_index = [self.core.info_record.index(n) for n in RENDER_HISTORY]
         self._renderer: Any = None
 
     @property
@@ -257,7 +244,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         c.reset_rows([0], [self.np_random], None if ov is None else [ov])
         self._history.clear()
         self._record()
-        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self._info_names)
+        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self.core.info_record.names)
 
     def step(
         self, action: NDArray[np.float32]
@@ -278,15 +265,15 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return (
             c.obs[0].copy(),
             float(c.reward[0]),
-            code != K.END_NONE,
+            code != K.END.none,
             False,
-            info_dict(c.info[0], c.terms[0], code, self._info_names),
+            info_dict(c.info[0], c.terms[0], code, self.core.info_record.names),
         )
 
     def _record(self) -> None:
         if self.render_mode is not None:
             i = self.core.info[0]
-            self._history.append((i[K.I_T], i[K.I_TH1], i[K.I_REF], i[K.I_QALPHA], i[K.I_MROOT]))
+            self._history.append(tuple(i[self._history_index]))
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -299,7 +286,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             from .render import RocketRenderer
 
             self._renderer = RocketRenderer(
-                self.core.modes, self.core.p0[1], self.core.C[K.C_TH2LIM]
+                self.core.modes, self.core.p0[ix.L], self.core.C[K.T.theta2_limit_rad]
             )
         img = self._renderer.frame(
             self.core.Y[0],

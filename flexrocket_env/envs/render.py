@@ -73,7 +73,7 @@ class RocketRenderer:
             xytext=(0, 0),
             arrowprops={"arrowstyle": "->", "color": "tab:red", "lw": 2},
         )
-        wind = info[K.I_WIND]
+        wind = info[K.IN.wind_mps]
         ax.annotate(
             "",
             xy=(-0.4 * self.L + wind * 0.02 * self.L, 1.05 * self.L),
@@ -86,8 +86,8 @@ class RocketRenderer:
         ax.text(
             -0.55 * self.L,
             -0.3 * self.L,
-            f"t = {info[K.I_T]:5.1f} s  h = {info[K.I_ALT] / 1e3:5.1f} km\n"
-            f"deflection x{scale:.0f} (tip {info[K.I_TIP] * 100:+.1f} cm)\n"
+            f"t = {info[K.IN.time_s]:5.1f} s  h = {info[K.IN.altitude_m] / 1e3:5.1f} km\n"
+            f"deflection x{scale:.0f} (tip {info[K.IN.tip_deflection_m] * 100:+.1f} cm)\n"
             f"nozzle {np.degrees(y[ix.TH2]):+.2f} deg (limit {np.degrees(self.lim):.0f})",
             fontsize=8,
             family="monospace",

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from ..dynamics import layout as ix
 from ..dynamics.modes import CantileverModes, cantilever_modes
 from ..dynamics.params import ConfigError, _check, _f
-from . import _kernels as K
+from ..records import EPISODE, REWARDS, TASK
 
 __all__ = [
     "AscentTask",
@@ -177,42 +177,39 @@ def auto_substeps(p0: NDArray[np.float64], dt: float) -> int:
 
 def task_constants(task: AscentTask, p0: NDArray[np.float64]) -> NDArray[np.float64]:
     """The packed task-constant vector ``C`` of :mod:`._kernels`."""
-    c = np.zeros(K.NC)
     tb = float(p0[ix.TBURN])
     if task.pitch_kick_end_s >= tb:
         raise ConfigError(
             f"pitch_kick_end_s: {task.pitch_kick_end_s!r} s must be before burnout at {tb:g} s"
         )
-    c[K.C_DT] = task.dt
     nsub = task.substeps or auto_substeps(p0, task.dt)
-    c[K.C_H] = task.dt / nsub
-    c[K.C_NSUB] = nsub
-    c[K.C_ANGLE] = 1.0 if task.action_mode == "angle" else 0.0
-    c[K.C_TAUMAX] = task.torque_limit_Nm
-    c[K.C_TH2LIM] = math.radians(task.theta2_limit_deg)
-    c[K.C_RATELIM] = math.radians(task.rate_limit_degps)
-    c[K.C_WN] = task.servo_bandwidth_radps
-    # servo acceleration limit: half the torque limit over the nozzle inertia, the other half
-    # is left for the hinge reaction (inertial coupling with the body)
-    c[K.C_ACCMAX] = 0.5 * task.torque_limit_Nm / p0[ix.J2]
-    c[K.C_TV] = task.pitch_vertical_s
-    c[K.C_TK] = task.pitch_kick_end_s
-    c[K.C_KICK] = math.radians(task.pitch_kick_deg)
-    c[K.C_THF] = math.radians(task.pitch_final_deg)
-    c[K.C_PSHAPE] = task.pitch_shape
-    c[K.C_TB] = tb
-    c[K.C_QALIM] = task.qalpha_limit_Pa_rad
-    c[K.C_MLIM] = task.bending_limit_Nm
-    c[K.C_ELIM] = math.radians(task.attitude_error_limit_deg)
-    c[K.C_WTRACK] = task.w_tracking
-    c[K.C_ESCALE] = math.radians(task.tracking_scale_deg)
-    c[K.C_WLOAD] = task.w_load
-    c[K.C_WBEND] = task.w_bending
-    c[K.C_WEFF] = task.w_effort
-    c[K.C_WSUCC] = task.w_success
-    c[K.C_FULL] = 1.0 if task.observation_mode == "full_state" else 0.0
-    c[K.C_CLIP] = 10.0
-    return c
+    return TASK.pack(
+        dt_s=task.dt,
+        substep_s=task.dt / nsub,
+        substeps=nsub,
+        angle_mode=1.0 if task.action_mode == "angle" else 0.0,
+        torque_limit_Nm=task.torque_limit_Nm,
+        theta2_limit_rad=math.radians(task.theta2_limit_deg),
+        rate_limit_radps=math.radians(task.rate_limit_degps),
+        servo_bandwidth_radps=task.servo_bandwidth_radps,
+        # servo acceleration limit: half the torque limit over the nozzle inertia, the other
+        # half is left for the hinge reaction (inertial coupling with the body)
+        servo_accel_limit_radps2=0.5 * task.torque_limit_Nm / p0[ix.J2],
+        pitch_vertical_s=task.pitch_vertical_s,
+        pitch_kick_end_s=task.pitch_kick_end_s,
+        pitch_kick_rad=math.radians(task.pitch_kick_deg),
+        pitch_final_rad=math.radians(task.pitch_final_deg),
+        pitch_shape=task.pitch_shape,
+        burn_time_s=tb,
+        qalpha_limit_Pa_rad=task.qalpha_limit_Pa_rad,
+        bending_limit_Nm=task.bending_limit_Nm,
+        attitude_error_limit_rad=math.radians(task.attitude_error_limit_deg),
+        tracking_scale_rad=math.radians(task.tracking_scale_deg),
+        full_state=1.0 if task.observation_mode == "full_state" else 0.0,
+        clip=10.0,
+        # the weight of every declared reward term is the task field it names
+        **{f.weight: getattr(task, f.weight) for f in REWARDS.fields if f.weight},
+    )
 
 
 def n_uniforms(task: AscentTask, mu: int) -> int:
@@ -358,16 +355,10 @@ def sample_episodes(
     moved = np.array(["sensor_station" in g for g in given], dtype=bool)
     # factors of 1 and additions of 0 at the lower levels leave p0 exactly as it is
     P = np.tile(p0, (R, 1))
-    D = np.zeros((R, K.ND0 + 3 * mu))
-    D[:, K.D_WPK] = E["wind_peak_mps"]
-    D[:, K.D_WH] = E["wind_peak_height_m"]
-    D[:, K.D_WSIG] = E["wind_width_m"]
-    D[:, K.D_GAMP] = E["gust_amplitude_mps"]
-    D[:, K.D_GT0] = E["gust_start_s"]
-    D[:, K.D_GDUR] = E["gust_duration_s"]
-    D[:, K.D_NG] = E["gyro_noise_radps"]
-    D[:, K.D_NA] = E["attitude_noise_rad"]
-    D[:, K.D_NF] = E["accel_noise_mps2"]
+    D = np.zeros((R, EPISODE.size(mu)))
+    dv = EPISODE.view(D, mu)
+    for k in WIND_NOISE_FIELDS:
+        dv[k] = E[k]
     if mu:
         o = ix.offsets(mu)
         P[:, o["ZETA"]] += task.structural_damping
@@ -375,7 +366,7 @@ def sample_episodes(
         P[:, o["ZETA"]] += np.stack([E[f"{_MODAL_DAMPING}{i + 1}"] for i in range(mu)], axis=1)
     scale_propulsion_aero(P, E)
     xs = E["sensor_station"] * L
-    D[:, K.D_XS] = xs
+    dv.sensor_station_m = xs
     if mu:
         if task.dispersion == "dispersed":
             slope, phi = modes.phi(xs, deriv=1), modes.phi(xs)
@@ -384,12 +375,26 @@ def sample_episodes(
             slope, phi = np.tile(slope, (R, 1)), np.tile(phi, (R, 1))
             if moved.any():
                 slope[moved], phi[moved] = modes.phi(xs[moved], deriv=1), modes.phi(xs[moved])
-        D[:, K.ND0 : K.ND0 + mu] = slope
-        D[:, K.ND0 + mu : K.ND0 + 2 * mu] = phi
+        dv.station_slope = slope
+        dv.station_phi = phi
         # root bending moment per unit q: EI_i phi_i''(0) with EI_i = k_i L^3 / lambda_i^4
         ei = P[:, o["K"]] * L**3 / modes.lam**4
-        D[:, K.ND0 + 2 * mu : K.ND0 + 3 * mu] = ei * P[:, o["CURV"]]
+        dv.root_moment_per_q = ei * P[:, o["CURV"]]
     return P, D, seeds
+
+
+#: episode constants drawn under the same name as their EPISODE field
+WIND_NOISE_FIELDS = (
+    "wind_peak_mps",
+    "wind_peak_height_m",
+    "wind_width_m",
+    "gust_amplitude_mps",
+    "gust_start_s",
+    "gust_duration_s",
+    "gyro_noise_radps",
+    "attitude_noise_rad",
+    "accel_noise_mps2",
+)
 
 
 @lru_cache(maxsize=32)

@@ -43,8 +43,9 @@ from numpy.typing import NDArray
 from ..dynamics import layout as ix
 from ..dynamics import layout3d as lx
 from ..dynamics.params import ConfigError, _f
-from . import _kernels3d as K3
+from ..records import EPISODE_3D, TASK_3D
 from .task import (
+    WIND_NOISE_FIELDS,
     AscentTask,
     apply_overrides,
     build_task,
@@ -100,10 +101,8 @@ def task_constants3d(
     free-flight frequency at burnout (``free_flight_hz_max``)."""
     nsub = task.substeps or substeps_for(free_flight_hz_max, task.dt)
     c2 = task_constants(replace(task, substeps=nsub), p3)
-    c = np.zeros(K3.NC3)
+    c = TASK_3D.pack(table_rows=n_table, sensor_station_m=task.sensor_station * p3[ix.L])
     c[: c2.size] = c2
-    c[K3.X_NT] = n_table
-    c[K3.X_XS] = task.sensor_station * p3[ix.L]
     return c
 
 
@@ -176,20 +175,14 @@ def sample_episodes3d(
     apply_overrides(E, overrides, mu, R, EPISODE_PARAMETERS_3D)
     P = np.tile(p3, (R, 1))
     scale_propulsion_aero(P, E)
-    D = np.zeros((R, K3.ND3 + mu))
-    D[:, K3.D_WPK] = E["wind_peak_mps"]
-    D[:, K3.D_WAZ] = E["wind_azimuth_rad"]
-    D[:, K3.D_WH] = E["wind_peak_height_m"]
-    D[:, K3.D_WSIG] = E["wind_width_m"]
-    D[:, K3.D_GAMP] = E["gust_amplitude_mps"]
-    D[:, K3.D_GAZ] = E["gust_azimuth_rad"]
-    D[:, K3.D_GT0] = E["gust_start_s"]
-    D[:, K3.D_GDUR] = E["gust_duration_s"]
-    D[:, K3.D_NG] = E["gyro_noise_radps"]
-    D[:, K3.D_NA] = E["attitude_noise_rad"]
-    D[:, K3.D_NF] = E["accel_noise_mps2"]
-    D[:, K3.D_FLOW] = E["mass_flow_factor"]
-    D[:, K3.D_EI] = E["stiffness_factor"]
-    for i in range(mu):
-        D[:, K3.ND3 + i] = E[f"modal_damping_add_{i + 1}"]
+    D = np.zeros((R, EPISODE_3D.size(mu)))
+    dv = EPISODE_3D.view(D, mu)
+    for k in WIND_NOISE_FIELDS + ("wind_azimuth_rad", "gust_azimuth_rad"):
+        dv[k] = E[k]
+    dv.flow_factor = E["mass_flow_factor"]
+    dv.ei_factor = E["stiffness_factor"]
+    if mu:
+        dv.modal_damping_add = np.stack(
+            [E[f"modal_damping_add_{i + 1}"] for i in range(mu)], axis=1
+        )
     return P, D, seeds

@@ -30,6 +30,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from ..dynamics import layout as ix
+from ..records import END_REASONS, REWARDS
+from ..records.info import RENDER_HISTORY
 from . import _kernels as K
 from .core import AscentCore
 from .task import make_task
@@ -54,7 +57,6 @@ class FlexRocketVectorEnv(VectorEnv):
     _make_task = staticmethod(make_task)
     _core_class: Any = AscentCore
     _n_actions = 1
-    _info_names = K.INFO_NAMES
 
     def __init__(
         self,
@@ -102,6 +104,7 @@ class FlexRocketVectorEnv(VectorEnv):
         self._all = np.arange(N)
         self._renderer: Any = None
         self._history: list[tuple[float, ...]] = []
+        self._history_index = [self.core.info_record.index(n) for n in RENDER_HISTORY]
 
     def reset(
         self,
@@ -205,7 +208,7 @@ class FlexRocketVectorEnv(VectorEnv):
         c.step(np.ascontiguousarray(a))
         self._elapsed += 1
         code = c.code.copy()
-        terminated = code != K.END_NONE
+        terminated = code != K.END.none
         truncated = (
             self._elapsed >= self.max_episode_steps
             if self.max_episode_steps
@@ -219,7 +222,7 @@ class FlexRocketVectorEnv(VectorEnv):
             reward[rows] = 0.0
             terminated[rows] = False
             truncated[rows] = False
-            code[rows] = K.END_NONE
+            code[rows] = K.END.none
         self._autoreset = terminated | truncated
         self._record()
         return c.obs.copy(), reward, terminated, truncated, self._infos(code)
@@ -227,24 +230,24 @@ class FlexRocketVectorEnv(VectorEnv):
     def _infos(self, code: NDArray[np.int8]) -> dict[str, Any]:
         c = self.core
         out: dict[str, Any] = {}
-        for j, name in enumerate(self._info_names):
+        for j, name in enumerate(self.core.info_record.names):
             out[name] = c.info[:, j].copy()
             out["_" + name] = self._mask
-        for j, name in enumerate(K.REWARD_NAMES):
+        for j, name in enumerate(REWARDS.names):
             out[name] = c.terms[:, j].copy()
             out["_" + name] = self._mask
-        out["termination_reason"] = np.asarray(K.END_REASONS, dtype=object)[code]
+        out["termination_reason"] = np.asarray(END_REASONS, dtype=object)[code]
         out["_termination_reason"] = self._mask
-        out["is_success"] = code == K.END_SUCCESS
+        out["is_success"] = code == K.END.success
         out["_is_success"] = self._mask
         return out
 
     def _record(self) -> None:
         if self.render_mode is not None:
             i = self.core.info[0]
-            if i[K.I_T] == 0.0:
+            if i[K.IN.time_s] == 0.0:
                 self._history.clear()
-            self._history.append((i[K.I_T], i[K.I_TH1], i[K.I_REF], i[K.I_QALPHA], i[K.I_MROOT]))
+            self._history.append(tuple(i[self._history_index]))
 
     def render(self) -> NDArray[np.uint8] | None:
         """Frame of sub-env 0 (``render_mode="rgb_array"``)."""
@@ -254,7 +257,7 @@ class FlexRocketVectorEnv(VectorEnv):
             from .render import RocketRenderer
 
             self._renderer = RocketRenderer(
-                self.core.modes, self.core.p0[1], self.core.C[K.C_TH2LIM]
+                self.core.modes, self.core.p0[ix.L], self.core.C[K.T.theta2_limit_rad]
             )
         return self._renderer.frame(
             self.core.Y[0],

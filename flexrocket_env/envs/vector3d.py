@@ -11,7 +11,6 @@ from typing import Any
 
 from gymnasium.vector import AutoresetMode
 
-from . import _kernels3d as K3
 from .core3d import AscentCore3D
 from .task3d import make_task3d
 from .vector import FlexRocketVectorEnv
@@ -27,4 +26,3 @@ class FlexRocket3DVectorEnv(FlexRocketVectorEnv):
     _make_task = staticmethod(make_task3d)
     _core_class: Any = AscentCore3D
     _n_actions = 2
-    _info_names = K3.INFO_NAMES3

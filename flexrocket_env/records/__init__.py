@@ -9,14 +9,15 @@ from .episode import EPISODE, EPISODE_3D
 from .fields import Field, Record, RecordView, block_start
 from .info import INFO, INFO_3D
 from .obs import FULL_STATE, FULL_STATE_3D, SENSORS, SENSORS_3D
-from .params import PARAMS, PARAMS_3D
+from .params import MODAL_3D, PARAMS, PARAMS_3D
 from .rewards import END_REASONS, ENDS, REWARDS
 from .state import STATE, STATE_3D
 from .task import TASK, TASK_3D
 
 __all__ = [
     "Field", "Record", "RecordView", "block_start",
-    "STATE", "STATE_3D", "PARAMS", "PARAMS_3D", "TASK", "TASK_3D", "EPISODE", "EPISODE_3D",
+    "STATE", "STATE_3D", "PARAMS", "PARAMS_3D", "MODAL_3D",
+    "TASK", "TASK_3D", "EPISODE", "EPISODE_3D",
     "INFO", "INFO_3D", "SENSORS", "SENSORS_3D", "FULL_STATE", "FULL_STATE_3D",
     "REWARDS", "ENDS", "END_REASONS",
 ]  # fmt: skip

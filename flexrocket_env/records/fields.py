@@ -154,6 +154,11 @@ class Record:
         fixed = [n for n in names if polys[n][1:] == (0, 0)]
         #: integer start of every field whose position does not depend on mu, by name
         self.at = namedtuple(tname + "Index", fixed)(*(polys[n][0] for n in fixed))  # noqa: PYI024
+        num = [f for f in self.fields if isinstance(f.scale, float | int)]
+        #: numeric scale of every field that has one, by name (float constants for kernels)
+        self.scale = namedtuple(tname + "Scales", [f.name for f in num])(  # noqa: PYI024
+            *(float(f.scale) for f in num)
+        )
 
     # -- layout ---------------------------------------------------------------------------
     @property
@@ -181,6 +186,11 @@ class Record:
         """Entries of field ``name`` for ``mu`` modes."""
         i = self.index(name, mu)
         return slice(i, i + self.field(name).n(mu))
+
+    @property
+    def size_poly(self) -> tuple[int, int, int]:
+        """Length of the record as (a, b, c): a + b mu + c mu^2."""
+        return self._end
 
     def size(self, mu: int = 0) -> int:
         """Length of the record for ``mu`` modes (gaps included)."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from .fields import Field, Record
 
-__all__ = ["INFO", "INFO_3D"]
+__all__ = ["INFO", "INFO_3D", "RENDER_HISTORY"]
 
 INFO = Record(
     "info",
@@ -51,3 +51,6 @@ INFO_3D = INFO.extend(
         Field("crossrange_m", unit="m", doc="crossrange position of O"),
     ),
 )
+
+#: the info fields the renderer plots over time, in its column order
+RENDER_HISTORY = ("time_s", "theta1_rad", "pitch_ref_rad", "qalpha_Pa_rad", "root_moment_Nm")

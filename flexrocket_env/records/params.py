@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from .fields import Field, Record
 
-__all__ = ["PARAMS", "PARAMS_3D", "PLANAR_SCALARS"]
+__all__ = ["PARAMS", "PARAMS_3D", "PLANAR_SCALARS", "MODAL_3D"]
 
 
 def _mu(mu: int) -> int:
@@ -75,5 +75,49 @@ PARAMS_3D = Record(
         Field("nozzle_roll_inertia_kgm2", unit="kg m^2", doc="nozzle inertia about x2"),
         Field("total_alpha_axial", doc="flag: Cx with the total alpha (else pitch alpha)"),
         Field("n_modes_total", doc="number of modes mu (both planes)"),
+    ),
+)
+
+
+def _3mu(mu: int) -> int:
+    return 3 * mu
+
+
+def _9mu(mu: int) -> int:
+    return 9 * mu
+
+
+def _3mu2(mu: int) -> int:
+    return 3 * mu * mu
+
+
+def _9mu2(mu: int) -> int:
+    return 9 * mu * mu
+
+
+#: 3-D modal-data vector ``md`` (time-varying, :mod:`flexrocket_env.dynamics.modal3d`),
+#: every block C-ordered
+MODAL_3D = Record(
+    "modal_3d",
+    (
+        Field("m1", unit="kg", doc="body mass M1"),
+        Field("s0", 3, "kg m", doc="first moment S0"),
+        Field("i0", 9, "kg m^2", doc="inertia I0 (3x3)"),
+        Field("b", _3mu, doc="B (3, mu), Eq. 23"),
+        Field("g", _3mu, doc="G (3, mu), Eq. 24"),
+        Field("n", _9mu, doc="N (mu, 3, 3), Eq. 26"),
+        Field("e", _mu2, doc="E (mu, mu), Eq. 30"),
+        Field("p", _9mu2, doc="P (mu, mu, 3, 3) second-order inertia"),
+        Field("d", _3mu2, doc="D (mu, mu, 3), Eq. 34"),
+        Field("k", _mu2, doc="stiffness K (mu, mu)"),
+        Field("c", _mu2, doc="damping C (mu, mu)"),
+        Field("kgt", _mu2, doc="geometric stiffness per unit thrust (mu, mu)"),
+        Field("kgd", _mu2, doc="geometric stiffness per unit nose axial force (mu, mu)"),
+        Field("rc0", 3, "m", doc="thrust centroid"),
+        Field("phic", _3mu, doc="mode shapes at the thrust centroid (3, mu)"),
+        Field("xcm", unit="m", doc="mass-centre station"),
+        Field("phicm", _3mu, doc="mode shapes at the mass-centre station (3, mu)"),
+        Field("phimid", _3mu, doc="mode shapes at L/2 (3, mu)"),
+        Field("phicp", _3mu, doc="mode shapes at x_cp (3, mu)"),
     ),
 )
