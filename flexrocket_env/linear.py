@@ -174,14 +174,14 @@ def _nominal(items: tuple[tuple[str, Any], ...]) -> NominalTrajectory:
     core.reset_rows([0], [np.random.default_rng(0)])
     lim = float(core.C[TASK.at.theta2_limit_rad])
     ts, ys, accs = [0.0], [core.Y[0].copy()], []
-    a = np.zeros(1)
+    a = np.zeros((1, 1))
     while True:
         y = core.Y[0]
         t = float(core.T[0])
         e = K.pitch_reference(t, core.C) - y[ix.TH1]
         cmd = min(max(-NOMINAL_KP * e + NOMINAL_KD * y[ix.W], -lim), lim)
         accs.append(K._servo_accel(y[ix.TH2], y[ix.TH2D], cmd, core.C))
-        a[0] = cmd / lim
+        a[0, 0] = cmd / lim
         core.step(a)
         code = int(core.code[0])
         if code not in (ENDS.at.none, ENDS.at.success):

@@ -105,3 +105,61 @@ def test_an_added_reward_term_and_observation_entry_follow_everywhere() -> None:
     assert sensors.scales(symbols=dict.fromkeys(("theta2_limit_rad", "rate_limit_radps",
                                                  "burn_time_s"), 1.0))[11] == 0.5  # fmt: skip
     assert sensors.table(("num", "doc")).splitlines()[-1] == "| 11 | elastic nose deflection |"
+
+
+def test_env_docstring_tables_are_the_declared_ones() -> None:
+    """The observation tables of the env docstrings are the declarations' tables."""
+    from flexrocket_env.envs.flex_rocket3d_v0 import FlexRocket3DEnv
+    from flexrocket_env.envs.flex_rocket_v0 import FlexRocketEnv
+
+    def dedent(doc: str) -> str:
+        return "\n".join(line.strip() for line in doc.splitlines())
+
+    heads = {"doc": "Observation"}
+    planar = R.SENSORS.table(("num", "doc", "scale", "typical", "unit"), heads)
+    assert planar in dedent(FlexRocketEnv.__doc__ or "")
+    # the 3-D env's rows of its own entries (0-10 are the planar ones, grouped in its table)
+    rows = R.SENSORS_3D.table(("num", "doc", "scale", "unit"), heads).splitlines()
+    own = "\n".join(rows[2 + len(R.SENSORS) :])
+    assert own in dedent(FlexRocket3DEnv.__doc__ or "")
+    # the reward of both docstrings is the sum of the declared terms, in their order
+    total = " + ".join(R.REWARDS.names)
+    flat = " ".join(dedent(FlexRocketEnv.__doc__ or "").replace("*", "").split())
+    assert f"reward = {total}" in flat
+
+
+@pytest.mark.parametrize("env_id", ["flexrocket/FlexRocket-v0", "flexrocket/FlexRocket3D-v0"])
+def test_the_kernels_scale_observations_by_the_declared_scales(env_id: str) -> None:
+    """unscale(obs) by the declarations gives back the physical values of info and state."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401
+
+    env = gym.make(env_id, dispersion="off")
+    obs, info = env.reset(seed=0)
+    a = np.full(env.action_space.shape, 0.2, dtype=np.float32)
+    for _ in range(30):
+        obs, _, _, _, info = env.step(a)
+    core = env.unwrapped.core
+    u = core.obs_record.unscale(obs, core.mu, core.constants)
+    tol = dict(rel=1e-6, abs=1e-6)
+    assert u["altitude"] == pytest.approx(info["altitude_m"], **tol)
+    assert u["speed"] == pytest.approx(info["speed_mps"], **tol)
+    assert u["dynamic_pressure"] == pytest.approx(info["qbar_Pa"], **tol)
+    assert u["nozzle_angle"] == pytest.approx(info["theta2_rad"], **tol)
+    assert u["nozzle_rate"] == pytest.approx(info["theta2_rate_radps"], **tol)
+    assert u["pitch_reference"] == pytest.approx(info["pitch_ref_rad"], **tol)
+    tb = core.constants["burn_time_s"]
+    assert u["time_to_burnout_fraction"] == pytest.approx(tb - info["time_s"], **tol)
+    np.testing.assert_allclose(obs * core.obs_scales, [u[n] for n in core.obs_record.names])
+    # the full state observation unscales to the state, by name
+    env = gym.make(env_id, dispersion="off", observation_mode="full_state")
+    obs, info = env.reset(seed=0)
+    for _ in range(30):
+        obs, _, _, _, info = env.step(a)
+    core = env.unwrapped.core
+    u = core.obs_record.unscale(obs, core.mu, core.constants)
+    y = core.model.model.state.unpack(core.Y[0], core.mu)
+    np.testing.assert_allclose(u["q"], y["q"], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(u["theta2"], y["theta2_rad"], rtol=1e-6, atol=1e-9)
+    assert u["pitch_error"] == pytest.approx(info["pitch_error_rad"], rel=1e-5, abs=1e-7)

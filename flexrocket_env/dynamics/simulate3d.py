@@ -114,6 +114,26 @@ def gimbal3d_from_planar(
     )
 
 
+#: the per-sample outputs of :meth:`Trajectory3D.columns`, in the order a row is built
+_ROW = (
+    "theta1_rad",
+    "yaw_rad",
+    "roll_rad",
+    "alpha_rad",
+    "alpha_total_rad",
+    "mass1_kg",
+    "thrust_N",
+    "qbar_Pa",
+    "tip_defl_m",
+    "mid_defl_m",
+    "tip_defl_z_m",
+    "mid_defl_z_m",
+    "root_moment_Nm",
+    "root_moment_yaw_Nm",
+    "mass_centre_x_m",
+)
+
+
 @dataclass
 class Trajectory3D:
     """A simulated 3-D flight: time, states, gimbal torques (n, 2), modal source, metadata.
@@ -178,34 +198,37 @@ class Trajectory3D:
                     *eff,
                 ]
             )
-        r = np.array(rows).reshape(nt, 15 + 4 * n)
-        r[:, 0], r[:, 2] = np.unwrap(r[:, 0]), np.unwrap(r[:, 2])  # continuous pitch, roll
+        a = np.array(rows).reshape(nt, len(_ROW) + 4 * n)
+        r = {k: a[:, j] for j, k in enumerate(_ROW)}
+        r["theta1_rad"], r["roll_rad"] = np.unwrap(r["theta1_rad"]), np.unwrap(r["roll_rad"])
+        nat_f1 = a[:, len(_ROW)] if n else None  # first natural, then effective frequencies
+        eff_f1 = a[:, len(_ROW) + 2 * n] if n else None
         z = np.zeros(nt)
         ix = lx
         c: dict[str, NDArray[np.float64]] = {
             "t_s": self.t,
             "x_m": y[:, ix.POS],
             "y_m": y[:, ix.POS + 1],
-            "theta1_rad": r[:, 0],
+            "theta1_rad": r["theta1_rad"],
             "theta2_rad": y[:, ix.GPITCH],
             "theta1_rate_radps": y[:, ix.OMG + 2],
             "u1_mps": y[:, ix.VEL],
             "u2_mps": y[:, ix.VEL + 1],
             "q1_m": y[:, ix.NQ0] if n > 0 else z,
             "q2_m": y[:, ix.NQ0 + 1] if n > 1 else z,
-            "tip_defl_m": r[:, 8],
-            "mid_defl_m": r[:, 9],
-            "mass1_kg": r[:, 5],
-            "thrust_N": r[:, 6],
-            "qbar_Pa": r[:, 7],
-            "alpha_rad": r[:, 3],
-            "f1_nat_hz": r[:, 15] if n else z,
-            "f1_eff_hz": r[:, 15 + 2 * n] if n else z,
+            "tip_defl_m": r["tip_defl_m"],
+            "mid_defl_m": r["mid_defl_m"],
+            "mass1_kg": r["mass1_kg"],
+            "thrust_N": r["thrust_N"],
+            "qbar_Pa": r["qbar_Pa"],
+            "alpha_rad": r["alpha_rad"],
+            "f1_nat_hz": nat_f1 if n else z,
+            "f1_eff_hz": eff_f1 if n else z,
             "gimbal_torque_Nm": self.torque[:, 1],
-            "root_moment_Nm": r[:, 12],
+            "root_moment_Nm": r["root_moment_Nm"],
             "z_m": y[:, ix.POS + 2],
-            "yaw_rad": r[:, 1],
-            "roll_rad": r[:, 2],
+            "yaw_rad": r["yaw_rad"],
+            "roll_rad": r["roll_rad"],
             "u3_mps": y[:, ix.VEL + 2],
             "omega1_radps": y[:, ix.OMG],
             "omega2_radps": y[:, ix.OMG + 1],
@@ -213,11 +236,11 @@ class Trajectory3D:
             "yaw_gimbal_rate_radps": y[:, ix.GYAWD],
             "theta2_rate_radps": y[:, ix.GPITCHD],
             "yaw_gimbal_torque_Nm": self.torque[:, 0],
-            "tip_defl_z_m": r[:, 10],
-            "mid_defl_z_m": r[:, 11],
-            "root_moment_yaw_Nm": r[:, 13],
-            "alpha_total_rad": r[:, 4],
-            "mass_centre_x_m": r[:, 14],
+            "tip_defl_z_m": r["tip_defl_z_m"],
+            "mid_defl_z_m": r["mid_defl_z_m"],
+            "root_moment_yaw_Nm": r["root_moment_yaw_Nm"],
+            "alpha_total_rad": r["alpha_total_rad"],
+            "mass_centre_x_m": r["mass_centre_x_m"],
             "quat0": y[:, ix.QUAT],
             "quat1": y[:, ix.QUAT + 1],
             "quat2": y[:, ix.QUAT + 2],

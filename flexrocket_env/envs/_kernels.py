@@ -318,7 +318,7 @@ def _step_one(r: int, action: np.ndarray, b: Batch, C: np.ndarray) -> None:
     ynew = np.empty(n)
     ysave = y.copy()
     t0 = Tm[r]
-    a = min(max(action[r], -1.0), 1.0)
+    a = min(max(action[r, 0], -1.0), 1.0)
     wind = wind_speed(y[ix.Y], t0, d)
     if C[T.angle_mode] != 0.0:
         mode = ix.MODE_ACCEL

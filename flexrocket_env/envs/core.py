@@ -1,9 +1,11 @@
-"""Batched core of ``FlexRocket-v0``: N rockets as arrays, shared by the single and vector env.
+"""Batched core of the ascent envs: N rockets as arrays, shared by the single and vector env.
 
 :class:`AscentCore` holds the (N, n) state, the per-rocket packed parameters and episode
-constants drawn at reset, and runs one control step of all rockets in one JIT call
-(:mod:`._kernels`).  The single env is the N = 1 case; the vector env uses N rows.  Neither
-knows any physics: the dynamics are :mod:`flexrocket_env.dynamics`.
+constants drawn at reset, and runs one control step of all rockets in one JIT call.  It is
+written against an :class:`~.ascent.AscentModel` (the planar :data:`~.ascent.PLANAR_ASCENT`
+by default, the spatial :data:`~.ascent.SPATIAL_ASCENT` for the 3-D env), never against one
+model.  The single env is the N = 1 case; the vector env uses N rows.  Neither knows any
+physics: the dynamics are :mod:`flexrocket_env.dynamics`.
 """
 
 from __future__ import annotations
@@ -14,15 +16,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import load_vehicle
-from ..dynamics import layout as ix
-from ..dynamics.modes import cantilever_modes
 from ..dynamics.params import model_options
-from ..records import EPISODE, FULL_STATE, INFO, REWARDS, SENSORS, TASK
+from ..records import REWARDS, TASK
 from . import _kernels as K
-from .task import AscentTask, sample_episodes, task_constants
+from .ascent import PLANAR_ASCENT, AscentModel
 
-__all__ = ["AscentCore"]
+__all__ = ["AscentCore", "PARALLEL_MIN_ROWS"]
 
 #: below this batch size one thread is faster than numba's thread pool
 PARALLEL_MIN_ROWS = 64
@@ -34,39 +33,32 @@ class AscentCore:
     Parameters
     ----------
     num_envs : number of rockets N.
-    task : the task parameters.
+    task : the task parameters (of ``model.make_task``).
+    model : the model the rockets fly (default: the planar one).
     """
 
-    def __init__(self, num_envs: int, task: AscentTask) -> None:
+    def __init__(self, num_envs: int, task: Any, model: AscentModel = PLANAR_ASCENT) -> None:
         self.task = task
-        self.num_envs = int(num_envs)
-        self.vehicle = load_vehicle(task.vehicle)
+        self.model = model
+        self.num_envs = N = int(num_envs)
         self.options = model_options(task.model)
-        self.p0 = ix.pack(
-            self.vehicle, self.options, theta2_limit_rad=np.radians(task.theta2_limit_deg)
-        )
-        self.mu = self.vehicle.body.n_modes
-        self.modes = cantilever_modes(self.mu, self.vehicle.body.length_m)
-        self.C = task_constants(task, self.p0)
-        self.n_state = ix.state_size(self.mu)
-        self.obs_record = FULL_STATE if task.observation_mode == "full_state" else SENSORS
+        prep = model.prepare(task)
+        self.prepared = prep
+        self.vehicle, self.p0, self.mu, self.C = prep.vehicle, prep.p0, prep.mu, prep.C
+        self.modes = prep.modes
+        self.n_state = model.model.state.size(self.mu)
+        self.obs_record = model.observation(task.observation_mode)
         self.n_obs = self.obs_record.size(self.mu)
-        self.info_record = INFO
-        self._allocate(EPISODE.size(self.mu), len(INFO))
-        self._step = K.step_parallel if self.num_envs >= PARALLEL_MIN_ROWS else K.step_serial
-
-    def _allocate(self, n_episode: int, n_info: int) -> None:
-        """The batch arrays: states at the start, parameters, ``n_episode`` episode constants
-        and ``n_info`` diagnostics per rocket, observations, reward terms, end codes."""
-        N = self.num_envs
-        self.Y = np.tile(self._initial_state(), (N, 1))
+        self.info_record = model.info
+        self.episode_record = model.episode
+        self.Y = np.tile(model.model.initial_state(self.mu), (N, 1))
         self.T = np.zeros(N)
         self.P = np.tile(self.p0, (N, 1))
-        self.D = np.zeros((N, n_episode))
+        self.D = np.zeros((N, model.episode.size(self.mu)))
         self.seeds = np.zeros(N, dtype=np.uint64)
         self.steps = np.zeros(N, dtype=np.int64)
         self.obs = np.zeros((N, self.n_obs), dtype=np.float32)
-        self.info = np.zeros((N, n_info))
+        self.info = np.zeros((N, len(model.info)))
         self.terms = np.zeros((N, len(REWARDS)))
         self.reward = np.zeros(N)
         self.code = np.zeros(N, dtype=np.int8)
@@ -75,6 +67,14 @@ class AscentCore:
             self.Y, self.T, self.P, self.D, self.seeds, self.steps, self.obs, self.info,
             self.terms, self.reward, self.code,
         )  # fmt: skip
+        # kernel arguments after the action (or rows): the batch, the model's tables, C
+        self._args = (self.batch, *prep.extra, self.C)
+        self._step = model.step_parallel if N >= PARALLEL_MIN_ROWS else model.step_serial
+
+    @property
+    def substeps(self) -> int:
+        """RK4 steps per control step."""
+        return int(self.C[TASK.at.substeps])
 
     @property
     def constants(self) -> dict[str, float]:
@@ -82,7 +82,7 @@ class AscentCore:
         return TASK.unpack(self.C[: len(TASK)])
 
     @property
-    def obs_scales(self):  # noqa: ANN201
+    def obs_scales(self) -> NDArray[np.float64]:
         """Scale of every observation entry: physical value = obs x scale."""
         return self.obs_record.scales(self.mu, self.constants)
 
@@ -100,33 +100,22 @@ class AscentCore:
         """
         rows = np.asarray(rows, dtype=np.int64)
         ov = None if overrides is None else [overrides[r] for r in rows]
-        P, D, seeds = self._sample([rngs[r] for r in rows], ov)
+        P, D, seeds = self.model.sample([rngs[r] for r in rows], self.task, self.prepared, ov)
         self.P[rows] = P
         self.D[rows] = D
         self.seeds[rows] = seeds
-        self.Y[rows] = self._initial_state()
+        self.Y[rows] = self.model.model.initial_state(self.mu)
         self.T[rows] = 0.0
         self.steps[rows] = 0
         self.terms[rows] = 0.0
         self.reward[rows] = 0.0
         self.code[rows] = K.END.none
-        self._observe(rows)
-
-    # -- what the 3-D core (:mod:`.core3d`) replaces ----------------------------------------
-    def _sample(
-        self, rngs: Sequence[np.random.Generator], overrides: Sequence[Any] | None
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint64]]:
-        return sample_episodes(rngs, self.task, self.p0, self.modes, overrides)
-
-    def _initial_state(self) -> NDArray[np.float64]:
-        return ix.initial_state(self.mu)
-
-    def _observe(self, rows: NDArray[np.int64]) -> None:
-        K.observe_rows(rows, self.batch, self.C)
+        self.model.observe_rows(rows, *self._args)
 
     def step(self, action: NDArray[np.float64]) -> None:
         """Advance every rocket by one control step; results land in obs/reward/terms/code/info.
 
-        ``action`` (N,) float64, already checked finite; it is clipped to [-1, 1] here.
+        ``action`` (N, n_actions) float64, already checked finite; it is clipped to [-1, 1]
+        here.
         """
-        self._step(action, self.batch, self.C)
+        self._step(action, *self._args)

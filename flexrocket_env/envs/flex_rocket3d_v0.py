@@ -14,9 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..records import FULL_STATE_3D, INFO_3D, SENSORS_3D
-from .core3d import AscentCore3D
+from .ascent import SPATIAL_ASCENT
 from .flex_rocket_v0 import FlexRocketEnv, info_dict
-from .task3d import make_task3d
 
 __all__ = ["FlexRocket3DEnv", "SENSOR_OBS_3D", "full_state_names3d", "info_dict3d"]
 
@@ -96,7 +95,8 @@ class FlexRocket3DEnv(FlexRocketEnv):
     | 11 | IMU yaw attitude: phi_y + elastic rotation about y1 + noise | 0.1 | rad |
     | 12 | yaw gyro omega_2 + elastic rotation rate + noise | 0.1 | rad/s |
     | 13 | specific force along z1 at the IMU | 9.80665 | m/s^2 |
-    | 14, 15 | delta_1, its rate | limit, rate limit | rad, rad/s |
+    | 14 | yaw gimbal angle delta_1 | theta2 limit | rad |
+    | 15 | yaw gimbal rate | rate limit | rad/s |
     | 16 | roll rate omega_1 | 0.1 | rad/s |
 
     phi is the rotation vector of the body relative to the reference attitude
@@ -152,6 +152,4 @@ class FlexRocket3DEnv(FlexRocketEnv):
     """
 
     metadata = {"render_modes": [], "render_fps": 50}
-    _make_task = staticmethod(make_task3d)
-    _core_class: Any = AscentCore3D
-    _n_actions = 2
+    _model = SPATIAL_ASCENT

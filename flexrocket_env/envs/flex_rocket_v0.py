@@ -18,8 +18,9 @@ from ..dynamics import layout as ix
 from ..records import END_REASONS, FULL_STATE, INFO, REWARDS, SENSORS
 from ..records.info import RENDER_HISTORY
 from . import _kernels as K
+from .ascent import PLANAR_ASCENT, AscentModel
 from .core import AscentCore
-from .task import AscentTask, make_task
+from .task import AscentTask
 
 __all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict"]
 
@@ -199,10 +200,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
-    #: what differs in the 3-D env (:class:`.flex_rocket3d_v0.FlexRocket3DEnv`)
-    _make_task = staticmethod(make_task)
-    _core_class: Any = AscentCore
-    _n_actions = 1
+    #: the model the env flies (the 3-D env: :data:`.ascent.SPATIAL_ASCENT`)
+    _model: AscentModel = PLANAR_ASCENT
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -210,14 +209,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 f"render_mode: must be None or one of "
                 f"{self.metadata['render_modes']}, got {render_mode!r}"
             )
-        self.task: AscentTask = self._make_task(**kwargs)
+        self.task: AscentTask = self._model.make_task(**kwargs)
         self.render_mode = render_mode
-        self.core = self._core_class(1, self.task)
+        self.core = AscentCore(1, self.task, self._model)
         self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
-        m = self._n_actions
+        m = self._model.n_actions
         self.action_space = spaces.Box(-1.0, 1.0, (m,), dtype=np.float32)
         self.observation_space = spaces.Box(-10.0, 10.0, (self.core.n_obs,), dtype=np.float32)
-        self._a = np.zeros(1) if m == 1 else np.zeros((1, m))
+        self._a = np.zeros((1, m))
         self._history: list[tuple[float, ...]] = []
         self._history_index = [self.core.info_record.index(n) for n in RENDER_HISTORY]
         self._renderer: Any = None
@@ -249,13 +248,13 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        m = self._n_actions
+        m = self._model.n_actions
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (m,):
             raise ValueError(f"action: expected shape ({m},), got {np.shape(action)}")
         if not np.isfinite(a).all():
-            raise ValueError(f"action: must be finite, got {a[0] if m == 1 else a.tolist()!r}")
-        self._a[0] = a[0] if m == 1 else a
+            raise ValueError(f"action: must be finite, got {a[0] if a.size == 1 else a.tolist()!r}")
+        self._a[0] = a
         c = self.core
         c.step(self._a)
         code = int(c.code[0])

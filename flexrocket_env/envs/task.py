@@ -42,6 +42,8 @@ from numpy.typing import NDArray
 from ..dynamics import layout as ix
 from ..dynamics.modes import CantileverModes, cantilever_modes
 from ..dynamics.params import ConfigError, _check, _f
+from ..models.base import substeps_for
+from ..models.planar import PLANAR
 from ..records import EPISODE, REWARDS, TASK
 
 __all__ = [
@@ -52,6 +54,7 @@ __all__ = [
     "EPISODE_PARAMETERS",
     "check_episode_overrides",
     "episode_parameter_names",
+    "substeps_for",
 ]
 
 DISPERSION_LEVELS = ("off", "nominal", "dispersed")
@@ -155,13 +158,6 @@ def build_task(cls: type[AscentTask], env_name: str, kwargs: dict[str, Any]) -> 
     return cls(**kwargs)
 
 
-def substeps_for(free_flight_hz_max: float, dt: float) -> int:
-    """The fewest RK4 steps (at least 2) per control interval ``dt`` with omega_max h <= 0.85,
-    omega_max = 2 pi ``free_flight_hz_max`` (RK4 itself is unstable beyond omega h = 2.8)."""
-    w = 2.0 * math.pi * free_flight_hz_max
-    return max(2, math.ceil(w * dt / 0.85 - 1e-9))
-
-
 def auto_substeps(p0: NDArray[np.float64], dt: float) -> int:
     """RK4 steps per control interval ``dt`` for the packed vehicle ``p0``.
 
@@ -169,10 +165,7 @@ def auto_substeps(p0: NDArray[np.float64], dt: float) -> int:
     highest): 4 for ``paper_high_flex`` at 50 Hz (root-moment error 0.3 % against 64
     substeps), 23 for ``paper_low_flex``, 2 for the rigid rocket.
     """
-    from ..dynamics.frequencies import free_flight_hz
-
-    f = free_flight_hz(p0, float(p0[ix.TBURN]))
-    return substeps_for(float(f.max()) if f.size else 0.0, dt)
+    return PLANAR.substeps(None, None, p0, dt)
 
 
 def task_constants(task: AscentTask, p0: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -34,8 +34,8 @@ from ..dynamics import layout as ix
 from ..records import END_REASONS, REWARDS
 from ..records.info import RENDER_HISTORY
 from . import _kernels as K
+from .ascent import PLANAR_ASCENT, AscentModel
 from .core import AscentCore
-from .task import make_task
 
 __all__ = ["FlexRocketVectorEnv"]
 
@@ -53,10 +53,8 @@ class FlexRocketVectorEnv(VectorEnv):
         "render_fps": 50,
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
-    #: what differs between the planar and the 3-D vector env (:mod:`.vector3d`)
-    _make_task = staticmethod(make_task)
-    _core_class: Any = AscentCore
-    _n_actions = 1
+    #: the model the env flies (the 3-D vector env: :data:`.ascent.SPATIAL_ASCENT`)
+    _model: AscentModel = PLANAR_ASCENT
 
     def __init__(
         self,
@@ -84,13 +82,13 @@ class FlexRocketVectorEnv(VectorEnv):
                 f"render_mode: must be None or one of {self.metadata['render_modes']}, got "
                 f"{render_mode!r}"
             )
-        self.task = self._make_task(**kwargs)
+        self.task = self._model.make_task(**kwargs)
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
-        self.core = self._core_class(self.num_envs, self.task)
+        self.core = AscentCore(self.num_envs, self.task, self._model)
         self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
-        self.single_action_space = spaces.Box(-1.0, 1.0, (self._n_actions,), dtype=np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (self._model.n_actions,), dtype=np.float32)
         self.single_observation_space = spaces.Box(
             -10.0, 10.0, (self.core.n_obs,), dtype=np.float32
         )
@@ -190,12 +188,12 @@ class FlexRocketVectorEnv(VectorEnv):
         NDArray[np.bool_],
         dict[str, Any],
     ]:
-        N, m = self.num_envs, self._n_actions
+        N, m = self.num_envs, self._model.n_actions
         a = np.asarray(actions, dtype=np.float64)
-        if m == 1:
+        if m == 1:  # a single axis also takes the flat (N,) batch
             if a.size != N or a.ndim > 2:
                 raise ValueError(f"actions: expected shape ({N}, 1) or ({N},), got {a.shape}")
-            a = a.reshape(N)
+            a = a.reshape(N, 1)
         elif a.shape != (N, m):
             raise ValueError(f"actions: expected shape ({N}, {m}), got {a.shape}")
         bad = ~np.isfinite(a.reshape(N, -1)).all(axis=1)

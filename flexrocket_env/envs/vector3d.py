@@ -7,12 +7,9 @@ partial reset with ``options["reset_mask"]``, per-sub-env ``options["dispersion"
 
 from __future__ import annotations
 
-from typing import Any
-
 from gymnasium.vector import AutoresetMode
 
-from .core3d import AscentCore3D
-from .task3d import make_task3d
+from .ascent import SPATIAL_ASCENT
 from .vector import FlexRocketVectorEnv
 
 __all__ = ["FlexRocket3DVectorEnv"]
@@ -23,6 +20,4 @@ class FlexRocket3DVectorEnv(FlexRocketVectorEnv):
     (no rendering)."""
 
     metadata = {"render_modes": [], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
-    _make_task = staticmethod(make_task3d)
-    _core_class: Any = AscentCore3D
-    _n_actions = 2
+    _model = SPATIAL_ASCENT

@@ -1,0 +1,174 @@
+"""The ascent task bound to each model: what the core, the env and the vector env need.
+
+An :class:`AscentModel` pairs a :class:`flexrocket_env.models.Model` with the env's side of
+it: the task (keywords, constants, episode draws), the records of the step kernels (episode
+constants, info row, observations) and the JIT step kernels.  :class:`.core.AscentCore`,
+:class:`.flex_rocket_v0.FlexRocketEnv` and :class:`.vector.FlexRocketVectorEnv` are written
+against it; :data:`PLANAR_ASCENT` and :data:`SPATIAL_ASCENT` are the two instances.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..dynamics.modal3d import modal_source
+from ..dynamics.modal_table3d import ModalTable, modal_table
+from ..dynamics.modes import cantilever_modes
+from ..dynamics.params import model_options
+from ..models import PLANAR, SPATIAL, Model
+from ..records import (
+    EPISODE,
+    EPISODE_3D,
+    FULL_STATE,
+    FULL_STATE_3D,
+    INFO,
+    INFO_3D,
+    SENSORS,
+    SENSORS_3D,
+    Record,
+)
+from . import _kernels as K
+from . import _kernels3d as K3
+from .task import make_task, sample_episodes, task_constants
+from .task3d import make_task3d, sample_episodes3d, task_constants3d
+
+__all__ = ["AscentModel", "Prepared", "PLANAR_ASCENT", "SPATIAL_ASCENT", "TABLE_ROWS"]
+
+#: rows of the 3-D modal table over the burn (interpolation error: tests/test_env3d.py)
+TABLE_ROWS = 33
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """One env's model data, built once from its task.
+
+    ``extra``: the kernel arguments between the batch and the task constants (the 3-D modal
+    tables); ``modes``: the planar cantilever modes (renderer, episode draws), else None.
+    """
+
+    vehicle: Any
+    p0: NDArray[np.float64]
+    mu: int
+    C: NDArray[np.float64]
+    extra: tuple = ()
+    modes: Any = None
+    table: ModalTable | None = None
+    free_flight_hz_max: float = 0.0
+
+
+@dataclass(frozen=True)
+class AscentModel:
+    """The ascent task on one model (see the module docstring)."""
+
+    model: Model
+    make_task: Callable[..., Any]
+    prepare: Callable[[Any], Prepared]
+    sample: Callable[..., tuple[NDArray, NDArray, NDArray]]
+    episode: Record
+    info: Record
+    sensors: Record
+    full_state: Record
+    step_serial: Callable[..., None]
+    step_parallel: Callable[..., None]
+    observe_rows: Callable[..., None]
+    render_modes: tuple[str, ...] = field(default=())
+
+    @property
+    def n_actions(self) -> int:
+        """Actions of the env: one per gimbal axis."""
+        return self.model.n_gimbal_axes
+
+    def observation(self, observation_mode: str) -> Record:
+        """The observation record of ``observation_mode``."""
+        return self.full_state if observation_mode == "full_state" else self.sensors
+
+
+# -- planar ----------------------------------------------------------------------------------
+def _prepare_planar(task: Any) -> Prepared:
+    vehicle = PLANAR.load_vehicle(task.vehicle)
+    p0 = PLANAR.pack(
+        vehicle, model_options(task.model), theta2_limit_rad=np.radians(task.theta2_limit_deg)
+    )
+    mu = PLANAR.n_modes(vehicle)
+    return Prepared(
+        vehicle, p0, mu, task_constants(task, p0), (), cantilever_modes(mu, vehicle.body.length_m)
+    )
+
+
+def _sample_planar(
+    rngs: Sequence[np.random.Generator], task: Any, prep: Prepared, overrides: Any
+) -> tuple[NDArray, NDArray, NDArray]:
+    return sample_episodes(rngs, task, prep.p0, prep.modes, overrides)
+
+
+PLANAR_ASCENT = AscentModel(
+    model=PLANAR,
+    make_task=make_task,
+    prepare=_prepare_planar,
+    sample=_sample_planar,
+    episode=EPISODE,
+    info=INFO,
+    sensors=SENSORS,
+    full_state=FULL_STATE,
+    step_serial=K.step_serial,
+    step_parallel=K.step_parallel,
+    observe_rows=K.observe_rows,
+    render_modes=("rgb_array", "human"),
+)
+
+
+# -- spatial ---------------------------------------------------------------------------------
+@lru_cache(maxsize=16)
+def _vehicle_data(
+    vehicle: str, model: str, station: float, damping: float
+) -> tuple[Any, NDArray[np.float64], ModalTable, float]:
+    """(vehicle, packed parameters, modal table, highest free-flight frequency at burnout)."""
+    v = SPATIAL.load_vehicle(vehicle)
+    opts = model_options(model)
+    p3 = SPATIAL.pack(v, opts)
+    p3.setflags(write=False)
+    src = modal_source(v, opts)
+    tab = modal_table(src, TABLE_ROWS, station_m=station * v.beam.length_m, damping_add=damping)
+    return v, p3, tab, SPATIAL.free_flight_hz_max(v, opts, p3)
+
+
+def _prepare_spatial(task: Any) -> Prepared:
+    v, p3, t, ffmax = _vehicle_data(
+        task.vehicle, task.model, task.sensor_station, task.structural_damping
+    )
+    tabs = K3.Tables(
+        np.ascontiguousarray(t.flat),
+        np.ascontiguousarray(t.root),
+        np.ascontiguousarray(t.station_phi.reshape(t.n, -1)),
+        np.ascontiguousarray(t.station_slope.reshape(t.n, -1)),
+        np.ascontiguousarray(t.tip.reshape(t.n, -1)),
+    )
+    C = task_constants3d(task, p3, ffmax, t.n)
+    return Prepared(v, p3, SPATIAL.n_modes(v), C, (tabs,), None, t, ffmax)
+
+
+def _sample_spatial(
+    rngs: Sequence[np.random.Generator], task: Any, prep: Prepared, overrides: Any
+) -> tuple[NDArray, NDArray, NDArray]:
+    return sample_episodes3d(rngs, task, prep.p0, overrides)
+
+
+SPATIAL_ASCENT = AscentModel(
+    model=SPATIAL,
+    make_task=make_task3d,
+    prepare=_prepare_spatial,
+    sample=_sample_spatial,
+    episode=EPISODE_3D,
+    info=INFO_3D,
+    sensors=SENSORS_3D,
+    full_state=FULL_STATE_3D,
+    step_serial=K3.step3d_serial,
+    step_parallel=K3.step3d_parallel,
+    observe_rows=K3.observe_rows3,
+)
