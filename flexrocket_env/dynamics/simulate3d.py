@@ -201,8 +201,8 @@ class Trajectory3D:
         a = np.array(rows).reshape(nt, len(_ROW) + 4 * n)
         r = {k: a[:, j] for j, k in enumerate(_ROW)}
         r["theta1_rad"], r["roll_rad"] = np.unwrap(r["theta1_rad"]), np.unwrap(r["roll_rad"])
-        nat_f1 = a[:, len(_ROW)] if n else None  # first natural, then effective frequencies
-        eff_f1 = a[:, len(_ROW) + 2 * n] if n else None
+        # after the named outputs: 2n natural, then 2n effective frequencies (pitch, yaw)
+        nat, eff = a[:, len(_ROW) : len(_ROW) + 2 * n], a[:, len(_ROW) + 2 * n :]
         z = np.zeros(nt)
         ix = lx
         c: dict[str, NDArray[np.float64]] = {
@@ -222,8 +222,8 @@ class Trajectory3D:
             "thrust_N": r["thrust_N"],
             "qbar_Pa": r["qbar_Pa"],
             "alpha_rad": r["alpha_rad"],
-            "f1_nat_hz": nat_f1 if n else z,
-            "f1_eff_hz": eff_f1 if n else z,
+            "f1_nat_hz": nat[:, 0] if n else z,
+            "f1_eff_hz": eff[:, 0] if n else z,
             "gimbal_torque_Nm": self.torque[:, 1],
             "root_moment_Nm": r["root_moment_Nm"],
             "z_m": y[:, ix.POS + 2],
@@ -252,8 +252,8 @@ class Trajectory3D:
             c.setdefault(names[lx.NQ0 + mu + k], y[:, ix.NQ0 + mu + k])
         for k in range(n):
             for tag, off in (("", 0), ("_yaw", n)):
-                c[f"f{k + 1}{tag}_nat_hz"] = r[:, 15 + off + k]
-                c[f"f{k + 1}{tag}_eff_hz"] = r[:, 15 + 2 * n + off + k]
+                c[f"f{k + 1}{tag}_nat_hz"] = nat[:, off + k]
+                c[f"f{k + 1}{tag}_eff_hz"] = eff[:, off + k]
         self._cols = c
         return c
 
