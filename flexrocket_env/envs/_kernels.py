@@ -372,25 +372,30 @@ def _step_one(r: int, action: np.ndarray, b: Batch, C: np.ndarray) -> None:
     )
 
 
+# numba's dispatcher types a namedtuple argument in Python (a few us per call), so the entry
+# points take the Batch fields positionally (splat by the core) and bundle them again inside
 @njit
-def step_serial(action: np.ndarray, b: Batch, C: np.ndarray) -> None:
+def step_serial(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, C):  # noqa: ANN001
     """One control step of every rocket, one thread (small batches, the single env)."""
-    for r in range(b.Y.shape[0]):
+    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    for r in range(Y.shape[0]):
         _step_one(r, action, b, C)
 
 
 @njit(parallel=True)
-def step_parallel(action: np.ndarray, b: Batch, C: np.ndarray) -> None:
+def step_parallel(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, C):  # noqa: ANN001
     """One control step of every rocket, numba threads over the rows."""
-    for r in prange(b.Y.shape[0]):
+    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    for r in prange(Y.shape[0]):
         _step_one(r, action, b, C)
 
 
 @njit
-def observe_rows(rows: np.ndarray, b: Batch, C: np.ndarray) -> None:
+def observe_rows(rows, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, C):  # noqa: ANN001
     """Observation and diagnostics of the given rows at their current state (after reset)."""
-    dy = np.empty(b.Y.shape[1])
+    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    dy = np.empty(Y.shape[1])
     for j in range(rows.shape[0]):
         r = rows[j]
-        wind = wind_speed(b.Y[r, ix.Y], b.T[r], b.D[r])
+        wind = wind_speed(Y[r, ix.Y], T[r], D[r])
         _measure(r, b, C, 0.0, 0.0, wind, dy)

@@ -430,29 +430,42 @@ def _step_one3(r: int, action: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarr
     )
 
 
+# entry points: the Batch and Tables fields positionally (see _kernels.step_serial)
 @njit
-def step3d_serial(action: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarray) -> None:
+def step3d_serial(
+    action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, TAB, ROOT, SPHI, SSLP, TIP, C
+):  # noqa: ANN001
     """One control step of every rocket, one thread."""
-    for r in range(b.Y.shape[0]):
+    b = K.Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
+    for r in range(Y.shape[0]):
         _step_one3(r, action, b, tabs, C)
 
 
 @njit(parallel=True)
-def step3d_parallel(action: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarray) -> None:
+def step3d_parallel(
+    action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, TAB, ROOT, SPHI, SSLP, TIP, C
+):  # noqa: ANN001
     """One control step of every rocket, numba threads over the rows."""
-    for r in prange(b.Y.shape[0]):
+    b = K.Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
+    for r in prange(Y.shape[0]):
         _step_one3(r, action, b, tabs, C)
 
 
 @njit
-def observe_rows3(rows: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarray) -> None:
+def observe_rows3(
+    rows, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, TAB, ROOT, SPHI, SSLP, TIP, C
+):  # noqa: ANN001
     """Observation and diagnostics of the given rows at their current state (after reset)."""
-    dy = np.empty(b.Y.shape[1])
-    md = np.empty(tabs.TAB.shape[1])
+    b = K.Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
+    dy = np.empty(Y.shape[1])
+    md = np.empty(TAB.shape[1])
     u = np.zeros(2)
     tau = np.zeros(2)
     wind = np.empty(3)
     for j in range(rows.shape[0]):
         r = rows[j]
-        wind3(b.Y[r, lx.POS + 1], b.T[r], b.D[r], wind)
+        wind3(Y[r, lx.POS + 1], T[r], D[r], wind)
         _measure3(r, b, tabs, C, u, tau, wind, dy, md)

@@ -67,8 +67,9 @@ class AscentCore:
             self.Y, self.T, self.P, self.D, self.seeds, self.steps, self.obs, self.info,
             self.terms, self.reward, self.code,
         )  # fmt: skip
-        # kernel arguments after the action (or rows): the batch, the model's tables, C
-        self._args = (self.batch, *prep.extra, self.C)
+        # kernel arguments after the action (or rows): the batch's and the model's tables'
+        # fields, then C (positional: numba dispatches a namedtuple argument slowly)
+        self._args = (*self.batch, *(a for t in prep.extra for a in t), self.C)
         self._step = model.step_parallel if N >= PARALLEL_MIN_ROWS else model.step_serial
 
     @property

@@ -213,7 +213,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.render_mode = render_mode
         self.core = AscentCore(1, self.task, self._model)
         self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
-        m = self._model.n_actions
+        self._n_actions = m = self._model.n_actions
         self.action_space = spaces.Box(-1.0, 1.0, (m,), dtype=np.float32)
         self.observation_space = spaces.Box(-10.0, 10.0, (self.core.n_obs,), dtype=np.float32)
         self._a = np.zeros((1, m))
@@ -248,13 +248,13 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        m = self._model.n_actions
+        m = self._n_actions
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (m,):
             raise ValueError(f"action: expected shape ({m},), got {np.shape(action)}")
         if not np.isfinite(a).all():
             raise ValueError(f"action: must be finite, got {a[0] if a.size == 1 else a.tolist()!r}")
-        self._a[0] = a
+        self._a[0, :] = a
         c = self.core
         c.step(self._a)
         code = int(c.code[0])

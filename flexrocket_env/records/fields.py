@@ -129,6 +129,7 @@ class Record:
         self.fields: tuple[Field, ...] = tuple(fields)
         self.gaps = dict(gaps or {})
         names = [f.name for f in self.fields]
+        self._names = tuple(names)
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise ValueError(f"Record {title!r}: duplicate field names {dup}")
@@ -164,7 +165,7 @@ class Record:
     @property
     def names(self) -> tuple[str, ...]:
         """Field names in storage order."""
-        return tuple(f.name for f in self.fields)
+        return self._names
 
     def field(self, name: str) -> Field:
         """The field called ``name``."""
