@@ -33,7 +33,7 @@ from ..dynamics.loads3d import air_data3d
 from ..dynamics.modal_table3d import table_coordinate, table_row
 from ..records import EPISODE_3D, FULL_STATE_3D, INFO_3D, SENSORS_3D, TASK_3D
 from . import _kernels as K
-from ._kernels import _finite_row, _gauss, _servo_accel, pitch_reference, reward_and_end
+from ._kernels import Batch, _finite_row, _gauss, _servo_accel, pitch_reference, reward_and_end
 
 # generated indices (records): task constants, episode draws, info row, observations
 T, T3 = K.T, TASK_3D.at
@@ -436,7 +436,7 @@ def step3d_serial(
     action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, TAB, ROOT, SPHI, SSLP, TIP, C
 ):  # noqa: ANN001
     """One control step of every rocket, one thread."""
-    b = K.Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
     for r in range(Y.shape[0]):
         _step_one3(r, action, b, tabs, C)
@@ -447,7 +447,7 @@ def step3d_parallel(
     action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, TAB, ROOT, SPHI, SSLP, TIP, C
 ):  # noqa: ANN001
     """One control step of every rocket, numba threads over the rows."""
-    b = K.Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
     for r in prange(Y.shape[0]):
         _step_one3(r, action, b, tabs, C)
@@ -458,7 +458,7 @@ def observe_rows3(
     rows, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, TAB, ROOT, SPHI, SSLP, TIP, C
 ):  # noqa: ANN001
     """Observation and diagnostics of the given rows at their current state (after reset)."""
-    b = K.Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
     dy = np.empty(Y.shape[1])
     md = np.empty(TAB.shape[1])
