@@ -14,12 +14,11 @@ from gymnasium.utils.env_checker import check_env
 import flexrocket_env  # noqa: F401  (registers the envs)
 from agents.pid import PIDController
 from agents.pid3d import PID3DController, yaw_view
-from flexrocket_env.config import ConfigError
+from flexrocket_env.config import ConfigError, load_vehicle3d
 from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.modal_table3d import modal_table, table_coordinate, table_row
 from flexrocket_env.dynamics.params import model_options
-from flexrocket_env.dynamics.params3d import load_vehicle3d
 from flexrocket_env.envs import flex_rocket3d_v0
 from flexrocket_env.envs.core3d import TABLE_ROWS
 
@@ -296,7 +295,7 @@ def test_bad_actions_and_options() -> None:
 
 
 def test_flexrocket_evaluate_runs_the_3d_env(tmp_path: Path, capsys) -> None:
-    from scripts.evaluate import main
+    from flexrocket_env.cli.evaluate import main
 
     out = tmp_path / "eval3d"
     argv = ["--env", ENV_ID, "--controller", "pid", "zero", "--episodes", "1", "--seed", "3"]

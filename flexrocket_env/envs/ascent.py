@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..dynamics.basis import planar_basis
 from ..dynamics.modal3d import modal_source
 from ..dynamics.modal_table3d import ModalTable, modal_table
-from ..dynamics.modes import cantilever_modes
 from ..dynamics.params import model_options
 from ..models import PLANAR, SPATIAL, Model
 from ..records import (
@@ -49,7 +49,7 @@ class Prepared:
     """One env's model data, built once from its task.
 
     ``extra``: the kernel arguments between the batch and the task constants (the 3-D modal
-    tables); ``modes``: the planar cantilever modes (renderer, episode draws), else None.
+    tables); ``modes``: the planar mode basis (renderer, episode draws), else None.
     """
 
     vehicle: Any
@@ -92,13 +92,15 @@ class AscentModel:
 # -- planar ----------------------------------------------------------------------------------
 def _prepare_planar(task: Any) -> Prepared:
     vehicle = PLANAR.load_vehicle(task.vehicle)
+    basis = planar_basis(vehicle.body)
     p0 = PLANAR.pack(
-        vehicle, model_options(task.model), theta2_limit_rad=np.radians(task.theta2_limit_deg)
+        vehicle,
+        model_options(task.model),
+        theta2_limit_rad=np.radians(task.theta2_limit_deg),
+        basis=basis,
     )
     mu = PLANAR.n_modes(vehicle)
-    return Prepared(
-        vehicle, p0, mu, task_constants(task, p0), (), cantilever_modes(mu, vehicle.body.length_m)
-    )
+    return Prepared(vehicle, p0, mu, task_constants(task, p0), (), basis)
 
 
 def _sample_planar(

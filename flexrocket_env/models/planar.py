@@ -27,7 +27,7 @@ class PlanarModel:
     params = PARAMS
 
     def load_vehicle(self, name_or_path: str) -> Vehicle:
-        return load_vehicle(name_or_path)
+        return load_vehicle(name_or_path, kind="planar")
 
     def n_modes(self, vehicle: Vehicle) -> int:
         return vehicle.body.n_modes

@@ -7,11 +7,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..config import load_vehicle3d
 from ..dynamics import layout3d as lx
 from ..dynamics.frequencies3d import frequencies3d
 from ..dynamics.kernel3d import rhs3d
 from ..dynamics.params import ModelOptions
-from ..dynamics.params3d import Vehicle3D, load_vehicle3d
+from ..dynamics.params3d import Vehicle3D
 from ..records import PARAMS_3D, STATE_3D
 from .base import substeps_for
 
