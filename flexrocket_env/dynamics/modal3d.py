@@ -451,9 +451,9 @@ class CantileverFamily:
         self._f0 = pack_modal(self._d0)
         o = modal_offsets(self._d0.mu)
         self._fmass = np.zeros(self._f0.size)
-        self._fmass[o[0] : o[9]] = 1.0
+        self._fmass[o.m1 : o.k] = 1.0
         self._fdamp = np.zeros(self._f0.size)
-        self._fdamp[o[10] : o[11]] = 1.0
+        self._fdamp[o.c : o.kgt] = 1.0
 
     def solve(self, beta: float) -> Bases:
         """The bases at burn fraction ``beta`` (the same at every beta)."""
