@@ -1,8 +1,10 @@
 """Evaluating controllers on seeded episodes of ``FlexRocket-v0``: metrics, tables, plots.
 
 The library behind ``flexrocket evaluate`` (``scripts/evaluate.py``) and the Monte Carlo
-campaigns (:mod:`agents.montecarlo`).  Episode k uses ``seed = S + k`` for every controller,
-so all controllers meet the same winds, gusts, dispersions and sensor noise.
+campaigns (:mod:`flexrocket_env.experiments.montecarlo`); the episodes are flown by the one
+loop :func:`agents.rollout.rollout`, the controllers built by name
+(:func:`agents.controllers.registry.make_controller`).  Episode k uses ``seed = S + k`` for
+every controller, so all controllers meet the same winds, gusts, dispersions and sensor noise.
 """
 
 from __future__ import annotations
@@ -19,12 +21,19 @@ from typing import Any
 
 import numpy as np
 
+from flexrocket_env import ENV_ID, ENV_ID_3D
 from flexrocket_env.atomic import write_atomic
+
+from .controllers.registry import ENV_IDS, label, make_controller
+from .rollout import EpisodeMetrics, InfoTrace, rollout
 
 __all__ = [
     "EpisodeResult",
     "Summary",
+    "ENV_IDS",
+    "ENV_ID_3D",
     "episode_figure",
+    "episode_results",
     "evaluate",
     "make_controller",
     "run_episode",
@@ -33,9 +42,18 @@ __all__ = [
     "write_results",
 ]
 
-ENV_ID = "flexrocket/FlexRocket-v0"
-ENV_ID_3D = "flexrocket/FlexRocket3D-v0"
-ENV_IDS = (ENV_ID, ENV_ID_3D)
+#: the ``info`` entries of an episode's recorded time history (the episode plots, replays)
+TRACE_COLUMNS = (
+    "time_s",
+    "theta1_rad",
+    "pitch_ref_rad",
+    "alpha_rad",
+    "tip_deflection_m",
+    "theta2_rad",
+    "gimbal_torque_Nm",
+    "qalpha_Pa_rad",
+    "root_moment_Nm",
+)
 SUMMARY_COLUMNS = (
     "controller",
     "episodes",
@@ -98,125 +116,42 @@ class Summary:
         }
 
 
-def _is_model_path(name: str) -> bool:
-    return name.endswith(".zip") or Path(name).is_dir()
-
-
-def make_controller(
-    name: str, env_kwargs: dict[str, Any], configs: dict[str, str], env_id: str = ENV_ID
-) -> tuple[Any, dict[str, Any], dict[str, Any]]:
-    """(controller, env kwargs it needs, its resolved config) for a controller name or path,
-    for the env ``env_id`` (:data:`ENV_IDS`; the 3-D env: pid (both axes), zero, SB3)."""
-    import gymnasium as gym
-
-    from agents.base import ZeroController
-    from agents.common import Actuator
-    from flexrocket_env.dynamics.params import ConfigError, to_dict
-
-    if env_id not in ENV_IDS:
-        raise ConfigError(f"env_id: must be one of {list(ENV_IDS)}, got {env_id!r}")
-    three_d = env_id == ENV_ID_3D
-    kw = dict(env_kwargs)
-    if name == "zero":
-        return ZeroController(2 if three_d else 1), kw, {"type": "zero"}
-    if name == "pid":
-        from agents.pid import PIDConfig, PIDController
-        from agents.pid3d import PID3DController
-
-        kw["observation_mode"] = "sensors"
-        cfg = PIDConfig.load(configs.get("pid", "pid"))
-        task = gym.make(env_id, **kw).unwrapped.task
-        cls = PID3DController if three_d else PIDController
-        return (
-            cls(cfg, Actuator.from_task(task), task.dt),
-            kw,
-            {"type": "pid", **to_dict(cfg)},
+def episode_results(
+    env: Any, ctrl: Any, seed: int | Sequence[int], record: bool = False, options: Any = None
+) -> list[EpisodeResult]:
+    """Fly one episode per rocket of ``env`` (a single env or a native vector env) with the
+    batch-first ``ctrl`` (:func:`agents.rollout.rollout`); metrics from ``info`` (true pitch
+    error, loads, gimbal); ``record``: the time history of :data:`TRACE_COLUMNS`."""
+    task = env.unwrapped.task
+    n = getattr(env, "num_envs", 1)
+    metrics = EpisodeMetrics(n)
+    trace = InfoTrace(TRACE_COLUMNS) if record else None
+    observers = [metrics] if trace is None else [metrics, trace]
+    ep = rollout(env, ctrl, seed, options=options, observers=observers)
+    pitch, att = metrics.pitch_rms_deg, metrics.attitude_rms_deg
+    gim, rate = metrics.max_gimbal_deg, metrics.max_gimbal_rate_degps
+    return [
+        EpisodeResult(
+            seed=ep.seeds[i],
+            success=bool(ep.success[i]),
+            reason=str(ep.reason[i]),
+            t_end_s=float(ep.t_end_s[i]),
+            pitch_rms_deg=float(pitch[i]),
+            max_qalpha_Pa_rad=float(metrics.max_qalpha_Pa_rad[i]),
+            max_bending_frac=float(metrics.max_root_moment_Nm[i]) / task.bending_limit_Nm,
+            max_gimbal_deg=float(gim[i]),
+            max_gimbal_rate_degps=float(rate[i]),
+            ret=float(ep.returns[i]),
+            trace=None if trace is None else trace.trace(i),
+            attitude_rms_deg=float(att[i]),
         )
-    if name == "lqr" and three_d:
-        raise ConfigError(
-            f"--controller lqr: the LQR baseline is designed on the planar model; for "
-            f"{ENV_ID_3D} use pid, zero or an SB3 model"
-        )
-    if name == "lqr":
-        from agents.lqr import LQRConfig, LQRController
-
-        kw["observation_mode"] = "full_state"
-        cfg = LQRConfig.load(configs.get("lqr", "lqr"))
-        env = gym.make(ENV_ID, **kw)
-        return LQRController.from_env(env, cfg), kw, {"type": "lqr", **to_dict(cfg)}
-    if _is_model_path(name):
-        try:
-            from agents.sb3 import SB3Controller
-        except ImportError as e:
-            raise ConfigError(
-                f"--controller {name!r}: loading an SB3 model needs agents/sb3.py "
-                f"(SB3Controller) and stable-baselines3 ({e})"
-            ) from None
-        ctrl = SB3Controller.load(name)
-        # the observation mode the policy was trained with (its config beside the model)
-        trained = (getattr(ctrl, "config", None) or {}).get("env_kwargs", {})
-        mode = trained.get("observation_mode") or getattr(ctrl, "observation_mode", None)
-        if mode:
-            kw["observation_mode"] = mode
-        return ctrl, kw, {"type": "sb3", "path": str(name)}
-    raise ConfigError(
-        f"--controller {name!r}: must be pid, lqr, zero or the path of an SB3 model "
-        "(.zip or a directory)"
-    )
+        for i in range(n)
+    ]
 
 
 def run_episode(env: Any, ctrl: Any, seed: int, record: bool = False) -> EpisodeResult:
-    """Fly one episode; metrics from ``info`` (true pitch error, loads, gimbal)."""
-    task = env.unwrapped.task
-    obs, info = env.reset(seed=seed)
-    ctrl.reset()
-    err2 = att2 = 0.0
-    n = 0
-    qa = mb = th = rate = 0.0
-    ret = 0.0
-    cols = (
-        "time_s",
-        "theta1_rad",
-        "pitch_ref_rad",
-        "alpha_rad",
-        "tip_deflection_m",
-        "theta2_rad",
-        "gimbal_torque_Nm",
-        "qalpha_Pa_rad",
-        "root_moment_Nm",
-    )
-    trace: dict[str, list[float]] = {c: [info[c]] for c in cols} if record else {}
-    while True:
-        obs, r, te, tr, info = env.step(ctrl.act(obs, info))
-        ret += float(r)
-        e = info["pitch_error_rad"]
-        err2 += e * e
-        ea = info.get("attitude_error_rad", e)
-        att2 += ea * ea
-        n += 1
-        qa = max(qa, info["qalpha_Pa_rad"])
-        mb = max(mb, abs(info["root_moment_Nm"]))
-        th = max(th, abs(info["theta2_rad"]))
-        rate = max(rate, abs(info["theta2_rate_radps"]))
-        if record:
-            for c in cols:
-                trace[c].append(info[c])
-        if te or tr:
-            break
-    return EpisodeResult(
-        seed=seed,
-        success=bool(info["is_success"]),
-        reason=info["termination_reason"] or "time_limit",
-        t_end_s=float(info["time_s"]),
-        pitch_rms_deg=math.degrees(math.sqrt(err2 / max(n, 1))),
-        max_qalpha_Pa_rad=qa,
-        max_bending_frac=mb / task.bending_limit_Nm,
-        max_gimbal_deg=math.degrees(th),
-        max_gimbal_rate_degps=math.degrees(rate),
-        ret=ret,
-        trace={k: np.asarray(v) for k, v in trace.items()} if record else None,
-        attitude_rms_deg=math.degrees(math.sqrt(att2 / max(n, 1))),
-    )
+    """Fly one episode of a single env with a one-row controller (:func:`episode_results`)."""
+    return episode_results(env, ctrl, seed, record)[0]
 
 
 def evaluate(
@@ -230,8 +165,6 @@ def evaluate(
 ) -> list[Summary]:
     """Run ``episodes`` seeded episodes (seed + k) for every controller on ``env_id``."""
     import gymnasium as gym
-
-    import flexrocket_env  # noqa: F401  (registers the env)
 
     out = []
     bar = None
@@ -250,15 +183,15 @@ def evaluate(
             env = gym.make(env_id, **kw)
             if hasattr(ctrl, "check_env"):
                 ctrl.check_env(env)  # SB3: same spaces and modes as in training
-            label = name if name in ("pid", "lqr", "zero") else f"sb3:{Path(name).name}"
+            tag = label(name)
             res = []
             for k in range(episodes):
                 res.append(run_episode(env, ctrl, seed + k, record=k == 0))
                 if bar is not None:
-                    bar.set_postfix_str(label, refresh=False)
+                    bar.set_postfix_str(tag, refresh=False)
                     bar.update(1)
             env.close()
-            out.append(Summary(label, res, {"controller": cfg, "env_kwargs": kw}))
+            out.append(Summary(tag, res, {"controller": cfg, "env_kwargs": kw}))
     finally:
         if bar is not None:
             bar.close()

@@ -4,7 +4,7 @@ The pipeline key ``guide: pid`` (agents/training.py) runs :func:`pretrain_from_p
 PPO model before ``learn()``:
 
 1. :func:`collect_pid` flies ``bc_steps`` env steps of the training env (native vector env,
-   ``n_envs`` rockets, the training seed) with the batched PID of :mod:`agents.pid_batch`
+   ``n_envs`` rockets, the training seed) with the batched PID of :mod:`agents.controllers.pid`
    and records (observation, PID action, reward, done); ``bc_noise`` adds Gaussian noise to
    the flown actions (DART: the data then shows how the PID recovers from perturbations,
    which the clone needs far more than exact nominal labels).  With ``bc_dagger`` rounds > 0 the
@@ -37,6 +37,9 @@ from numpy.typing import NDArray
 from flexrocket_env import ENV_ID
 from flexrocket_env.config import ConfigError
 
+from .controllers.registry import make_controller
+from .vec_adapter import make_native_vec_env
+
 __all__ = ["Demos", "collect_pid", "fit_vecnormalize", "clone", "pretrain_from_pid", "bc_error"]
 
 
@@ -58,17 +61,13 @@ class Demos:
 
 
 def _pid(env_kwargs: Mapping[str, Any], n: int, pid_config: str = "pid") -> Any:
-    from agents.evaluation import make_controller
-
-    from .pid_batch import BatchPID
-
     if env_kwargs.get("observation_mode", "sensors") != "sensors":
         raise ConfigError(
             "guide: pid: the PID flies sensors observations; env_kwargs.observation_mode must "
             f"be sensors, got {env_kwargs['observation_mode']!r}"
         )
-    ctrl, _, _ = make_controller("pid", dict(env_kwargs), {"pid": pid_config})
-    return BatchPID(ctrl.config, ctrl.actuator, ctrl.dt, n)
+    ctrl, _, _ = make_controller("pid", dict(env_kwargs), {"pid": pid_config}, n=n)
+    return ctrl
 
 
 def collect_pid(
@@ -88,7 +87,6 @@ def collect_pid(
     perturbations that show the clone how the PID recovers).
     """
     rng = np.random.default_rng(seed)
-    from .vec_adapter import make_native_vec_env
 
     kw = dict(env_kwargs or {})
     venv = make_native_vec_env(env_id, n_envs, kw)

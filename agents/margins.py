@@ -155,14 +155,14 @@ def return_ratio(K: Any, Gd: Any) -> Any:
 
 
 def pid_return_ratio(ctrl: Any, t: float, bending: bool, nominal: Any = None) -> tuple[Any, Any]:
-    """(L, continuous plant) of a :class:`agents.pid.PIDController` at flight time t."""
+    """(L, continuous plant) of a :class:`agents.controllers.pid.PIDController` at flight time t."""
     s = t / ctrl.actuator.burn_time_s
     Gd, sysc = plant(t, ctrl.dt, bending, nominal, servo=_servo(ctrl))
     return return_ratio(ctrl.linear_controller(s), Gd), sysc
 
 
 def lqr_return_ratio(ctrl: Any, t: float, bending: bool, nominal: Any = None) -> tuple[Any, Any]:
-    """(L, continuous plant) of an :class:`agents.lqr.LQRController` at flight time t.
+    """(L, continuous plant) of an :class:`agents.controllers.lqr.LQRController` at flight time t.
 
     The plant outputs its states (full-state feedback); the loop is broken at the command.
     """

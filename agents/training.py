@@ -50,7 +50,8 @@ from flexrocket_env import ENV_ID
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError, parse_overrides, read_yaml
 
-from .sb3 import ALGOS
+from .controllers.sb3 import ALGOS
+from .rollout import rollout
 
 __all__ = [
     "PIPELINE_KEYS",
@@ -95,7 +96,7 @@ PIPELINE_KEYS: dict[str, str] = {
     "bc_noise": "guide: std of Gaussian noise added to the flown PID actions (default 0)",
     "bc_dagger": "guide: DAgger rounds flown by the clone and labelled by the PID (default 0)",
     "residual": "pid: the policy's action is a residual on the PID's nozzle-angle command "
-    "(agents.residual; action 0 is the PID); null: off",
+    "(agents.controllers.residual; action 0 is the PID); null: off",
     "residual_scale_deg": "residual: command residual in deg at an action of +-1 (default 1)",
     "residual_filter_hz": "residual: 2nd-order low-pass of the residual in Hz (null: none)",
 }
@@ -213,7 +214,7 @@ def _check_guide(hp: Mapping[str, Any], algo: str, where: str) -> None:
 
 
 def _check_residual(hp: Mapping[str, Any], where: str) -> None:
-    from .residual import RESIDUALS
+    from .controllers.residual import RESIDUALS
 
     r = hp.get("residual")
     if r is not None and r not in RESIDUALS:
@@ -550,12 +551,12 @@ def _train_env(cfg: TrainConfig, seed: int, steps: int) -> Any:
 
 def _residual_wrap(env: Any, hp: Mapping[str, Any], env_kwargs: Mapping[str, Any]) -> Any:
     """``env`` behind the PID-residual wrapper (inside VecNormalize: the PID sees raw obs)."""
-    from .residual import residual_settings
+    from .controllers.residual import residual_settings
 
     kind, scale, filter_hz = residual_settings(hp)
     if kind is None:
         return env
-    from .residual import ResidualPIDVecEnv
+    from .controllers.residual import ResidualPIDVecEnv
 
     return ResidualPIDVecEnv(env, env_kwargs, scale, filter_hz)
 
@@ -1005,6 +1006,30 @@ def summary(result: TrainResult) -> str:
     )
 
 
+class _RunningTotals:
+    """The training report's totals over all steps of all episodes (one running sum)."""
+
+    def __init__(self) -> None:
+        self.qa = self.mb = self.se = 0.0
+        self.n_steps = 0
+
+    def start(self, info: Mapping[str, Any]) -> None:
+        """Nothing before the first step."""
+
+    def step(self, k: int, info: Mapping[str, Any], active: np.ndarray) -> None:
+        """One step of a single env (N = 1)."""
+        if "qalpha_Pa_rad" in info:
+            self.qa = max(self.qa, abs(float(info["qalpha_Pa_rad"][0])))
+        if "root_moment_Nm" in info:
+            self.mb = max(self.mb, abs(float(info["root_moment_Nm"][0])))
+        e = float(info["pitch_error_rad"][0]) if "pitch_error_rad" in info else 0.0
+        self.se += e**2
+        self.n_steps += 1
+
+    def end(self, ended: np.ndarray, info: Mapping[str, Any]) -> None:
+        """Nothing at the end."""
+
+
 def evaluate_controller(
     controller: Any,
     n_episodes: int = 20,
@@ -1012,7 +1037,8 @@ def evaluate_controller(
     env_kwargs: Mapping[str, Any] | None = None,
     env_id: str = ENV_ID,
 ) -> dict[str, Any]:
-    """Fly ``n_episodes`` single-env episodes (seeds ``seed .. seed + n - 1``).
+    """Fly ``n_episodes`` single-env episodes (seeds ``seed .. seed + n - 1``) with a
+    one-row controller (:func:`agents.rollout.rollout`).
 
     Returns the success rate, the mean and std of the return, the end reasons, the RMS pitch
     error (deg, over all steps) and the peak
@@ -1022,25 +1048,13 @@ def evaluate_controller(
     import gymnasium as gym
 
     env = gym.make(env_id, **dict(env_kwargs or {}))
+    tot = _RunningTotals()
     returns, reasons, wins = [], [], []
-    qa = mb = se = 0.0
-    n_steps = 0
     for k in range(n_episodes):
-        obs, info = env.reset(seed=seed + k)
-        controller.reset()
-        ret = 0.0
-        while True:
-            obs, r, te, tr, info = env.step(controller.act(obs, info))
-            ret += float(r)
-            qa = max(qa, abs(info["qalpha_Pa_rad"])) if "qalpha_Pa_rad" in info else qa
-            mb = max(mb, abs(info["root_moment_Nm"])) if "root_moment_Nm" in info else mb
-            se += float(info.get("pitch_error_rad", 0.0)) ** 2
-            n_steps += 1
-            if te or tr:
-                break
-        returns.append(ret)
-        reasons.append(info["termination_reason"])
-        wins.append(bool(info["is_success"]))
+        ep = rollout(env, controller, seed + k, observers=[tot])
+        returns.append(float(ep.returns[0]))
+        reasons.append(str(ep.reason[0]))
+        wins.append(bool(ep.success[0]))
     env.close()
     return {
         "episodes": n_episodes,
@@ -1048,7 +1062,7 @@ def evaluate_controller(
         "mean_return": float(np.mean(returns)),
         "std_return": float(np.std(returns)),
         "reasons": {r: reasons.count(r) for r in sorted(set(reasons))},
-        "rms_pitch_error_deg": float(np.degrees(np.sqrt(se / max(n_steps, 1)))),
-        "peak_qalpha_Pa_rad": qa,
-        "peak_root_moment_Nm": mb,
+        "rms_pitch_error_deg": float(np.degrees(np.sqrt(tot.se / max(tot.n_steps, 1)))),
+        "peak_qalpha_Pa_rad": tot.qa,
+        "peak_root_moment_Nm": tot.mb,
     }

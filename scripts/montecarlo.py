@@ -1,8 +1,9 @@
 """``flexrocket montecarlo``: Monte Carlo dispersion campaigns, local or on a Dask cluster.
 
 Run ``i`` of a campaign with seed ``S`` draws its parameters from
-``SeedSequence(S).spawn(N)[i]`` (:mod:`agents.montecarlo`), so results do not depend on the
-backend, the number of workers or the completion order, and any run can be replayed alone.
+``SeedSequence(S).spawn(N)[i]`` (:mod:`flexrocket_env.experiments.montecarlo`), so results do
+not depend on the backend, the number of workers or the completion order, and any run can be
+replayed alone.
 
 Examples
 --------
@@ -69,8 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns 0, 1 when the campaign cannot run, 2 on a bad argument."""
-    from agents import montecarlo as mc
     from flexrocket_env.dynamics.params import ConfigError
+    from flexrocket_env.experiments import montecarlo as mc
 
     args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)

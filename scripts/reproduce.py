@@ -115,9 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
 def fly_closed_loop(vehicle: str) -> dict[str, Any]:
     """One dispersion-off flight of ``vehicle`` (physical model) with the PID autopilot."""
     import gymnasium as gym
+    from agents.pid import PIDController
 
     import flexrocket_env  # noqa: F401
-    from agents.pid import PIDController
 
     kw: dict[str, Any] = {"vehicle": vehicle, "model": "physical", "dispersion": "off"}
     env = gym.make("flexrocket/FlexRocket-v0", **kw)

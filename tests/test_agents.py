@@ -13,10 +13,10 @@ control = pytest.importorskip("control")
 
 import flexrocket_env  # noqa: E402,F401
 from agents import margins as M  # noqa: E402
-from agents.base import Controller, ZeroController  # noqa: E402
-from agents.common import Actuator  # noqa: E402
-from agents.lqr import LQRConfig, LQRController, lqr_scalar_closed_form  # noqa: E402
-from agents.pid import PIDConfig, PIDController  # noqa: E402
+from agents.controllers.base import ZeroController  # noqa: E402
+from agents.controllers.common import Actuator  # noqa: E402
+from agents.controllers.lqr import LQRConfig, LQRController, lqr_scalar_closed_form  # noqa: E402
+from agents.controllers.pid import PIDConfig, PIDController  # noqa: E402
 from flexrocket_env import linear as lin  # noqa: E402
 from flexrocket_env.dynamics.params import ConfigError  # noqa: E402
 from flexrocket_env.envs.task import make_task  # noqa: E402
@@ -69,10 +69,12 @@ def test_yaml_path_errors_name_the_file(tmp_path):
 
 
 # -- PID state handling -------------------------------------------------------------------
-def test_pid_is_a_controller(pid_angle):
-    assert isinstance(pid_angle, Controller) and isinstance(ZeroController(), Controller)
-    a = pid_angle.act(_obs(), {})
-    assert a.shape == (1,) and a.dtype == np.float32
+def test_pid_and_zero_act_on_batches(pid_angle):
+    pid_angle.reset()
+    a = pid_angle.act(_obs()[None])
+    assert a.shape == (1, 1) and a.dtype == np.float32
+    z = ZeroController(2, n=3).act(np.zeros((3, 17), np.float32))
+    assert z.shape == (3, 2) and z.dtype == np.float32 and not z.any()
 
 
 @pytest.mark.parametrize("dt", [0.0, -0.02, math.nan, math.inf, 2.0, "0.02", True])
@@ -85,23 +87,23 @@ def test_pid_integrator_clamps_and_resets(pid_angle):
     c = pid_angle
     c.reset()
     for _ in range(5000):  # a persistent error for 100 s, command not saturated
-        c.act(_obs(err=0.05), {})
-    assert abs(c.xi) <= math.radians(c.config.integrator_limit_deg) + 1e-12
-    assert c.xi != 0.0
+        c.act(_obs(err=0.05)[None])
+    assert abs(c.xi[0]) <= math.radians(c.config.integrator_limit_deg) + 1e-12
+    assert c.xi[0] != 0.0
     c.reset()
-    assert c.xi == 0.0
+    assert c.xi[0] == 0.0
     # after reset, the first action equals that of a fresh controller
     fresh = PIDController(c.config, c.actuator, c.dt)
-    assert np.array_equal(c.act(_obs(err=0.01), {}), fresh.act(_obs(err=0.01), {}))
+    assert np.array_equal(c.act(_obs(err=0.01)[None]), fresh.act(_obs(err=0.01)[None]))
 
 
 def test_pid_anti_windup_under_saturation():
     cfg = PIDConfig.load(integrator_limit_deg=30.0)
     c = PIDController(cfg, Actuator.from_task(make_task(action_mode="angle")), 0.02)
     for _ in range(2000):
-        a = c.act(_obs(err=0.5), {})  # kp e alone saturates the 6 deg nozzle
-    assert a[0] == pytest.approx(-1.0)
-    assert c.xi == 0.0  # conditional integration: no wind-up while saturated
+        a = c.act(_obs(err=0.5)[None])  # kp e alone saturates the 6 deg nozzle
+    assert a[0, 0] == pytest.approx(-1.0)
+    assert c.xi[0] == 0.0  # conditional integration: no wind-up while saturated
 
 
 def test_pid_gains_are_scheduled():
@@ -112,7 +114,7 @@ def test_pid_gains_are_scheduled():
 
 
 def test_bending_filter_attenuates_mode_two():
-    from agents.pid import bending_filter
+    from agents.controllers.pid import bending_filter
 
     F = bending_filter(PIDConfig.load(), 0.02)
     for f_hz in (17.8, 21.0, 24.0):  # mode 2 over the burn (aliased near Nyquist at burnout)
@@ -195,7 +197,7 @@ def _fly(env, ctrl, seed):
     obs, info = env.reset(seed=seed)
     ctrl.reset()
     while True:
-        obs, r, te, tr, info = env.step(ctrl.act(obs, info))
+        obs, r, te, tr, info = env.step(ctrl.act(obs[None])[0])
         if te or tr:
             return info
 
@@ -241,7 +243,7 @@ def test_lqr_is_designed_for_the_envs_own_pitch_program():
     """from_env forwards every task field: a 60 deg final pitch gives a 60 deg nominal."""
     import gymnasium as gym
 
-    from agents.lqr import LQRController
+    from agents.controllers.lqr import LQRController
 
     env = gym.make("flexrocket/FlexRocket-v0", observation_mode="full_state", pitch_final_deg=60.0)
     ctrl = LQRController.from_env(env)

@@ -12,8 +12,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import flexrocket_env  # noqa: F401  (registers the envs)
-from agents.pid import PIDController
-from agents.pid3d import PID3DController, yaw_view
+from agents.controllers.observations import yaw_view
+from agents.controllers.pid import PIDController
+from agents.controllers.pid3d import PID3DController
 from flexrocket_env.config import ConfigError
 from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics.modal3d import modal_source
@@ -42,7 +43,7 @@ def fly(env: gym.Env, ctrl, seed: int, n: int = 10_000, options=None):
     ctrl.reset()
     rows = []
     for _ in range(n):
-        obs, r, te, tr, info = env.step(ctrl.act(obs, info))
+        obs, r, te, tr, info = env.step(ctrl.act(obs[None])[0])
         rows.append((obs.copy(), r, info))
         if te or tr:
             break
@@ -82,7 +83,7 @@ def test_in_plane_flight_reproduces_the_planar_env(action_mode: str, cantilever_
     d_th = d_m = d_obs = d_alt = 0.0
     m_max = 0.0
     for _ in range(1500):  # 30 s: through the kick, the turn and max-q
-        a2, a3 = c2.act(o2, i2), c3.act(o3, i3)
+        a2, a3 = c2.act(o2[None])[0], c3.act(o3[None])[0]
         assert a3[1] == 0.0
         o2, r2, _, _, i2 = e2.step(a2)
         o3, r3, _, _, i3 = e3.step(a3)
@@ -162,10 +163,14 @@ def test_same_seed_same_trajectory_and_vector_env_equals_single() -> None:
     venv = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", **kw)
     obs, _ = venv.reset(seed=6)
     ctrls = [PID3DController.from_env(a) for _ in range(3)]
+    batch = PID3DController.from_env(venv)
+    assert batch.n == 3
     for c in ctrls:
         c.reset()
+    batch.reset()
     for _ in range(300):
-        act = np.stack([c.act(o) for c, o in zip(ctrls, obs)])
+        act = np.concatenate([c.act(o[None]) for c, o in zip(ctrls, obs)])
+        assert np.array_equal(batch.act(obs), act)  # rows flown together = flown alone
         obs, rew, te, tr, infos = venv.step(act)
     assert np.array_equal(obs[1], ra[-1][0]) and rew[1] == ra[-1][1]
     with pytest.raises(ValueError, match=r"actions: expected shape \(3, 2\)"):
@@ -240,7 +245,7 @@ def test_pid_dispersed_episodes_reach_burnout() -> None:
 
 def test_yaw_view_mirrors_the_pitch_plane() -> None:
     o = np.arange(17, dtype=np.float32) / 100.0
-    v = yaw_view(o)
+    v = yaw_view(o[None])[0]
     assert v[1] == -o[12] and v[2] == o[13] and v[6] == -o[14] and v[9] == o[11]
     assert v[8] == 0.0 and v[10] == o[10]
     assert v[0] == pytest.approx(-o[11] * 0.1 / (np.pi / 2))
@@ -320,8 +325,8 @@ def _reflect(y: np.ndarray, mu: int) -> np.ndarray:
     """The reflection y1 <-> z1 (and inertial Y <-> Z) of a 3-D state with the pitch gimbal
     at rest at zero: translations swap components, rotations swap and change sign
     (pseudo-vectors), the yaw gimbal becomes the pitch gimbal with the opposite sign, and
-    pitch-plane modes become yaw-plane modes.  The mirror :func:`agents.pid3d.yaw_view`
-    flies the yaw channel with."""
+    pitch-plane modes become yaw-plane modes.  The mirror
+    :func:`agents.controllers.observations.yaw_view` flies the yaw channel with."""
     M = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
     r = np.zeros_like(y)
     r[lx.POS : lx.POS + 3] = M @ y[lx.POS : lx.POS + 3]

@@ -76,14 +76,14 @@ def test_bad_controller_is_a_clear_error(capsys):
 
 
 def test_sb3_path_without_module_is_a_clear_error(monkeypatch, capsys, tmp_path):
-    monkeypatch.setitem(sys.modules, "agents.sb3", None)  # import raises ImportError
+    monkeypatch.setitem(sys.modules, "agents.controllers.sb3", None)  # import raises ImportError
     rc = evaluate.main(["--controller", str(tmp_path / "model.zip"), "--episodes", "1", "--quiet"])
     assert rc == 2
-    assert "agents/sb3.py" in capsys.readouterr().err
+    assert "agents/controllers/sb3.py" in capsys.readouterr().err
 
 
 def test_sb3_model_path_runs(tmp_path):
-    pytest.importorskip("agents.sb3")
+    pytest.importorskip("agents.controllers.sb3")
     sb3 = pytest.importorskip("stable_baselines3")
     import gymnasium as gym
 

@@ -13,8 +13,8 @@ import flexrocket_env  # noqa: F401  (registers the env)
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("torch")
 
+from agents.controllers.sb3 import SB3Controller  # noqa: E402
 from agents.guidance import bc_error, clone, collect_pid, fit_vecnormalize  # noqa: E402
-from agents.sb3 import SB3Controller  # noqa: E402
 from flexrocket_env.config import ConfigError  # noqa: E402
 from scripts.train import main  # noqa: E402
 
@@ -33,7 +33,7 @@ def test_collect_labels_are_the_pid_actions():
     obs, info = env.reset(seed=5)
     pid.reset()
     for k in range(200):
-        a = pid.act(obs, info)
+        a = pid.act(obs[None])[0]
         assert np.array_equal(d.obs[k, 0], obs) and np.array_equal(d.act[k, 0], a)
         obs, _, te, tr, info = env.step(a)
         assert not (te or tr)
@@ -62,7 +62,7 @@ def test_bc_reduces_action_error_and_loads(tmp_path):
     ctrl = SB3Controller.load(tmp_path / "m.zip")
     env = gym.make(ENV_ID, **KW)
     obs, _ = env.reset(seed=1)
-    a = ctrl.act(obs)
+    a = ctrl.act(obs[None])[0]
     assert a.shape == (1,) and np.all(np.abs(a) <= 1.0)
 
 

@@ -17,7 +17,7 @@ from flexrocket_env.envs.core import AscentCore
 from flexrocket_env.envs.task import make_task, sample_episodes
 
 pytest.importorskip("pyarrow", reason="the mc extra (pyarrow) is not installed")
-mc = pytest.importorskip("agents.montecarlo")
+mc = pytest.importorskip("flexrocket_env.experiments.montecarlo")
 
 ENV_ID = "flexrocket/FlexRocket-v0"
 HARSH = """\
@@ -132,8 +132,7 @@ def test_vector_override_equals_single_envs():
 # -- the batched PID ---------------------------------------------------------------------------
 @pytest.mark.parametrize("mode, steps", [("torque", 3600), ("angle", 1500)])
 def test_batch_pid_equals_scalar_pid(mode, steps):
-    from agents.pid import PIDController
-    from agents.pid_batch import BatchPID
+    from agents.controllers.pid import PIDController
 
     n = 3
     venv = gym.make_vec(
@@ -145,12 +144,13 @@ def test_batch_pid_equals_scalar_pid(mode, steps):
     )
     env = gym.make(ENV_ID, dispersion="dispersed", action_mode=mode)
     scal = [PIDController.from_env(env) for _ in range(n)]
-    batch = BatchPID(scal[0].config, scal[0].actuator, scal[0].dt, n)
+    batch = PIDController.from_env(venv)
+    assert batch.n == n
     obs, _ = venv.reset(seed=21)
     done = np.zeros(n, dtype=bool)
     for _ in range(steps):
         a = batch.act(obs)
-        ref = np.stack([c.act(o) for c, o in zip(scal, obs)])
+        ref = np.concatenate([c.act(o[None]) for c, o in zip(scal, obs)])
         assert np.array_equal(a[~done], ref[~done])
         obs, _, te, tr, _ = venv.step(a)
         done |= te | tr

@@ -12,8 +12,8 @@ import flexrocket_env  # noqa: F401  (registers the env)
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("torch")
 
-from agents.residual import ResidualPIDVecEnv, make_pid  # noqa: E402
-from agents.sb3 import SB3Controller  # noqa: E402
+from agents.controllers.residual import ResidualPIDVecEnv, make_pid  # noqa: E402
+from agents.controllers.sb3 import SB3Controller  # noqa: E402
 from agents.training import make_vec_env, resolve_config  # noqa: E402
 from flexrocket_env.config import ConfigError  # noqa: E402
 from scripts.train import main  # noqa: E402
@@ -59,7 +59,7 @@ def test_zero_residual_is_the_pid(mode):
 
 
 def test_residual_filter_is_a_unit_dc_low_pass():
-    from agents.residual import residual_filter
+    from agents.controllers.residual import residual_filter
 
     f = residual_filter(1.0, 0.02)
     y = [f(1.0) for _ in range(500)]
@@ -106,8 +106,8 @@ def test_residual_trains_saves_reloads_and_matches_the_wrapper(tmp_path):
     ctrl.reset()
     for _ in range(200):
         np.testing.assert_array_equal(obs, obs_v[0])
-        a = ctrl.act(obs, info)
-        res = ctrl.policy_action(obs_v[0])
+        a = ctrl.act(obs[None])[0]
+        res = ctrl.policy_action(obs_v[:1])
         obs_v, _, d, _ = venv.step(res.reshape(1, 1))
         np.testing.assert_allclose(a, sent[-1][0], rtol=0, atol=1e-7)
         obs, _, te, tr, info = env.step(a)
@@ -118,14 +118,14 @@ def test_residual_trains_saves_reloads_and_matches_the_wrapper(tmp_path):
     from agents.evaluation import make_controller
 
     pid, _, _ = make_controller("pid", {"action_mode": "torque"}, {})
-    ctrl.policy_action = lambda o: np.zeros(1, np.float32)
+    ctrl.policy_action = lambda o: np.zeros((len(o), 1), np.float32)
     env = gym.make(ENV_ID, action_mode="torque", dispersion="dispersed")
     obs, info = env.reset(seed=5)
     ctrl.reset()
     pid.reset()
     for _ in range(300):
-        a = ctrl.act(obs, info)
-        np.testing.assert_array_equal(a, pid.act(obs, info))
+        a = ctrl.act(obs[None])[0]
+        np.testing.assert_array_equal(a, pid.act(obs[None])[0])
         obs, _, te, tr, info = env.step(a)
         if te or tr:
             break
@@ -143,28 +143,24 @@ def test_evaluate_runs_a_residual_policy(tmp_path):
     assert s.config["env_kwargs"]["observation_mode"] == "sensors"
     assert s.episodes[0].t_end_s > 1.0
 
-    # one controller per rocket (montecarlo): a deepcopy shares the model, not the PID state
-    import copy
-
-    c1 = SB3Controller.load(out)
-    c2 = copy.deepcopy(c1)
-    assert c2.model is c1.model and c2.pid is not c1.pid
-    assert c2.residual_filter is not c1.residual_filter
+    # one row per rocket (montecarlo): the rows' PID and filter states are independent
+    c2 = SB3Controller.load(out, n=2)
+    assert c2.pid.n == 2 and c2.residual_filter.n == 2
     envs = [gym.make(ENV_ID, action_mode="torque", dispersion="dispersed") for _ in range(2)]
-    obs = [e.reset(seed=s)[0] for e, s in zip(envs, (1, 2))]
-    c1.reset()
+    obs = np.stack([e.reset(seed=s)[0] for e, s in zip(envs, (1, 2))])
     c2.reset()
-    interleaved = []
+    together = []
     for _ in range(50):
-        a = [c.act(o) for c, o in zip((c1, c2), obs)]
-        interleaved.append(a[1])
-        obs = [e.step(x)[0] for e, x in zip(envs, a)]
+        a = c2.act(obs)
+        together.append(a[1])
+        obs = np.stack([e.step(x)[0] for e, x in zip(envs, a)])
+    c1 = SB3Controller.load(out)
     env = gym.make(ENV_ID, action_mode="torque", dispersion="dispersed")
     o, _ = env.reset(seed=2)
     c1.reset()
     for k in range(50):
-        a = c1.act(o)
-        np.testing.assert_array_equal(a, interleaved[k])
+        a = c1.act(o[None])[0]
+        np.testing.assert_array_equal(a, together[k])
         o = env.step(a)[0]
 
 

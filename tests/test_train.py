@@ -15,8 +15,8 @@ import flexrocket_env  # noqa: F401  (registers the env)
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("torch")
 
-from agents.base import Controller  # noqa: E402
-from agents.sb3 import SB3Controller, find_artifacts  # noqa: E402
+from agents.controllers.base import check_controller  # noqa: E402
+from agents.controllers.sb3 import SB3Controller, find_artifacts  # noqa: E402
 from agents.training import resolve_config  # noqa: E402
 from agents.vec_adapter import make_native_vec_env  # noqa: E402
 from flexrocket_env.config import ConfigError  # noqa: E402
@@ -61,7 +61,7 @@ def _episode(ctrl: SB3Controller, seed: int, **env_kwargs):
     ctrl.reset()
     n, ret = 0, 0.0
     while True:
-        a = ctrl.act(obs, info)
+        a = ctrl.act(obs[None])[0]
         assert a.shape == (1,) and a.dtype == np.float32 and -1.0 <= a[0] <= 1.0
         obs, r, te, tr, info = env.step(a)
         n, ret = n + 1, ret + r
@@ -137,7 +137,8 @@ def test_ppo_train_save_reload_evaluate(tmp_path):
     assert {"torch", "stable_baselines3", "gymnasium", "numpy"} <= set(cfg["versions"])
 
     ctrl = SB3Controller.load(run, env=gym.make(ENV_ID))
-    assert isinstance(ctrl, Controller)
+    venv = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point")
+    check_controller(lambda n: SB3Controller.load(run, n=n), venv.reset(seed=4)[0])
     assert ctrl.model.num_timesteps == 2000
     assert ctrl.obs_normalizer is not None and ctrl.obs_normalizer.obs_rms.count > 2000
     n, ret, info = _episode(ctrl, seed=0)
@@ -145,10 +146,10 @@ def test_ppo_train_save_reload_evaluate(tmp_path):
     # deterministic, and the observation is normalised with the saved statistics
     env = gym.make(ENV_ID)
     obs, info = env.reset(seed=1)
-    np.testing.assert_array_equal(ctrl.act(obs, info), ctrl.act(obs, info))
+    np.testing.assert_array_equal(ctrl.act(obs[None]), ctrl.act(obs[None]))
     norm = ctrl.obs_normalizer.normalize_obs(obs)
     raw_act, _ = ctrl.model.predict(norm.astype(np.float32), deterministic=True)
-    np.testing.assert_allclose(ctrl.act(obs, info), np.clip(raw_act, -1, 1))
+    np.testing.assert_allclose(ctrl.act(obs[None])[0], np.clip(raw_act, -1, 1))
 
     # a model .zip with the pretrained naming: STEM.zip, STEM_vecnormalize.pkl, STEM_config.yaml
     pre = tmp_path / "pretrained"
@@ -158,7 +159,7 @@ def test_ppo_train_save_reload_evaluate(tmp_path):
     shutil.copy(run / "config.yaml", pre / "m_config.yaml")
     assert find_artifacts(pre / "m.zip")[1:] == (pre / "m_vecnormalize.pkl", pre / "m_config.yaml")
     ctrl2 = SB3Controller.load(pre / "m.zip")
-    np.testing.assert_array_equal(ctrl2.act(obs, info), ctrl.act(obs, info))
+    np.testing.assert_array_equal(ctrl2.act(obs[None]), ctrl.act(obs[None]))
     with pytest.raises(ValueError, match="action_mode"):
         SB3Controller.load(run, env=gym.make(ENV_ID, action_mode="angle"))
 

@@ -98,10 +98,10 @@ def vector(env_id: str, num_envs: int, dispersion: str) -> dict:
 
 def make_pid(env):
     """The PID autopilot of ``configs/baselines/pid.yaml`` for ``env`` (update with the API)."""
-    from agents.evaluation import make_controller
+    from agents.controllers.registry import make_controller
 
     ctrl, _kw, _cfg = make_controller("pid", {}, {}, env.spec.id)
-    return ctrl
+    return ctrl  # batch-first: act on (1, k) observations
 
 
 def closed_loop(env_id: str, action_mode: str) -> dict:
@@ -115,7 +115,7 @@ def closed_loop(env_id: str, action_mode: str) -> dict:
     ctrl.reset()
     rows, infos = {"obs": [obs], "reward": [], "action": []}, [_numeric_info(info)]
     while True:
-        a = ctrl.act(obs, info)
+        a = ctrl.act(obs[None])[0]
         obs, r, te, tr, info = env.step(a)
         rows["obs"].append(obs)
         rows["reward"].append(r)

@@ -15,9 +15,9 @@ In flight the gains are interpolated linearly in time between the t_j and the co
 :mod:`flexrocket_env.linear` and theta1 - theta_ref as the attitude deviation.
 
 This controller needs the true state: it runs with ``observation_mode="full_state"``
-(``agents.pid.PIDController`` is the one that flies on the sensors).  ``angle`` mode
-commands the nozzle angle; ``torque`` mode closes the same inner gimbal servo as the PID, and
-the gains are designed on the torque-input model with that servo closed
+(:class:`agents.controllers.pid.PIDController` is the one that flies on the sensors).
+``angle`` mode commands the nozzle angle; ``torque`` mode closes the same inner gimbal servo
+as the PID, and the gains are designed on the torque-input model with that servo closed
 (:meth:`LQRController.design_model`).
 """
 
@@ -33,7 +33,9 @@ from numpy.typing import NDArray
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.params import ConfigError, _check, _f
 
+from .base import reset_rows
 from .common import Actuator, check_dt, load_config, servo_torque
+from .observations import full_state
 
 __all__ = ["LQRConfig", "LQRController", "design_gain", "lqr_scalar_closed_form"]
 
@@ -138,9 +140,14 @@ class LQRController:
     name = "lqr"
     observation_mode = "full_state"
 
-    def __init__(self, config: LQRConfig, actuator: Actuator, dt: float, **env_kwargs: Any) -> None:
+    def __init__(
+        self, config: LQRConfig, actuator: Actuator, dt: float, n: int = 1, **env_kwargs: Any
+    ) -> None:
         from flexrocket_env.linear import nominal_trajectory
 
+        self.n = int(n)
+        self.z = np.zeros(self.n)
+        self.last_cmd = np.zeros(self.n)
         self.config = config
         self.actuator = actuator
         self.dt = check_dt(dt)
@@ -205,64 +212,75 @@ class LQRController:
 
     @classmethod
     def from_env(cls, env: Any, config: LQRConfig | None = None) -> LQRController:
-        """For a (possibly wrapped) ``FlexRocket-v0`` env with ``observation_mode="full_state"``."""
-        task = env.unwrapped.task
+        """For a (possibly wrapped) ``FlexRocket-v0`` env with ``observation_mode="full_state"``
+        or its vector env (one row per sub-env)."""
+        return cls.for_task(env.unwrapped.task, config, getattr(env, "num_envs", 1))
+
+    @classmethod
+    def for_task(cls, task: Any, config: LQRConfig | None = None, n: int = 1) -> LQRController:
+        """For the env of ``task`` (:class:`flexrocket_env.envs.task.AscentTask`), ``n`` rows."""
         # every task field shapes the nominal flight (pitch program, actuator limits, ...);
         # the nominal is always dispersion-off, in angle mode, from the true state
         skip = ("dispersion", "action_mode", "observation_mode")
         kw = {f.name: getattr(task, f.name) for f in fields(task) if f.name not in skip}
-        return cls(config or LQRConfig.load(), Actuator.from_task(task), task.dt, **kw)
+        return cls(config or LQRConfig.load(), Actuator.from_task(task), task.dt, n, **kw)
 
-    def reset(self) -> None:
-        """Zero the pitch-error integral."""
-        self.z = 0.0
-        self.last_cmd = 0.0
+    def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
+        """Zero the pitch-error integral of the rows in ``mask`` (default all)."""
+        rows = reset_rows(self.n, mask)
+        self.z[rows] = 0.0
+        self.last_cmd[rows] = 0.0
 
-    def gain_at(self, t: float) -> NDArray[np.float64]:
-        """Interpolated gain row at flight time t (s)."""
-        return np.array([np.interp(t, self.times, col) for col in self.gains.T])
+    def gain_at(self, t: Any) -> NDArray[np.float64]:
+        """Interpolated gain row at flight time t (s): shape (n_design + 1,) for a number,
+        (N, n_design + 1) for N times."""
+        k = np.array([np.interp(t, self.times, col) for col in self.gains.T])
+        return np.ascontiguousarray(k.T) if np.ndim(t) else k
 
-    def state_from_obs(self, obs: NDArray[np.float32]) -> tuple[NDArray[np.float64], float, float]:
-        """(kernel state (8 + 2 mu,), theta_ref, t) from a full_state observation."""
+    def state_from_obs(
+        self, obs: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(kernel states (N, 8 + 2 mu), theta_ref (N,), t (N,)) of full_state observations
+        (N, 11 + 2 mu)."""
         act, mu = self.actuator, self.mu
-        o = np.asarray(obs, dtype=float)
-        y = np.empty(ix.state_size(mu))
-        y[ix.X], y[ix.Y] = o[0] * 5e4, o[1] * 5e4
-        y[ix.TH1] = o[2] * 0.5 * math.pi
-        y[ix.U1], y[ix.U2] = o[3] * 2e3, o[4] * 100.0
-        y[ix.W] = o[5] * 0.1
-        y[ix.TH2] = o[6] * act.theta2_limit_rad
-        y[ix.TH2D] = o[7] * act.rate_limit_radps
-        y[ix.NQ0 : ix.NQ0 + mu] = o[8 : 8 + mu] * 0.1
-        y[ix.NQ0 + mu : ix.NQ0 + 2 * mu] = o[8 + mu : 8 + 2 * mu]
-        j = 8 + 2 * mu
-        ref = o[j] * 0.5 * math.pi
-        t = (1.0 - o[j + 2]) * act.burn_time_s
-        return y, ref, t
+        o = full_state(obs, mu)
+        y = np.empty((o.x_m.shape[0], ix.state_size(mu)))
+        y[:, ix.X], y[:, ix.Y] = o.x_m, o.y_m
+        y[:, ix.TH1] = o.theta1_rad
+        y[:, ix.U1], y[:, ix.U2] = o.u1_mps, o.u2_mps
+        y[:, ix.W] = o.omega_radps
+        y[:, ix.TH2] = o.theta2_scaled * act.theta2_limit_rad
+        y[:, ix.TH2D] = o.theta2_rate_scaled * act.rate_limit_radps
+        y[:, ix.NQ0 : ix.NQ0 + mu] = o.q_m
+        y[:, ix.NQ0 + mu : ix.NQ0 + 2 * mu] = o.qdot_mps
+        return y, o.pitch_ref_rad, o.burn_fraction * act.burn_time_s
 
-    def act(
-        self, obs: NDArray[np.float32], info: dict[str, Any] | None = None
-    ) -> NDArray[np.float32]:
-        """Scaled action (shape (1,), float32) for one full_state observation."""
-        act = self.actuator
+    def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Scaled actions (N, 1) float32 for full_state observations (N, 11 + 2 mu)."""
+        act, nom = self.actuator, self.nominal
         y, ref, t = self.state_from_obs(obs)
-        t = min(max(t, 0.0), float(self.nominal.t[-1]))
-        ynom = self.nominal.state_at(t)
-        dx = y[self._kernel_idx] - ynom[self._kernel_idx]
-        dx[0] = y[ix.TH1] - ref
-        self.z = min(max(self.z + self.dt * dx[0], -self._zlim), self._zlim)
+        if y.shape[0] != self.n:
+            raise ValueError(f"obs: {self.n} rows expected, got {y.shape[0]}")
+        t = np.minimum(np.maximum(t, 0.0), float(nom.t[-1]))
+        ynom = np.array([np.interp(t, nom.t, col) for col in nom.y.T]).T  # (N, n_state)
+        dx = y[:, self._kernel_idx] - ynom[:, self._kernel_idx]
+        dx[:, 0] = y[:, ix.TH1] - ref
+        self.z = np.minimum(np.maximum(self.z + self.dt * dx[:, 0], -self._zlim), self._zlim)
         k = self.gain_at(t)
-        cmd = ynom[ix.TH2] - float(k[:-1] @ dx) - k[-1] * self.z
+        # one dot product per row (a batched matmul may round differently)
+        kx = np.array([kr[:-1] @ dr for kr, dr in zip(k, dx)])
+        cmd = ynom[:, ix.TH2] - kx - k[:, -1] * self.z
         lim = act.theta2_limit_rad
-        cmd = min(max(cmd, -lim), lim)
+        cmd = np.minimum(np.maximum(cmd, -lim), lim)
         self.last_cmd = cmd
         if act.action_mode == "angle":
             a = cmd / lim
         else:
+            cfg = self.config
             a = servo_torque(
-                cmd, y[ix.TH2], y[ix.TH2D], act, self.config.servo_wn_radps, self.config.servo_zeta
+                cmd, y[:, ix.TH2], y[:, ix.TH2D], act, cfg.servo_wn_radps, cfg.servo_zeta
             )
-        return np.array([a], dtype=np.float32)
+        return np.asarray(a, dtype=np.float32).reshape(-1, 1)
 
     # -- linear analysis ------------------------------------------------------------------
     def linear_controller(self, t: float, state_labels: list[str]) -> Any:

@@ -1,14 +1,14 @@
 """Residual reinforcement learning on top of the PID autopilot (Johannink et al. 2019).
 
 The pipeline key ``residual: pid`` (agents/training.py) trains a policy whose output
-``a`` in [-1, 1] is a *correction* of the PID autopilot of :mod:`agents.pid`: at every
-control step the PID computes its nozzle-angle command ``cmd`` from the raw sensors
+``a`` in [-1, 1] is a *correction* of the PID autopilot of :mod:`agents.controllers.pid`: at
+every control step the PID computes its nozzle-angle command ``cmd`` from the raw sensors
 observation, the residual adds ``residual_scale_deg * a`` (deg) to it, and the sum, clipped
 to the gimbal limit, goes through the PID's own output stage (``angle`` mode: cmd / limit;
-``torque`` mode: the inner gimbal servo, :func:`agents.common.output_stage`).  So ``a = 0`` is
-exactly the PID, and the policy's actions are on the scale of the PID's commands (a degree)
-rather than of the torque limit (the PID's torques are ~0.005 of full scale, which Gaussian
-exploration noise on a torque action would swamp).
+``torque`` mode: the inner gimbal servo, :func:`agents.controllers.common.output_stage`).
+So ``a = 0`` is exactly the PID, and the policy's actions are on the scale of the PID's
+commands (a degree) rather than of the torque limit (the PID's torques are ~0.005 of full
+scale, which Gaussian exploration noise on a torque action would swamp).
 
 The PID keeps its own state (integrator, bending filters) and runs on the observations
 alone: the residual does not feed back into its anti-windup.  With ``residual_filter_hz`` the
@@ -18,11 +18,11 @@ sensors otherwise dithers the nozzle (gimbal rate 5 deg/s RMS against the PID's 
 excites bending mode 1 (4.4 Hz), which raised the peak root bending moment by half.
 
 - :class:`ResidualPIDVecEnv`: the training/eval ``VecEnvWrapper`` (inside ``VecNormalize``,
-  so the PID sees raw observations) with an :class:`agents.pid_batch.BatchPID` over the
-  rockets; the PID rows of the sub-envs whose episodes ended are reset (the VecEnvs of the
-  pipeline reset done sub-envs in the same step, :mod:`agents.vec_adapter`).
-- :func:`combine`: the output stage, for the scalar PID (:class:`agents.sb3.SB3Controller`
-  of a residual policy) and the batch alike, in the same floating-point operations.
+  so the PID sees raw observations) with a :class:`~agents.controllers.pid.PIDController`
+  of one row per rocket; the PID rows of the sub-envs whose episodes ended are reset (the
+  VecEnvs of the pipeline reset done sub-envs in the same step, :mod:`agents.vec_adapter`).
+- :func:`combine`: the output stage, shared with the
+  :class:`~agents.controllers.sb3.SB3Controller` of a residual policy.
 """
 
 from __future__ import annotations
@@ -38,7 +38,9 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 
 from flexrocket_env.config import ConfigError
 
-from .common import output_stage
+from ..filters import Biquad, lowpass_tf
+from .common import Actuator, task_of
+from .pid import PIDConfig, PIDController
 
 __all__ = [
     "RESIDUALS",
@@ -65,56 +67,37 @@ def residual_settings(hp: Mapping[str, Any]) -> tuple[str | None, float, float |
     )
 
 
-def residual_filter(hz: float | None, dt: float, n: int | None = None) -> Any:
-    """Low-pass of the residual at ``hz`` (None: none): a scalar or an ``n``-row biquad."""
+def residual_filter(hz: float | None, dt: float, n: int = 1) -> Biquad | None:
+    """Low-pass of the residual at ``hz`` (None: none, damping 0.7), ``n`` rows."""
     if hz is None:
         return None
-    import control
-
-    from .pid import _Biquad
-    from .pid_batch import _BatchBiquad
-
-    w = 2.0 * math.pi * hz
-    tf = control.c2d(
-        control.tf([w * w], [1.0, 1.4 * w, w * w]),
-        dt,
-        method="tustin",
-        prewarp_frequency=min(w, 0.99 * math.pi / dt),
-    )
-    f = _Biquad(tf)
-    return f if n is None else _BatchBiquad(f, n)
+    return Biquad(lowpass_tf(hz, 0.7, dt), n)
 
 
-def make_pid(env_kwargs: Mapping[str, Any], n: int | None = None) -> Any:
-    """The built-in PID for envs of ``env_kwargs``: scalar (``n`` None) or a ``BatchPID``."""
-    from .evaluation import make_controller
-    from .pid_batch import BatchPID
-
+def make_pid(env_kwargs: Mapping[str, Any], n: int = 1) -> PIDController:
+    """The built-in PID for ``FlexRocket-v0`` envs of ``env_kwargs``, ``n`` rows."""
     kw = dict(env_kwargs)
     if kw.get("observation_mode", "sensors") != "sensors":
         raise ConfigError(
             "residual: pid: the PID flies sensors observations; env_kwargs.observation_mode "
             f"must be sensors, got {kw['observation_mode']!r}"
         )
-    ctrl, _, _ = make_controller("pid", kw, {})
-    if n is None:
-        return ctrl
-    return BatchPID(ctrl.config, ctrl.actuator, ctrl.dt, n)
+    kw["observation_mode"] = "sensors"
+    task = task_of(kw)
+    return PIDController(PIDConfig.load(), Actuator.from_task(task), task.dt, n)
 
 
-def combine(pid: Any, obs: NDArray, residual: NDArray, scale_rad: float) -> NDArray[np.float32]:
-    """Env action of a PID (scalar or batch) that has just acted on ``obs``, plus a residual.
+def combine(
+    pid: PIDController, obs: NDArray, residual: NDArray, scale_rad: float
+) -> NDArray[np.float32]:
+    """Env actions (N, 1) of a PID that has just acted on ``obs`` (N, 11), plus a residual.
 
-    ``pid.last_cmd`` (rad, already clipped to the limit) + ``scale_rad * residual``, clipped
-    to the gimbal limit, through the PID's output stage.  ``residual`` = 0 returns the PID's
-    own action bit for bit.  Shapes: obs (11,) or (N, 11); residual (1,) or (N, 1).
+    ``pid.last_cmd`` (rad, already clipped to the limit) + ``scale_rad * residual`` (N,),
+    clipped to the gimbal limit, through the PID's output stage.  ``residual`` = 0 returns
+    the PID's own action bit for bit.
     """
-    act, cfg, lim = pid.actuator, pid.config, pid._lim
-    o = np.asarray(obs, dtype=np.float64).reshape(-1, obs.shape[-1])
     r = np.asarray(residual, dtype=np.float64).reshape(-1)
-    cmd = np.minimum(np.maximum(np.asarray(pid.last_cmd) + scale_rad * r, -lim), lim)
-    a = output_stage(cmd, o, act, cfg.servo_wn_radps, cfg.servo_zeta)
-    return np.asarray(a, dtype=np.float32).reshape(-1, 1)
+    return pid.output(pid.last_cmd + scale_rad * r, obs)
 
 
 class ResidualPIDVecEnv(VecEnvWrapper):
@@ -146,7 +129,7 @@ class ResidualPIDVecEnv(VecEnvWrapper):
     def _reset_rows(self, rows: NDArray[np.bool_]) -> None:
         self.pid.reset(rows)
         if self.filter is not None:
-            self.filter.reset_rows(rows, np.zeros(self.num_envs))
+            self.filter.reset(0.0, rows)
 
     def reset(self) -> VecEnvObs:
         obs = self.venv.reset()
@@ -161,7 +144,7 @@ class ResidualPIDVecEnv(VecEnvWrapper):
         r = r.astype(np.float64)
         if self.filter is not None:
             r = self.filter(r)
-        self.pid.act(self._obs)
+        self.pid.command(self._obs)
         self.venv.step_async(combine(self.pid, self._obs, r, self.scale_rad))
 
     def step_wait(self) -> VecEnvStepReturn:

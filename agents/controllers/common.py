@@ -17,10 +17,32 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from flexrocket_env import ENV_ID, ENV_ID_3D
 from flexrocket_env.config import is_3d_vehicle, load_vehicle, read_config
 from flexrocket_env.dynamics.params import ConfigError
+from flexrocket_env.envs.task import make_task
+from flexrocket_env.envs.task3d import make_task3d
 
-__all__ = ["Actuator", "config_from_mapping", "load_config", "output_stage", "servo_torque"]
+__all__ = [
+    "Actuator",
+    "check_dt",
+    "config_from_mapping",
+    "load_config",
+    "output_stage",
+    "servo_torque",
+    "task_of",
+]
+
+#: env id -> its task builder (the env's own, so a controller sees the env's task)
+TASKS = {ENV_ID: make_task, ENV_ID_3D: make_task3d}
+
+
+def task_of(env_kwargs: Mapping[str, Any], env_id: str = ENV_ID) -> Any:
+    """The task of the env ``env_id`` built with ``env_kwargs`` (without building the env)."""
+    if env_id not in TASKS:
+        raise ConfigError(f"env_id: must be one of {list(TASKS)}, got {env_id!r}")
+    return TASKS[env_id](**dict(env_kwargs))
+
 
 T = TypeVar("T")
 
@@ -106,24 +128,24 @@ def servo_torque(cmd: Any, th2: Any, th2d: Any, act: Actuator, wn: float, zeta: 
     """Inner gimbal servo of the torque mode, as a scaled action in [-1, 1].
 
     tau = J2 wn^2 (cmd - theta2) - 2 zeta J2 wn theta2_dot, clipped to the torque limit.
-    Scalars or arrays (one row per rocket, as in :mod:`agents.pid_batch`).
+    Scalars or arrays (one value per rocket).
     """
     j2 = act.nozzle_inertia_kgm2
     tau = j2 * wn * wn * (cmd - th2) - 2.0 * zeta * j2 * wn * th2d
     return np.minimum(np.maximum(tau / act.torque_limit_Nm, -1.0), 1.0)
 
 
-def output_stage(cmd: Any, obs: Any, act: Actuator, wn: float, zeta: float) -> Any:
+def output_stage(
+    cmd: Any, theta2_scaled: Any, theta2_rate_scaled: Any, act: Actuator, wn: float, zeta: float
+) -> Any:
     """The autopilots' last stage: a nozzle-angle command (rad, within the limit) to the
     scaled action, ``cmd / limit`` in angle mode, the inner servo :func:`servo_torque` in
-    torque mode with the nozzle angle and rate of the sensors observation (entries 6, 7).
-
-    ``obs``: one observation (the planar layout) or an (N, 11) batch with ``cmd`` (N,).
+    torque mode with the measured nozzle angle and rate (in units of their limits, as the
+    ``sensors`` observation gives them).  Arrays of one value per row.
     """
     lim = act.theta2_limit_rad
     if act.action_mode == "angle":
         return cmd / lim
-    o = np.asarray(obs)
-    th2 = o[..., 6].astype(np.float64) * lim
-    th2d = o[..., 7].astype(np.float64) * act.rate_limit_radps
+    th2 = np.asarray(theta2_scaled, dtype=np.float64) * lim
+    th2d = np.asarray(theta2_rate_scaled, dtype=np.float64) * act.rate_limit_radps
     return servo_torque(cmd, th2, th2d, act, wn, zeta)

@@ -20,7 +20,12 @@ servo leaves bending mode 1 with well under 2 % damping, so the loop must attenu
 
 ``angle`` mode: the action is cmd / theta2_limit.  ``torque`` mode: an inner gimbal servo
 turns the command into torque, tau = J2 wn^2 (cmd - theta2) - 2 zeta J2 wn theta2_dot
-(:func:`agents.common.servo_torque`).  Works with ``observation_mode="sensors"``.
+(:func:`agents.controllers.common.servo_torque`).  Works with ``observation_mode="sensors"``.
+
+The law is written once, over the rows of an (N, 11) observation batch (one integrator and
+one set of filter states per row); a single env is N = 1.  Row by row the floating-point
+operations are those of a scalar implementation, so a rocket's actions do not depend on its
+batch (tests/test_montecarlo.py checks a batch against single rockets bit for bit).
 """
 
 from __future__ import annotations
@@ -34,11 +39,12 @@ from numpy.typing import NDArray
 
 from flexrocket_env.dynamics.params import ConfigError, _check, _f
 
+from ..filters import Biquad, bending_filter_tf
+from .base import reset_rows
 from .common import Actuator, check_dt, load_config, output_stage
+from .observations import sensors
 
 __all__ = ["PIDConfig", "PIDController", "bending_filter"]
-
-_DEG = math.pi / 180.0
 
 
 @dataclass(frozen=True)
@@ -108,70 +114,27 @@ def bending_filter(cfg: PIDConfig, dt: float, action_mode: str = "angle") -> Any
 
     ``action_mode="torque"`` uses ``torque_mode_filter_hz`` / ``torque_mode_filter_zeta``.
     """
-    import control
-
-    if cfg.filter_type == "none":
-        return control.tf([1.0], [1.0], dt)
     torque = action_mode == "torque"
-    w = 2 * math.pi * (cfg.torque_mode_filter_hz if torque else cfg.filter_hz)
+    hz = cfg.torque_mode_filter_hz if torque else cfg.filter_hz
     zeta = cfg.torque_mode_filter_zeta if torque else cfg.filter_zeta
-    if cfg.filter_type == "lowpass":
-        # F(s) = w^2 / (s^2 + 2 zeta w s + w^2)
-        F = control.tf([w * w], [1.0, 2 * zeta * w, w * w])
-    else:
-        # notch: F(s) = (s^2 + 2 zeta d w s + w^2) / (s^2 + 2 zeta w s + w^2)
-        z = zeta
-        F = control.tf([1.0, 2 * z * cfg.notch_depth * w, w * w], [1.0, 2 * z * w, w * w])
-    return control.c2d(F, dt, method="tustin", prewarp_frequency=min(w, 0.99 * math.pi / dt))
-
-
-class _Biquad:
-    """Direct form II transposed realisation of a discrete tf of order <= 2 (floats)."""
-
-    def __init__(self, tf: Any) -> None:
-        num = np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float)
-        den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
-        n = max(num.size, den.size)
-        num = np.concatenate([np.zeros(n - num.size), num]) / den[0]
-        den = np.concatenate([np.zeros(n - den.size), den]) / den[0]
-        num = np.concatenate([num, np.zeros(3 - n)])
-        den = np.concatenate([den, np.zeros(3 - n)])
-        self.b = [float(v) for v in num]
-        self.a = [float(v) for v in den]
-        self.s1 = self.s2 = 0.0
-
-    def reset(self, x0: float = 0.0) -> None:
-        """Start at the steady state of a constant input ``x0``."""
-        b0, b1, b2 = self.b
-        _, a1, a2 = self.a
-        dc = (b0 + b1 + b2) / (1.0 + a1 + a2)
-        y = dc * x0
-        self.s2 = b2 * x0 - a2 * y
-        self.s1 = b1 * x0 - a1 * y + self.s2
-
-    def __call__(self, x: float) -> float:
-        b0, b1, b2 = self.b
-        _, a1, a2 = self.a
-        y = b0 * x + self.s1
-        self.s1 = b1 * x - a1 * y + self.s2
-        self.s2 = b2 * x - a2 * y
-        return y
+    return bending_filter_tf(cfg.filter_type, hz, zeta, cfg.notch_depth, dt)
 
 
 class PIDController:
-    """Gain-scheduled PID pitch autopilot (see the module docstring).
+    """Gain-scheduled PID pitch autopilots on N rockets (see the module docstring).
 
     Parameters
     ----------
     config : gains and filter.
     actuator : action mode, limits and nozzle inertia (:meth:`Actuator.from_task`).
     dt : control interval (s), finite and in (0, 1]; must equal the env's.
+    n : number of rows N (rockets flown at once).
     """
 
     name = "pid"
     observation_mode = "sensors"
 
-    def __init__(self, config: PIDConfig, actuator: Actuator, dt: float) -> None:
+    def __init__(self, config: PIDConfig, actuator: Actuator, dt: float, n: int = 1) -> None:
         self.config = config
         self.actuator = actuator
         self.dt = check_dt(dt)
@@ -180,59 +143,97 @@ class PIDController:
                 f"observation_mode: the PID autopilot reads the sensors observation, got "
                 f"{actuator.observation_mode!r}"
             )
-        self._filter_tf = bending_filter(config, self.dt, actuator.action_mode)
-        self._fg = _Biquad(self._filter_tf)
-        self._fa = _Biquad(self._filter_tf)
-        self._fatt = _Biquad(self._filter_tf)
-        self._xlim = math.radians(config.integrator_limit_deg)
-        self._lim = actuator.theta2_limit_rad
-        self.reset()
+        if isinstance(n, bool) or int(n) != n or n < 1:
+            raise ConfigError(f"n: the number of rows must be a whole number >= 1, got {n!r}")
+        self.n = int(n)
+        self.filter_tf = bending_filter(config, self.dt, actuator.action_mode)
+        self.gyro_filter = Biquad(self.filter_tf, self.n)
+        self.accel_filter = Biquad(self.filter_tf, self.n)
+        self.attitude_filter = Biquad(self.filter_tf, self.n)
+        self.integrator_limit_rad = math.radians(config.integrator_limit_deg)
+        self.limit_rad = actuator.theta2_limit_rad
+        self.xi = np.zeros(self.n)
+        self.last_cmd = np.zeros(self.n)
+        self._first = np.ones(self.n, dtype=bool)
 
     @classmethod
     def from_env(cls, env: Any, config: PIDConfig | None = None) -> PIDController:
-        """For a (possibly wrapped) ``FlexRocket-v0`` env; config default: built-in ``pid``."""
+        """For a (possibly wrapped) ``FlexRocket-v0`` env, or its vector env (one row per
+        sub-env); config default: built-in ``pid``."""
         task = env.unwrapped.task
-        return cls(config or PIDConfig.load(), Actuator.from_task(task), task.dt)
+        n = getattr(env, "num_envs", 1)
+        return cls(config or PIDConfig.load(), Actuator.from_task(task), task.dt, n)
 
-    def reset(self) -> None:
-        """Zero the integrator and the filters."""
-        self.xi = 0.0
-        self._first = True
-        self.last_cmd = 0.0
+    def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
+        """Zero the integrator and restart the filters of the rows in ``mask`` (default all)."""
+        rows = reset_rows(self.n, mask)
+        self.xi[rows] = 0.0
+        self._first[rows] = True
+        self.last_cmd[rows] = 0.0
 
-    def act(
-        self, obs: NDArray[np.float32], info: dict[str, Any] | None = None
-    ) -> NDArray[np.float32]:
-        """Scaled action (shape (1,), float32) for one sensors observation."""
-        cfg, act = self.config, self.actuator
-        att = float(obs[0]) * 0.5 * math.pi
-        gyro = float(obs[1]) * 0.1
-        accel = float(obs[2]) * 9.80665
-        e = float(obs[9]) * 0.1
-        s = 1.0 - float(obs[10])
-        if self._first:
-            self._fg.reset(gyro)
-            self._fa.reset(accel)
-            self._fatt.reset(att)
-            self._first = False
-        g_f = self._fg(gyro)
-        a_f = self._fa(accel)
+    def command(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
+        """Nozzle-angle commands (N,) in rad, within the limit, for (N, 11) sensors
+        observations; advances the integrators and filters (also sets ``last_cmd``)."""
+        cfg = self.config
+        o = sensors(obs)
+        if o.attitude_rad.shape[0] != self.n:
+            raise ValueError(f"obs: {self.n} rows expected, got {o.attitude_rad.shape[0]}")
+        att, gyro, accel, e, s = (
+            o.attitude_rad,
+            o.gyro_radps,
+            o.accel_mps2,
+            o.pitch_error_rad,
+            o.burn_fraction,
+        )
+        if self._first.any():
+            f = self._first
+            self.gyro_filter.reset(gyro, f)
+            self.accel_filter.reset(accel, f)
+            self.attitude_filter.reset(att, f)
+            self._first[:] = False
+        g_f = self.gyro_filter(gyro)
+        a_f = self.accel_filter(accel)
         if cfg.filter_attitude:
-            e = e + att - self._fatt(att)
-        kp, ki, kd = cfg.gains(s)
+            e = e + att - self.attitude_filter(att)
+        x = cfg.schedule_burn_fraction
+        kp = np.interp(s, x, cfg.kp)
+        ki = np.interp(s, x, cfg.ki)
+        kd = np.interp(s, x, cfg.kd)
         base = -kp * e + kd * g_f + cfg.load_relief_gain * a_f
+        xlim, lim = self.integrator_limit_rad, self.limit_rad
         xi = self.xi + ki * e * self.dt
-        xi = min(max(xi, -self._xlim), self._xlim)
+        xi = np.minimum(np.maximum(xi, -xlim), xlim)
         cmd = base - xi
-        lim = self._lim
-        if (cmd > lim and xi < self.xi) or (cmd < -lim and xi > self.xi):
-            xi = self.xi  # conditional integration (anti-windup): do not wind further
-            cmd = base - xi
+        # conditional integration (anti-windup): do not wind further into saturation
+        hold = ((cmd > lim) & (xi < self.xi)) | ((cmd < -lim) & (xi > self.xi))
+        xi = np.where(hold, self.xi, xi)
+        cmd = np.where(hold, base - xi, cmd)
         self.xi = xi
-        cmd = min(max(cmd, -lim), lim)
+        cmd = np.minimum(np.maximum(cmd, -lim), lim)
         self.last_cmd = cmd
-        a = output_stage(cmd, obs, act, cfg.servo_wn_radps, cfg.servo_zeta)
-        return np.array([a], dtype=np.float32)
+        return cmd
+
+    def output(self, cmd: NDArray[np.float64], obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Scaled actions (N, 1) float32 of nozzle-angle commands ``cmd`` (N,), rad, clipped
+        to the limit (``angle``: cmd / limit; ``torque``: the inner servo on the measured
+        nozzle angle and rate of ``obs``)."""
+        cfg = self.config
+        lim = self.limit_rad
+        cmd = np.minimum(np.maximum(np.asarray(cmd, dtype=np.float64), -lim), lim)
+        o = sensors(obs)
+        a = output_stage(
+            cmd,
+            o.theta2_scaled,
+            o.theta2_rate_scaled,
+            self.actuator,
+            cfg.servo_wn_radps,
+            cfg.servo_zeta,
+        )
+        return np.asarray(a, dtype=np.float32).reshape(-1, 1)
+
+    def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Scaled actions, shape (N, 1) float32, for sensors observations of shape (N, 11)."""
+        return self.output(self.command(obs), obs)
 
     # -- linear analysis ------------------------------------------------------------------
     def linear_controller(self, s: float) -> Any:
@@ -249,7 +250,7 @@ class PIDController:
         dt = self.dt
         z = control.tf([1.0, 0.0], [1.0], dt)
         pi = kp + ki * dt * z / (z - 1) if ki > 0 else control.tf([kp], [1.0], dt)
-        F = self._filter_tf
+        F = self.filter_tf
         att = pi * F if cfg.filter_attitude else pi
         parts = [control.ss(att), control.ss(kd * F), control.ss(cfg.load_relief_gain * F)]
         # one input per part, summed output: block-diagonal realisation (no slycot needed)

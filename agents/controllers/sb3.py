@@ -1,4 +1,4 @@
-"""Trained Stable-Baselines3 policies as :class:`agents.base.Controller`.
+"""Trained Stable-Baselines3 policies as :class:`agents.controllers.base.Controller`.
 
 ``SB3Controller.load(path)`` takes a model ``.zip`` or a training run directory
 (``runs/NAME``, written by ``flexrocket train``) and finds beside it:
@@ -17,14 +17,19 @@ model                                     VecNormalize statistics, resolved conf
 Observations are normalised with the saved running mean and variance (frozen) and actions are
 deterministic (the mean of the Gaussian for PPO/SAC, the actor's output for TD3).
 
-A *residual* policy (trained with ``residual: pid``, :mod:`agents.residual`; its resolved
-config says so) is loaded with the PID it was trained on top of: ``act`` runs the PID on the
-raw observation and adds the policy's output, times ``residual_scale_deg``, to the PID's
-nozzle-angle command, exactly as the training wrapper ``ResidualPIDVecEnv`` does.
+A *residual* policy (trained with ``residual: pid``, :mod:`agents.controllers.residual`;
+its resolved config says so) is loaded with the PID it was trained on top of: ``act`` runs
+the PID on the raw observation and adds the policy's output, times ``residual_scale_deg``, to
+the PID's nozzle-angle command, exactly as the training wrapper ``ResidualPIDVecEnv`` does.
+
+Batch-first like every controller: ``act`` takes (N, k) observations and predicts row by row
+(a batched forward pass may round differently, and a rocket's actions must not depend on
+its batch); a residual policy's PID and filter have one state per row.
 """
 
 from __future__ import annotations
 
+import math
 import pickle
 import re
 from pathlib import Path
@@ -37,6 +42,9 @@ from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.vec_env import VecNormalize
+
+from .base import reset_rows
+from .residual import combine, make_pid, residual_filter, residual_settings
 
 __all__ = ["ALGOS", "SB3Controller", "find_artifacts"]
 
@@ -92,7 +100,7 @@ def _algo_of(model_path: Path, config: dict[str, Any] | None) -> type[BaseAlgori
 
 
 class SB3Controller:
-    """A trained SB3 policy behind the :class:`agents.base.Controller` interface.
+    """A trained SB3 policy behind the :class:`agents.controllers.base.Controller` interface.
 
     Parameters
     ----------
@@ -100,6 +108,7 @@ class SB3Controller:
     obs_normalizer : frozen ``VecNormalize`` statistics, or None for raw observations.
     config : the resolved training config (``config.yaml``), or None.
     name : label for reports.
+    n : number of rows N.
     """
 
     def __init__(
@@ -108,32 +117,33 @@ class SB3Controller:
         obs_normalizer: VecNormalize | None = None,
         config: dict[str, Any] | None = None,
         name: str = "sb3",
+        n: int = 1,
     ) -> None:
         self.model = model
         self.obs_normalizer = obs_normalizer
         self.config = config or {}
         self.name = name
-        self.pid: Any = None  # the scalar PID under a residual policy
+        self.n = int(n)
+        self.pid: Any = None  # the PID under a residual policy (N rows)
         self.residual_scale_rad = 0.0
         self.residual_filter: Any = None
         hp = self.config.get("hyperparams") or {}
         if hp.get("residual") is not None:
-            import math
-
-            from .residual import make_pid, residual_filter, residual_settings
-
             kind, scale_deg, filter_hz = residual_settings(hp)
-            self.pid = make_pid(self.config.get("env_kwargs") or hp.get("env_kwargs") or {})
+            kw = self.config.get("env_kwargs") or hp.get("env_kwargs") or {}
+            self.pid = make_pid(kw, self.n)
             self.residual_scale_rad = math.radians(scale_deg)
-            self.residual_filter = residual_filter(filter_hz, self.pid.dt)
+            self.residual_filter = residual_filter(filter_hz, self.pid.dt, self.n)
             self.name = f"{name}+{kind}"
 
     @classmethod
-    def load(cls, path: str | Path, env: Any = None) -> SB3Controller:
-        """Load a model ``.zip`` or a run directory (see the module docstring).
+    def load(cls, path: str | Path, env: Any = None, n: int = 1) -> SB3Controller:
+        """Load a model ``.zip`` or a run directory (see the module docstring), for ``n``
+        rows.
 
-        ``env`` (optional, a Gymnasium env) is checked against the model: same observation
-        and action shapes, and the same ``action_mode``/``observation_mode`` as training.
+        ``env`` (optional, a Gymnasium env or vector env) is checked against the model: same
+        observation and action shapes, and the same ``action_mode``/``observation_mode`` as
+        training.
         """
         model_path, vn_path, cfg_path = find_artifacts(path)
         config = yaml.safe_load(cfg_path.read_text()) if cfg_path else None
@@ -148,22 +158,24 @@ class SB3Controller:
             normalizer.training = False
             if not normalizer.norm_obs:
                 normalizer = None
-        ctrl = cls(model, normalizer, config, name=f"{algo.__name__.lower()}:{model_path.name}")
+        name = f"{algo.__name__.lower()}:{model_path.name}"
+        ctrl = cls(model, normalizer, config, name=name, n=n)
         if env is not None:
             ctrl.check_env(env)
         return ctrl
 
     def check_env(self, env: Any) -> None:
         """Raise ``ValueError`` if ``env`` is not the kind of env the policy was trained on."""
+        obs_space = getattr(env, "single_observation_space", env.observation_space)
+        act_space = getattr(env, "single_action_space", env.action_space)
         obs_shape = self.model.observation_space.shape
-        if env.observation_space.shape != obs_shape:
+        if obs_space.shape != obs_shape:
             raise ValueError(
-                f"env: observation shape {env.observation_space.shape} differs from the "
-                f"model's {obs_shape}"
+                f"env: observation shape {obs_space.shape} differs from the model's {obs_shape}"
             )
-        if env.action_space.shape != self.model.action_space.shape:
+        if act_space.shape != self.model.action_space.shape:
             raise ValueError(
-                f"env: action shape {env.action_space.shape} differs from the model's "
+                f"env: action shape {act_space.shape} differs from the model's "
                 f"{self.model.action_space.shape}"
             )
         task = getattr(getattr(env, "unwrapped", env), "task", None)
@@ -175,49 +187,41 @@ class SB3Controller:
                     f"{key}={trained[key]!r}"
                 )
 
-    def __deepcopy__(self, memo: dict[int, Any]) -> SB3Controller:
-        """A controller for another rocket: the model and the (frozen) VecNormalize
-        statistics are shared, the state of a residual policy's PID and filter is copied."""
-        import copy
-
-        new = copy.copy(self)
-        new.pid = copy.deepcopy(self.pid, memo)
-        new.residual_filter = copy.deepcopy(self.residual_filter, memo)
-        return new
-
     @property
     def observation_mode(self) -> str | None:
         """``sensors`` for a residual policy (its PID reads them), else unknown (None)."""
         return "sensors" if self.pid is not None else None
 
-    def reset(self) -> None:
-        """The policies are feed-forward; a residual policy's PID is reset."""
+    def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
+        """The policies are feed-forward; a residual policy's PID and filter rows are reset."""
+        rows = reset_rows(self.n, mask)
         if self.pid is not None:
-            self.pid.reset()
+            self.pid.reset(rows)
         if self.residual_filter is not None:
-            self.residual_filter.reset(0.0)
+            self.residual_filter.reset(0.0, rows)
 
     def policy_action(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
-        """The policy's own deterministic output, shape (1,), clipped to [-1, 1]."""
+        """The policy's own deterministic outputs, (N, m), clipped to [-1, 1], row by row."""
         o = np.asarray(obs, dtype=np.float32)
-        if self.obs_normalizer is not None:
-            o = self.obs_normalizer.normalize_obs(o).astype(np.float32)
-        action, _ = self.model.predict(o, deterministic=True)
-        return np.clip(np.asarray(action, dtype=np.float32).reshape(1), -1.0, 1.0)
+        out = []
+        for row in o:
+            if self.obs_normalizer is not None:
+                row = self.obs_normalizer.normalize_obs(row).astype(np.float32)
+            action, _ = self.model.predict(row, deterministic=True)
+            out.append(np.asarray(action, dtype=np.float32).reshape(-1))
+        return np.clip(np.stack(out), -1.0, 1.0)
 
-    def act(self, obs: NDArray[np.float32], info: dict[str, Any] | None = None) -> NDArray:
-        """Deterministic env action (shape (1,), float32, in [-1, 1]) for one observation.
+    def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Deterministic env actions (N, m), float32 in [-1, 1], for (N, k) observations.
 
         A residual policy: the PID's action with the policy's output added to its command.
         """
         a = self.policy_action(obs)
         if self.pid is None:
             return a
-        from .residual import combine
-
-        r = float(a[0])
+        r = a[:, 0].astype(np.float64)
         if self.residual_filter is not None:
             r = self.residual_filter(r)
         o = np.asarray(obs, dtype=np.float32)
-        self.pid.act(o)
-        return combine(self.pid, o, np.array([r]), self.residual_scale_rad).reshape(1)
+        self.pid.command(o)
+        return combine(self.pid, o, r, self.residual_scale_rad)
