@@ -30,7 +30,15 @@ from numpy.typing import NDArray
 
 from agents.controllers.base import Controller
 
-__all__ = ["Episodes", "EpisodeMetrics", "InfoTrace", "Observer", "batch_info", "rollout"]
+__all__ = [
+    "EpisodeMetrics",
+    "Episodes",
+    "EveryStep",
+    "InfoTrace",
+    "Observer",
+    "batch_info",
+    "rollout",
+]
 
 Info = Mapping[str, Any]
 
@@ -249,3 +257,24 @@ class InfoTrace:
         """Rocket ``i``'s samples: column -> array (samples,)."""
         rows = [(m, v) for m, v in self._samples if m[i]]
         return {c: np.array([v[c][i] for _, v in rows]) for c in self.columns}
+
+
+class EveryStep:
+    """Calls ``fn(info, rows)`` at the reset (all rows) and after every step (the rows flown
+    in it): an observer for a caller's own records (e.g. the closed-loop reproduction, which
+    also reads the env's state)."""
+
+    def __init__(self, fn: Any) -> None:
+        self.fn = fn
+
+    def start(self, info: Info) -> None:
+        """The reset."""
+        n = len(np.asarray(info["time_s"]))
+        self.fn(info, np.ones(n, dtype=bool))
+
+    def step(self, k: int, info: Info, active: NDArray[np.bool_]) -> None:
+        """Every step."""
+        self.fn(info, active)
+
+    def end(self, ended: NDArray[np.bool_], info: Info) -> None:
+        """Nothing at the end."""

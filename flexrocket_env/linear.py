@@ -12,7 +12,7 @@ of the env along its pitch program, flown in ``angle`` mode by the reference PD 
 env's tests, ``theta2_cmd = -1.0 e + 0.3 theta1_dot`` (e = theta_ref - theta1, from the true
 state), sampled at every control step and cached per set of env keyword arguments.  Any
 autopilot that tracks the program closely flies nearly the same states (the PID baseline of
-``agents.pid`` stays within 0.3 deg of it); the operating point of time t is the linear
+``agents.controllers.pid`` stays within 0.3 deg of it); the operating point of time t is the linear
 interpolation of the recorded states.
 
 Linearisation

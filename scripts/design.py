@@ -119,8 +119,8 @@ def _png(fig: Any) -> bytes:
 def design_study(out: Path, env_kwargs: dict[str, Any], n_times: int = 36) -> list[Path]:
     """Run the study and write the PNGs and the margins table into ``out``."""
     import gymnasium as gym
-    from agents.lqr import LQRController
-    from agents.pid import PIDController
+    from agents.controllers.lqr import LQRController
+    from agents.controllers.pid import PIDController
 
     import flexrocket_env  # noqa: F401
     from flexrocket_env.atomic import write_atomic

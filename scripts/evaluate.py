@@ -3,10 +3,9 @@
 Episode k uses ``seed = S + k`` for every controller, so all controllers meet the same winds,
 gusts, dispersions and sensor noise (the draws do not depend on the observation mode).
 
-Controllers: ``pid`` (:class:`agents.pid.PIDController`, sensors), ``lqr``
-(:class:`agents.lqr.LQRController`, ``observation_mode="full_state"``), ``zero``
-(:class:`agents.base.ZeroController`) or the path of a Stable-Baselines3 model (``.zip`` or a
-directory; loaded with ``agents.sb3.SB3Controller.load``).
+Controllers (:mod:`agents.controllers.registry`): ``pid`` (sensors), ``lqr``
+(``observation_mode="full_state"``), ``zero`` or the path of a Stable-Baselines3 model
+(``.zip`` or a directory; loaded with ``agents.controllers.sb3.SB3Controller.load``).
 
 Examples
 --------

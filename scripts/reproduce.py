@@ -14,7 +14,7 @@ From a shell::
 ``--closed-loop`` adds the section "Closed loop: physical model flown by the PID autopilot":
 the three rockets (env kwarg ``vehicle=paper_rigid / paper_low_flex / paper_high_flex``,
 ``physical`` model, dispersion off, torque mode) flown along the env's pitch program by the
-PID baseline of :mod:`agents.pid`, with the paper's Figs. 3-6 and 9 redrawn from those flights
+PID baseline of :mod:`agents.controllers.pid`, with the paper's Figs. 3-6 and 9 redrawn from those flights
 (``cl_fig*.png``) and one CSV per rocket (``cl_<case>.csv``).  It lives here, not in
 :mod:`flexrocket_env.reproduce`, because the library must not import ``agents``
 (layering: scripts -> agents -> flexrocket_env.envs -> dynamics).
@@ -57,6 +57,20 @@ CL_COLUMNS = (
     "theta2_rad",
     "tip_defl_m",
     "mid_defl_m",
+    "gimbal_torque_Nm",
+    "qalpha_Pa_rad",
+    "root_moment_Nm",
+)
+
+#: the info entries of the closed-loop CSV columns (mid_defl_m comes from the state)
+_CL_INFO = (
+    "time_s",
+    "downrange_m",
+    "altitude_m",
+    "theta1_rad",
+    "pitch_ref_rad",
+    "theta2_rad",
+    "tip_deflection_m",
     "gimbal_torque_Nm",
     "qalpha_Pa_rad",
     "root_moment_Nm",
@@ -115,7 +129,8 @@ def build_parser() -> argparse.ArgumentParser:
 def fly_closed_loop(vehicle: str) -> dict[str, Any]:
     """One dispersion-off flight of ``vehicle`` (physical model) with the PID autopilot."""
     import gymnasium as gym
-    from agents.pid import PIDController
+    from agents.controllers.pid import PIDController
+    from agents.rollout import EveryStep, rollout
 
     import flexrocket_env  # noqa: F401
 
@@ -127,39 +142,19 @@ def fly_closed_loop(vehicle: str) -> dict[str, Any]:
     phi_mid = core.modes.phi(0.5 * core.p0[1]) if mu else np.zeros(0)
     rows: list[tuple[float, ...]] = []
 
-    def record(info: dict[str, Any]) -> None:
+    def record(info: Any, rows_flown: Any) -> None:  # a batch of one rocket
         y = core.Y[0]
         mid = float(phi_mid @ y[8 : 8 + mu]) if mu else 0.0
-        rows.append(
-            (
-                info["time_s"],
-                info["downrange_m"],
-                info["altitude_m"],
-                info["theta1_rad"],
-                info["pitch_ref_rad"],
-                info["theta2_rad"],
-                info["tip_deflection_m"],
-                mid,
-                info["gimbal_torque_Nm"],
-                info["qalpha_Pa_rad"],
-                info["root_moment_Nm"],
-            )
-        )
+        i = {c: float(info[c][0]) for c in _CL_INFO}
+        rows.append((*(i[c] for c in _CL_INFO[:7]), mid, *(i[c] for c in _CL_INFO[7:])))
 
-    obs, info = env.reset(seed=0)
-    ctrl.reset()
-    record(info)
-    while True:
-        obs, _r, te, tr, info = env.step(ctrl.act(obs, info))
-        record(info)
-        if te or tr:
-            break
+    ep = rollout(env, ctrl, 0, observers=[EveryStep(record)])
     env.close()
     data = np.array(rows)
     return {
         "data": {c: data[:, i] for i, c in enumerate(CL_COLUMNS)},
-        "reason": info["termination_reason"],
-        "t_end": float(info["time_s"]),
+        "reason": str(ep.reason[0]),
+        "t_end": float(ep.t_end_s[0]),
         "env_kwargs": kw,
     }
 

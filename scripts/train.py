@@ -26,7 +26,7 @@ from flexrocket_env.config import ConfigError
 
 
 def _parser() -> argparse.ArgumentParser:
-    from agents.sb3 import ALGOS
+    from agents.controllers.sb3 import ALGOS
 
     ap = argparse.ArgumentParser(
         prog="flexrocket train",

@@ -35,13 +35,19 @@ __all__ = [
 
 #: env id -> its task builder (the env's own, so a controller sees the env's task)
 TASKS = {ENV_ID: make_task, ENV_ID_3D: make_task3d}
+#: keywords ``gymnasium.make`` takes for itself, not the env's task
+_MAKE_KWARGS = ("max_episode_steps", "render_mode", "disable_env_checker")
 
 
 def task_of(env_kwargs: Mapping[str, Any], env_id: str = ENV_ID) -> Any:
-    """The task of the env ``env_id`` built with ``env_kwargs`` (without building the env)."""
+    """The task of the env ``env_id`` built with ``env_kwargs`` (without building the env).
+
+    ``gymnasium.make``'s own keywords (the time limit, the render mode) do not shape the task.
+    """
     if env_id not in TASKS:
         raise ConfigError(f"env_id: must be one of {list(TASKS)}, got {env_id!r}")
-    return TASKS[env_id](**dict(env_kwargs))
+    kw = {k: v for k, v in env_kwargs.items() if k not in _MAKE_KWARGS}
+    return TASKS[env_id](**kw)
 
 
 T = TypeVar("T")
