@@ -49,6 +49,7 @@ import yaml
 from flexrocket_env import ENV_ID
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError, parse_overrides, read_yaml
+from flexrocket_env.records import SENSORS
 
 from .controllers.sb3 import ALGOS
 from .rollout import rollout
@@ -980,13 +981,15 @@ def measure_throughput(
 ) -> dict[str, float]:
     """Env steps/s of the training VecEnvs under a PD-like feedback action (no learning)."""
     out: dict[str, float] = {}
+    err, gyro = SENSORS.at.pitch_error_measured, SENSORS.at.rate_gyro_at_sensor
     for kind in kinds:
         venv = make_vec_env(ENV_ID, n_envs, {}, kind, seed=0)
         obs = venv.reset()
         n = max(steps // n_envs, 1)
         t0 = time.perf_counter()
         for _ in range(n):
-            a = np.clip(-10.0 * obs[:, 9:10] + 3.0 * obs[:, 1:2], -1, 1).astype(np.float32)
+            a = -10.0 * obs[:, [err]] + 3.0 * obs[:, [gyro]]
+            a = np.clip(a, -1, 1).astype(np.float32)
             obs, _, _, _ = venv.step(a)
         out[kind] = n * n_envs / (time.perf_counter() - t0)
         venv.close()

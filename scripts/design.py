@@ -119,10 +119,10 @@ def _png(fig: Any) -> bytes:
 def design_study(out: Path, env_kwargs: dict[str, Any], n_times: int = 36) -> list[Path]:
     """Run the study and write the PNGs and the margins table into ``out``."""
     import gymnasium as gym
-    from agents.controllers.lqr import LQRController
-    from agents.controllers.pid import PIDController
 
     import flexrocket_env  # noqa: F401
+    from agents.controllers.lqr import LQRController
+    from agents.controllers.pid import PIDController
     from flexrocket_env.atomic import write_atomic
     from flexrocket_env.dynamics.frequencies import free_flight_hz
     from flexrocket_env.linear import elastic_poles, linear_model, nominal_trajectory, select

@@ -14,9 +14,9 @@ From a shell::
 ``--closed-loop`` adds the section "Closed loop: physical model flown by the PID autopilot":
 the three rockets (env kwarg ``vehicle=paper_rigid / paper_low_flex / paper_high_flex``,
 ``physical`` model, dispersion off, torque mode) flown along the env's pitch program by the
-PID baseline of :mod:`agents.controllers.pid`, with the paper's Figs. 3-6 and 9 redrawn from those flights
-(``cl_fig*.png``) and one CSV per rocket (``cl_<case>.csv``).  It lives here, not in
-:mod:`flexrocket_env.reproduce`, because the library must not import ``agents``
+PID baseline of :mod:`agents.controllers.pid`, with the paper's Figs. 3-6 and 9 redrawn from
+those flights (``cl_fig*.png``) and one CSV per rocket (``cl_<case>.csv``).  It lives here,
+not in :mod:`flexrocket_env.reproduce`, because the library must not import ``agents``
 (layering: scripts -> agents -> flexrocket_env.envs -> dynamics).
 """
 
@@ -130,10 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
 def fly_closed_loop(vehicle: str) -> dict[str, Any]:
     """One dispersion-off flight of ``vehicle`` (physical model) with the PID autopilot."""
     import gymnasium as gym
-    from agents.controllers.pid import PIDController
-    from agents.rollout import EveryStep, rollout
 
     import flexrocket_env  # noqa: F401
+    from agents.controllers.pid import PIDController
+    from agents.rollout import EveryStep, rollout
 
     kw: dict[str, Any] = {"vehicle": vehicle, "model": "physical", "dispersion": "off"}
     env = gym.make("flexrocket/FlexRocket-v0", **kw)

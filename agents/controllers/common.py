@@ -142,16 +142,13 @@ def servo_torque(cmd: Any, th2: Any, th2d: Any, act: Actuator, wn: float, zeta: 
 
 
 def output_stage(
-    cmd: Any, theta2_scaled: Any, theta2_rate_scaled: Any, act: Actuator, wn: float, zeta: float
+    cmd: Any, theta2_rad: Any, theta2_rate_radps: Any, act: Actuator, wn: float, zeta: float
 ) -> Any:
     """The autopilots' last stage: a nozzle-angle command (rad, within the limit) to the
     scaled action, ``cmd / limit`` in angle mode, the inner servo :func:`servo_torque` in
-    torque mode with the measured nozzle angle and rate (in units of their limits, as the
-    ``sensors`` observation gives them).  Arrays of one value per row.
+    torque mode with the measured nozzle angle (rad) and rate (rad/s).  Arrays of one value
+    per row.
     """
-    lim = act.theta2_limit_rad
     if act.action_mode == "angle":
-        return cmd / lim
-    th2 = np.asarray(theta2_scaled, dtype=np.float64) * lim
-    th2d = np.asarray(theta2_rate_scaled, dtype=np.float64) * act.rate_limit_radps
-    return servo_torque(cmd, th2, th2d, act, wn, zeta)
+        return cmd / act.theta2_limit_rad
+    return servo_torque(cmd, theta2_rad, theta2_rate_radps, act, wn, zeta)

@@ -242,18 +242,18 @@ class LQRController:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """(kernel states (N, 8 + 2 mu), theta_ref (N,), t (N,)) of full_state observations
         (N, 11 + 2 mu)."""
-        act, mu = self.actuator, self.mu
-        o = full_state(obs, mu)
-        y = np.empty((o.x_m.shape[0], ix.state_size(mu)))
-        y[:, ix.X], y[:, ix.Y] = o.x_m, o.y_m
-        y[:, ix.TH1] = o.theta1_rad
-        y[:, ix.U1], y[:, ix.U2] = o.u1_mps, o.u2_mps
-        y[:, ix.W] = o.omega_radps
-        y[:, ix.TH2] = o.theta2_scaled * act.theta2_limit_rad
-        y[:, ix.TH2D] = o.theta2_rate_scaled * act.rate_limit_radps
-        y[:, ix.NQ0 : ix.NQ0 + mu] = o.q_m
-        y[:, ix.NQ0 + mu : ix.NQ0 + 2 * mu] = o.qdot_mps
-        return y, o.pitch_ref_rad, o.burn_fraction * act.burn_time_s
+        mu = self.mu
+        o = full_state(obs, self.actuator, mu)
+        y = np.empty((o["x"].shape[0], ix.state_size(mu)))
+        y[:, ix.X], y[:, ix.Y] = o["x"], o["y"]
+        y[:, ix.TH1] = o["theta1"]
+        y[:, ix.U1], y[:, ix.U2] = o["u1"], o["u2"]
+        y[:, ix.W] = o["theta1_rate"]
+        y[:, ix.TH2] = o["theta2"]
+        y[:, ix.TH2D] = o["theta2_rate"]
+        y[:, ix.NQ0 : ix.NQ0 + mu] = o["q"]
+        y[:, ix.NQ0 + mu : ix.NQ0 + 2 * mu] = o["q_rate"]
+        return y, o["pitch_reference"], o["burn_fraction"] * self.actuator.burn_time_s
 
     def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """Scaled actions (N, 1) float32 for full_state observations (N, 11 + 2 mu)."""

@@ -1,128 +1,94 @@
-"""The controllers' one reader of the env's scaled observations, by name.
+"""The controllers' one reader of the env's scaled observations: by name, through the
+declared records (:mod:`flexrocket_env.records`: :data:`~flexrocket_env.records.SENSORS`,
+:data:`~flexrocket_env.records.SENSORS_3D`, :data:`~flexrocket_env.records.FULL_STATE`).
 
-The env scales every observation entry (``flexrocket_env.envs.flex_rocket_v0``, Observation
-Space table); the autopilots need them back in SI units.  :func:`sensors` and
-:func:`full_state` undo the scaling of an (N, k) observation batch once, here, so no
-controller re-types a scale.  The products are written as the controllers always computed
-them (``o * 0.5 * pi`` is ``(o * 0.5) * pi``), which keeps their actions bit for bit.
+No controller re-types a scale: :func:`sensors` and :func:`full_state` unscale an (N, k)
+observation batch with the declared scales (the symbolic ones, gimbal limits and burn time,
+from the controller's :class:`~agents.controllers.common.Actuator`) and add the burn
+fraction s = t / t_burn read from the scaled time-to-burnout entry.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["SensorsObs", "FullStateObs", "sensors", "full_state", "N_SENSORS", "N_SENSORS_3D"]
+from flexrocket_env.records import FULL_STATE, SENSORS, SENSORS_3D
+
+from .common import Actuator
+
+__all__ = ["N_SENSORS", "N_SENSORS_3D", "full_state", "sensors", "yaw_view"]
 
 #: entries of the planar ``sensors`` observation and of the 3-D one
-N_SENSORS = 11
-N_SENSORS_3D = 17
-#: scale of an attitude entry (rad per unit)
-_ATT = 0.5 * math.pi
-_RATE = 0.1  # rad/s per unit (gyro); also rad per unit of the pitch error
-_G0 = 9.80665  # m/s^2 per unit (accelerometer)
-
-Array = NDArray[np.float64]
+N_SENSORS = SENSORS.size()
+N_SENSORS_3D = SENSORS_3D.size()
+_TTB = SENSORS.index("time_to_burnout_fraction")
 
 
-@dataclass(frozen=True)
-class SensorsObs:
-    """A ``sensors`` observation batch in SI units; every field has shape (N,).
-
-    ``theta2_scaled`` and ``theta2_rate_scaled`` stay in units of the gimbal angle and rate
-    limits (the actuator scales them, :func:`agents.controllers.base.output_stage`).
-    """
-
-    attitude_rad: Array
-    gyro_radps: Array
-    accel_mps2: Array
-    theta2_scaled: Array
-    theta2_rate_scaled: Array
-    pitch_error_rad: Array
-    burn_fraction: Array
+def _symbols(act: Actuator) -> dict[str, float]:
+    return {
+        "theta2_limit_rad": act.theta2_limit_rad,
+        "rate_limit_radps": act.rate_limit_radps,
+        "burn_time_s": act.burn_time_s,
+    }
 
 
-def sensors(obs: NDArray[np.floating]) -> SensorsObs:
-    """Unscale an (N, 11) planar ``sensors`` observation batch (float64 results)."""
+def _batch(obs: NDArray[np.floating], k: int, what: str) -> NDArray[np.float64]:
     o = np.asarray(obs, dtype=np.float64)
-    if o.ndim != 2 or o.shape[1] != N_SENSORS:
-        raise ValueError(
-            f"obs: a batch of planar sensors observations of shape (N, {N_SENSORS}), got {o.shape}"
-        )
-    return SensorsObs(
-        attitude_rad=o[:, 0] * 0.5 * math.pi,
-        gyro_radps=o[:, 1] * _RATE,
-        accel_mps2=o[:, 2] * _G0,
-        theta2_scaled=o[:, 6],
-        theta2_rate_scaled=o[:, 7],
-        pitch_error_rad=o[:, 9] * _RATE,
-        burn_fraction=1.0 - o[:, 10],
-    )
+    if o.ndim != 2 or o.shape[1] != k:
+        raise ValueError(f"obs: a batch of {what} observations of shape (N, {k}), got {o.shape}")
+    return o
+
+
+def sensors(obs: NDArray[np.floating], act: Actuator) -> dict[str, Any]:
+    """``{SENSORS field: value (N,) in SI units}`` of an (N, 11) planar ``sensors`` batch,
+    plus ``burn_fraction`` (N,)."""
+    o = _batch(obs, N_SENSORS, "planar sensors")
+    v = SENSORS.unscale(o, 0, _symbols(act))
+    v["burn_fraction"] = 1.0 - o[:, _TTB]
+    return v
+
+
+def full_state(obs: NDArray[np.floating], act: Actuator, mu: int) -> dict[str, Any]:
+    """``{FULL_STATE field: value in SI units}`` of an (N, 11 + 2 mu) planar ``full_state``
+    batch (modal blocks (N, mu)), plus ``burn_fraction`` (N,)."""
+    o = _batch(obs, FULL_STATE.size(mu), f"full_state ({mu} modes)")
+    v = FULL_STATE.unscale(o, mu, _symbols(act))
+    v["burn_fraction"] = 1.0 - o[:, FULL_STATE.index("time_to_burnout_fraction", mu)]
+    return v
+
+
+#: the yaw-plane entry of 3-D ``sensors`` each planar entry of the mirrored view takes,
+#: with its sign (rotations change sign under the mirror y1 <-> z1, translations do not)
+_MIRROR = {
+    "rate_gyro_at_sensor": ("yaw_rate_gyro_at_sensor", -1.0),
+    "lateral_accelerometer": ("lateral_accelerometer_z", 1.0),
+    "nozzle_angle": ("yaw_nozzle_angle", -1.0),
+    "nozzle_rate": ("yaw_nozzle_rate", -1.0),
+}
+_SHARED = ("altitude", "speed", "dynamic_pressure", "time_to_burnout_fraction")
+if SENSORS.field("pitch_error_measured").scale != SENSORS_3D.field("yaw_attitude_at_sensor").scale:
+    raise ImportError("records: yaw_view needs the yaw attitude scaled like the pitch error")
 
 
 def yaw_view(obs: NDArray[np.floating]) -> NDArray[np.float32]:
     """The mirrored yaw-plane observation of 3-D ``sensors`` observations, (N, 17) ->
-    (N, 11) in the planar layout (see :mod:`agents.controllers.pid3d`)."""
-    o = np.asarray(obs, dtype=np.float64)
-    if o.ndim != 2 or o.shape[1] != N_SENSORS_3D:
-        raise ValueError(
-            f"obs: a batch of FlexRocket3D-v0 sensors observations of shape "
-            f"(N, {N_SENSORS_3D}), got {o.shape}"
-        )
+    (N, 11) in the planar layout (see :mod:`agents.controllers.pid3d`): attitude -psi, rate
+    -omega_2, gimbal -delta_1, reference zero yaw, so the planar law applies unchanged."""
+    o = _batch(obs, N_SENSORS_3D, "FlexRocket3D-v0 sensors")
+    at3, at = SENSORS_3D.at, SENSORS.at
+    psi_scale = SENSORS_3D.field("yaw_attitude_at_sensor").scale
+    att_scale = SENSORS.field("attitude_at_sensor").scale
     v = np.empty((o.shape[0], N_SENSORS))
-    v[:, 0] = -o[:, 11] * _RATE / _ATT  # attitude -psi (planar scale pi/2)
-    v[:, 1] = -o[:, 12]  # rate -omega_2
-    v[:, 2] = o[:, 13]  # specific force along z1
-    v[:, 3:6] = o[:, 3:6]  # altitude, speed, dynamic pressure
-    v[:, 6] = -o[:, 14]  # gimbal -delta_1
-    v[:, 7] = -o[:, 15]
-    v[:, 8] = 0.0  # reference: zero yaw
-    v[:, 9] = o[:, 11]  # reference - attitude = +psi (scale 0.1)
-    v[:, 10] = o[:, 10]
+    # attitude -psi, rescaled from the yaw entry's scale to the planar attitude's
+    v[:, at.attitude_at_sensor] = -o[:, at3.yaw_attitude_at_sensor] * psi_scale / att_scale
+    for planar, (yaw, sign) in _MIRROR.items():
+        v[:, getattr(at, planar)] = sign * o[:, getattr(at3, yaw)]
+    for name in _SHARED:
+        v[:, getattr(at, name)] = o[:, getattr(at3, name)]
+    v[:, at.pitch_reference] = 0.0  # reference: zero yaw
+    # reference - attitude = +psi (the yaw entry's scale is the pitch error's, checked below)
+    v[:, at.pitch_error_measured] = o[:, at3.yaw_attitude_at_sensor]
     return v.astype(np.float32)
-
-
-@dataclass(frozen=True)
-class FullStateObs:
-    """A planar ``full_state`` observation batch in SI units (fields (N,), modal (N, mu))."""
-
-    x_m: Array
-    y_m: Array
-    theta1_rad: Array
-    u1_mps: Array
-    u2_mps: Array
-    omega_radps: Array
-    theta2_scaled: Array
-    theta2_rate_scaled: Array
-    q_m: Array
-    qdot_mps: Array
-    pitch_ref_rad: Array
-    burn_fraction: Array
-
-
-def full_state(obs: NDArray[np.floating], mu: int) -> FullStateObs:
-    """Unscale an (N, 11 + 2 mu) planar ``full_state`` observation batch."""
-    o = np.asarray(obs, dtype=np.float64)
-    if o.ndim != 2 or o.shape[1] != 11 + 2 * mu:
-        raise ValueError(
-            f"obs: a batch of full_state observations of shape (N, {11 + 2 * mu}) for "
-            f"{mu} modes, got {o.shape}"
-        )
-    j = 8 + 2 * mu
-    return FullStateObs(
-        x_m=o[:, 0] * 5e4,
-        y_m=o[:, 1] * 5e4,
-        theta1_rad=o[:, 2] * 0.5 * math.pi,
-        u1_mps=o[:, 3] * 2e3,
-        u2_mps=o[:, 4] * 100.0,
-        omega_radps=o[:, 5] * _RATE,
-        theta2_scaled=o[:, 6],
-        theta2_rate_scaled=o[:, 7],
-        q_m=o[:, 8 : 8 + mu] * _RATE,
-        qdot_mps=o[:, 8 + mu : 8 + 2 * mu],
-        pitch_ref_rad=o[:, j] * 0.5 * math.pi,
-        burn_fraction=1.0 - o[:, j + 2],
-    )

@@ -175,16 +175,12 @@ class PIDController:
         """Nozzle-angle commands (N,) in rad, within the limit, for (N, 11) sensors
         observations; advances the integrators and filters (also sets ``last_cmd``)."""
         cfg = self.config
-        o = sensors(obs)
-        if o.attitude_rad.shape[0] != self.n:
-            raise ValueError(f"obs: {self.n} rows expected, got {o.attitude_rad.shape[0]}")
-        att, gyro, accel, e, s = (
-            o.attitude_rad,
-            o.gyro_radps,
-            o.accel_mps2,
-            o.pitch_error_rad,
-            o.burn_fraction,
-        )
+        o = sensors(obs, self.actuator)
+        att = o["attitude_at_sensor"]
+        if att.shape[0] != self.n:
+            raise ValueError(f"obs: {self.n} rows expected, got {att.shape[0]}")
+        gyro, accel = o["rate_gyro_at_sensor"], o["lateral_accelerometer"]
+        e, s = o["pitch_error_measured"], o["burn_fraction"]
         if self._first.any():
             f = self._first
             self.gyro_filter.reset(gyro, f)
@@ -220,11 +216,11 @@ class PIDController:
         cfg = self.config
         lim = self.limit_rad
         cmd = np.minimum(np.maximum(np.asarray(cmd, dtype=np.float64), -lim), lim)
-        o = sensors(obs)
+        o = sensors(obs, self.actuator)
         a = output_stage(
             cmd,
-            o.theta2_scaled,
-            o.theta2_rate_scaled,
+            o["nozzle_angle"],
+            o["nozzle_rate"],
             self.actuator,
             cfg.servo_wn_radps,
             cfg.servo_zeta,
