@@ -98,10 +98,12 @@ def test_the_scan_sees_function_level_imports_and_finds_cycles() -> None:
     """The checker itself: a function-level import is an edge, and a planted cycle is found."""
     g = import_graph()
     # agents.evaluation imports the registry at module level; montecarlo's runner imports
-    # the rollout; scripts import the library inside main() (function level)
+    # the rollout; the reproduce command imports the closed loop inside main() (function
+    # level), and the registry the SB3 controller inside a function
     assert "agents.controllers.registry" in g["agents.evaluation"]
     assert "agents.rollout" in g["flexrocket_env.experiments.montecarlo.runner"]
-    assert "flexrocket_env.experiments.montecarlo" in g["scripts.montecarlo"]
+    assert "flexrocket_env.experiments.reproduce.closed_loop" in g["flexrocket_env.cli.reproduce"]
+    assert "agents.controllers.sb3" in g["agents.controllers.registry"]
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
 
