@@ -13,10 +13,10 @@ control = pytest.importorskip("control")
 
 import flexrocket_env  # noqa: E402,F401
 from agents import margins as M  # noqa: E402
-from agents.base import ZeroController  # noqa: E402
-from agents.common import Actuator  # noqa: E402
-from agents.lqr import LQRConfig, LQRController, lqr_scalar_closed_form  # noqa: E402
-from agents.pid import PIDConfig, PIDController  # noqa: E402
+from agents.controllers.base import ZeroController  # noqa: E402
+from agents.controllers.common import Actuator  # noqa: E402
+from agents.controllers.lqr import LQRConfig, LQRController, lqr_scalar_closed_form  # noqa: E402
+from agents.controllers.pid import PIDConfig, PIDController  # noqa: E402
 from flexrocket_env import linear as lin  # noqa: E402
 from flexrocket_env.dynamics.params import ConfigError  # noqa: E402
 from flexrocket_env.envs.task import make_task  # noqa: E402
@@ -70,22 +70,19 @@ def test_yaml_path_errors_name_the_file(tmp_path):
 
 # -- PID state handling -------------------------------------------------------------------
 def test_pid_act_and_reset(pid_angle):
-    """act() returns one float32 action in [-1, 1]; reset() clears the integrator and filters,
-    so a reset controller repeats its first action (the Controller protocol's contract)."""
+    """act() returns a float32 (N, 1) batch in [-1, 1]; reset() clears the integrator and
+    filters, so a reset controller repeats its first action (the Controller protocol)."""
     c = pid_angle
     c.reset()
-    a0 = c.act(_obs(err=0.02), {})
-    assert a0.shape == (1,) and a0.dtype == np.float32 and -1.0 <= a0[0] < 0.0
+    a0 = c.act(_obs(err=0.02)[None])
+    assert a0.shape == (1, 1) and a0.dtype == np.float32 and -1.0 <= a0[0, 0] < 0.0
     for _ in range(20):
-        a = c.act(_obs(err=0.02), {})
-    assert a[0] < a0[0]  # the integrator wound up (more negative command on a positive error)
+        a = c.act(_obs(err=0.02)[None])
+    assert a[0, 0] < a0[0, 0]  # the integrator wound up (more negative command on a positive error)
     c.reset()
-    np.testing.assert_array_equal(c.act(_obs(err=0.02), {}), a0)
-    for n in (1, 2):
-        z = ZeroController(n)
-        z.reset()
-        np.testing.assert_array_equal(z.act(_obs(), {}), np.zeros(n, np.float32))
-        assert z.act(_obs(), {}).dtype == np.float32
+    np.testing.assert_array_equal(c.act(_obs(err=0.02)[None]), a0)
+    z = ZeroController(2, n=3).act(np.zeros((3, 17), np.float32))
+    assert z.shape == (3, 2) and z.dtype == np.float32 and not z.any()
 
 
 @pytest.mark.parametrize("dt", [0.0, -0.02, math.nan, math.inf, 2.0, "0.02", True])
@@ -98,23 +95,23 @@ def test_pid_integrator_clamps_and_resets(pid_angle):
     c = pid_angle
     c.reset()
     for _ in range(5000):  # a persistent error for 100 s, command not saturated
-        c.act(_obs(err=0.05), {})
-    assert abs(c.xi) <= math.radians(c.config.integrator_limit_deg) + 1e-12
-    assert c.xi != 0.0
+        c.act(_obs(err=0.05)[None])
+    assert abs(c.xi[0]) <= math.radians(c.config.integrator_limit_deg) + 1e-12
+    assert c.xi[0] != 0.0
     c.reset()
-    assert c.xi == 0.0
+    assert c.xi[0] == 0.0
     # after reset, the first action equals that of a fresh controller
     fresh = PIDController(c.config, c.actuator, c.dt)
-    assert np.array_equal(c.act(_obs(err=0.01), {}), fresh.act(_obs(err=0.01), {}))
+    assert np.array_equal(c.act(_obs(err=0.01)[None]), fresh.act(_obs(err=0.01)[None]))
 
 
 def test_pid_anti_windup_under_saturation():
     cfg = PIDConfig.load(integrator_limit_deg=30.0)
     c = PIDController(cfg, Actuator.from_task(make_task(action_mode="angle")), 0.02)
     for _ in range(2000):
-        a = c.act(_obs(err=0.5), {})  # kp e alone saturates the 6 deg nozzle
-    assert a[0] == pytest.approx(-1.0)
-    assert c.xi == 0.0  # conditional integration: no wind-up while saturated
+        a = c.act(_obs(err=0.5)[None])  # kp e alone saturates the 6 deg nozzle
+    assert a[0, 0] == pytest.approx(-1.0)
+    assert c.xi[0] == 0.0  # conditional integration: no wind-up while saturated
 
 
 def test_pid_gains_are_scheduled():
@@ -125,7 +122,7 @@ def test_pid_gains_are_scheduled():
 
 
 def test_bending_filter_attenuates_mode_two():
-    from agents.pid import bending_filter
+    from agents.controllers.pid import bending_filter
 
     F = bending_filter(PIDConfig.load(), 0.02)
     for f_hz in (17.8, 21.0, 24.0):  # mode 2 over the burn (aliased near Nyquist at burnout)
@@ -208,7 +205,7 @@ def _fly(env, ctrl, seed):
     obs, info = env.reset(seed=seed)
     ctrl.reset()
     while True:
-        obs, r, te, tr, info = env.step(ctrl.act(obs, info))
+        obs, r, te, tr, info = env.step(ctrl.act(obs[None])[0])
         if te or tr:
             return info
 
@@ -254,7 +251,7 @@ def test_lqr_is_designed_for_the_envs_own_pitch_program():
     """from_env forwards every task field: a 60 deg final pitch gives a 60 deg nominal."""
     import gymnasium as gym
 
-    from agents.lqr import LQRController
+    from agents.controllers.lqr import LQRController
 
     env = gym.make("flexrocket/FlexRocket-v0", observation_mode="full_state", pitch_final_deg=60.0)
     ctrl = LQRController.from_env(env)

@@ -1,8 +1,9 @@
 """``flexrocket montecarlo``: Monte Carlo dispersion campaigns, local or on a Dask cluster.
 
 Run ``i`` of a campaign with seed ``S`` draws its parameters from
-``SeedSequence(S).spawn(N)[i]`` (:mod:`agents.montecarlo`), so results do not depend on the
-backend, the number of workers or the completion order, and any run can be replayed alone.
+``SeedSequence(S).spawn(N)[i]`` (:mod:`flexrocket_env.experiments.montecarlo`), so results do
+not depend on the backend, the number of workers or the completion order, and any run can be
+replayed alone.
 
 Examples
 --------
@@ -22,8 +23,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from agents import montecarlo as mc
 from flexrocket_env.dynamics.params import ConfigError
+from flexrocket_env.experiments import montecarlo as mc
 
 __all__ = ["build_parser", "main"]
 

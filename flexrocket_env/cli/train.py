@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from datetime import datetime
 
 from agents import training
-from agents.sb3 import ALGOS
+from agents.controllers.sb3 import ALGOS
 from flexrocket_env import ENV_ID
 from flexrocket_env.config import ConfigError
 

@@ -32,8 +32,8 @@ import numpy as np
 from scipy.linalg import eig
 
 from agents import margins as M
-from agents.lqr import LQRController
-from agents.pid import PIDController
+from agents.controllers.lqr import LQRController
+from agents.controllers.pid import PIDController
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.dynamics.frequencies import free_flight_hz
 from flexrocket_env.linear import elastic_poles, linear_model, nominal_trajectory, select

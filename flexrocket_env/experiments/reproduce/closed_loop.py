@@ -4,13 +4,13 @@ The open-loop gimbal profile of Eqs. 69-70 makes the ``physical`` rockets tumble
 the section "Closed loop: physical model flown by the PID autopilot" to ``report.md``: the
 three rockets (env kwarg ``vehicle=paper_rigid / paper_low_flex / paper_high_flex``,
 ``physical`` model, dispersion off, torque mode) flown along the env's pitch program by the PID
-baseline of :mod:`agents.pid`, with the paper's Figs. 3-6 and 9 redrawn from those flights
-(``cl_fig*.png``) and one CSV per rocket (``cl_<case>.csv``).
+baseline of :mod:`agents.controllers.pid`, with the paper's Figs. 3-6 and 9 redrawn from those
+flights (``cl_fig*.png``) and one CSV per rocket (``cl_<case>.csv``).
 
 It is the one part of the reproduction that flies a controller, so it is the one module here
 that imports :mod:`agents` (experiments sit above agents; the library below never imports
-either).  The episode loop of :func:`fly_closed_loop` is the place to switch to the shared
-rollout loop of :mod:`agents` once it exists.
+either).  :func:`fly_closed_loop` flies the rockets with the shared episode loop
+:func:`agents.rollout.rollout`.
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.pid import PIDController
+from agents.controllers.pid import PIDController
+from agents.rollout import EveryStep, rollout
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.records import PARAMS
 
@@ -55,6 +56,20 @@ CL_COLUMNS = (
     "root_moment_Nm",
 )
 
+#: the info entries of the closed-loop CSV columns (mid_defl_m comes from the state)
+_CL_INFO = (
+    "time_s",
+    "downrange_m",
+    "altitude_m",
+    "theta1_rad",
+    "pitch_ref_rad",
+    "theta2_rad",
+    "tip_deflection_m",
+    "gimbal_torque_Nm",
+    "qalpha_Pa_rad",
+    "root_moment_Nm",
+)
+
 
 def fly_closed_loop(vehicle: str) -> dict[str, Any]:
     """One dispersion-off flight of ``vehicle`` (physical model) with the PID autopilot."""
@@ -66,39 +81,19 @@ def fly_closed_loop(vehicle: str) -> dict[str, Any]:
     phi_mid = core.modes.phi(0.5 * core.p0[PARAMS.at.length_m]) if mu else np.zeros(0)
     rows: list[tuple[float, ...]] = []
 
-    def record(info: dict[str, Any]) -> None:
+    def record(info: Any, rows_flown: Any) -> None:  # a batch of one rocket
         y = core.Y[0]
         mid = float(phi_mid @ y[8 : 8 + mu]) if mu else 0.0
-        rows.append(
-            (
-                info["time_s"],
-                info["downrange_m"],
-                info["altitude_m"],
-                info["theta1_rad"],
-                info["pitch_ref_rad"],
-                info["theta2_rad"],
-                info["tip_deflection_m"],
-                mid,
-                info["gimbal_torque_Nm"],
-                info["qalpha_Pa_rad"],
-                info["root_moment_Nm"],
-            )
-        )
+        i = {c: float(info[c][0]) for c in _CL_INFO}
+        rows.append((*(i[c] for c in _CL_INFO[:7]), mid, *(i[c] for c in _CL_INFO[7:])))
 
-    obs, info = env.reset(seed=0)
-    ctrl.reset()
-    record(info)
-    while True:
-        obs, _r, te, tr, info = env.step(ctrl.act(obs, info))
-        record(info)
-        if te or tr:
-            break
+    ep = rollout(env, ctrl, 0, observers=[EveryStep(record)])
     env.close()
     data = np.array(rows)
     return {
         "data": {c: data[:, i] for i, c in enumerate(CL_COLUMNS)},
-        "reason": info["termination_reason"],
-        "t_end": float(info["time_s"]),
+        "reason": str(ep.reason[0]),
+        "t_end": float(ep.t_end_s[0]),
         "env_kwargs": kw,
     }
 
