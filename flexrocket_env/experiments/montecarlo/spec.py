@@ -259,7 +259,9 @@ class Campaign:
 
     controller: str = config_field(doc="pid, lqr, zero or the path of an SB3 model")
     runs: int = config_field(lo=1, hi=10**9)
-    seed: int = config_field(0, lo=0, doc="campaign seed S: run i uses SeedSequence(S).spawn(runs)[i]")
+    seed: int = config_field(
+        0, lo=0, doc="campaign seed S: run i uses SeedSequence(S).spawn(runs)[i]"
+    )
     dispersion: str = config_field("dispersed", doc="built-in dispersion definition or YAML path")
     action_mode: str = config_field("torque", choices=("torque", "angle"))
     vehicle: str = config_field("", doc="env vehicle (empty: the env's default)")
