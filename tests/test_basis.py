@@ -22,6 +22,7 @@ from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.modes import cantilever_roots
 from flexrocket_env.dynamics.params import PAPER, PHYSICAL
 from flexrocket_env.dynamics.simulate import simulate
+from flexrocket_env.records import PARAMS
 
 L, EI = 18.288, 471108774.14260834
 QUESTIONS = (
@@ -123,7 +124,8 @@ def test_planar_pack_from_fe_or_tabulated_basis_agrees_with_the_cantilever_pack(
             (_tabulated(81, mu), 1e-6),
         ):
             pb = ix.pack(high_flex, options, basis=basis)
-            assert np.array_equal(pb[: ix.P0], pc[: ix.P0])  # the scalars do not see the basis
+            n0 = PARAMS.at.stiffness_Npm  # the scalars (before the modal blocks)
+            assert np.array_equal(pb[:n0], pc[:n0])  # the scalars do not see the basis
             for name, s in o.items():
                 a, b = pb[s], pc[s]
                 scale = max(np.abs(b).max(), 1e-300)

@@ -390,7 +390,7 @@ def _env_observe(Y, T, P, D, C):
     obs, info = np.zeros((N, len(SENSORS))), np.zeros((N, len(INFO)))
     if hasattr(K, "Batch"):  # the batch as one record (rd-records)
         extra = (np.zeros((N, len(REWARDS))), np.zeros(N), np.zeros(N, np.int64))
-        K.observe_rows(rows, K.Batch(Y, T, P, D, seeds, steps, obs, info, *extra), C)
+        K.observe_rows(rows, *K.Batch(Y, T, P, D, seeds, steps, obs, info, *extra), C)
     else:
         K.observe_rows(rows, Y, T, P, D, seeds, steps, C, obs, info)
     wind = np.array([K.wind_speed(Y[r, ix.Y], T[r], D[r]) for r in rows])
