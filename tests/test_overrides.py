@@ -145,7 +145,7 @@ def test_train_config_file_with_unquoted_off(tmp_path):
 
 def test_dispersion_file_with_unquoted_off(tmp_path):
     pytest.importorskip("pyarrow")
-    from agents.montecarlo import load_dispersion
+    from flexrocket_env.experiments.montecarlo import load_dispersion
 
     f = tmp_path / "d.yaml"
     f.write_text("base_level: off\nparameters:\n  wind_peak_mps: 3.0\n")

@@ -9,8 +9,8 @@ dynamics integrator, the gain schedules against an interpolation of the YAML tab
 dispersion draws against their stated distributions.
 
 The few internals these checks need (the true state of a rocket, its packed parameters, the
-episode draws, the reward kernel for a NaN input) are read in the helpers right below, so the
-records redesign (issue 12) is a change there only.
+episode draws, the reward kernel for a NaN input, a re-measurement of a set state) are read
+in the helpers right below, so the records redesign (issue 12) is a change there only.
 """
 
 from __future__ import annotations
@@ -78,21 +78,15 @@ def _episode_draws(env: Any) -> dict[str, Any]:
     """The episode parameters the last reset drew (planar env), by the names of
     ``EPISODE_PARAMETERS``, plus the packed rows they scale."""
     from flexrocket_env.dynamics import layout as ix
-    from flexrocket_env.envs import _kernels as K
+    from flexrocket_env.records import EPISODE
 
     core = env.unwrapped.core
     d, p = core.D[0], core.P[0]
+    names = ("wind_peak_mps", "wind_peak_height_m", "wind_width_m", "gust_amplitude_mps")
+    names += ("gust_start_s", "gust_duration_s", "gyro_noise_radps", "attitude_noise_rad")
+    names += ("accel_noise_mps2", "sensor_station_m")
     return {
-        "wind_peak_mps": d[K.D_WPK],
-        "wind_peak_height_m": d[K.D_WH],
-        "wind_width_m": d[K.D_WSIG],
-        "gust_amplitude_mps": d[K.D_GAMP],
-        "gust_start_s": d[K.D_GT0],
-        "gust_duration_s": d[K.D_GDUR],
-        "gyro_noise_radps": d[K.D_NG],
-        "attitude_noise_rad": d[K.D_NA],
-        "accel_noise_mps2": d[K.D_NF],
-        "sensor_station_m": d[K.D_XS],
+        **{n: d[EPISODE.index(n)] for n in names},
         "p": p.copy(),
         "p0": core.p0,
         "offsets": ix.offsets(core.mu),
@@ -101,19 +95,41 @@ def _episode_draws(env: Any) -> dict[str, Any]:
 
 
 def _episode_draws3d(env: Any) -> dict[str, float]:
-    from flexrocket_env.envs import _kernels3d as K3
+    from flexrocket_env.records import EPISODE_3D
 
     d = env.unwrapped.core.D[0]
-    names = ("WPK", "WAZ", "WH", "WSIG", "GAMP", "GAZ", "GT0", "GDUR", "NG", "NA", "NF", "FLOW")
-    return {n: float(d[getattr(K3, "D_" + n)]) for n in names + ("EI",)}
+    names = {
+        "WPK": "wind_peak_mps",
+        "WAZ": "wind_azimuth_rad",
+        "WH": "wind_peak_height_m",
+        "WSIG": "wind_width_m",
+        "GAMP": "gust_amplitude_mps",
+        "GAZ": "gust_azimuth_rad",
+        "GT0": "gust_start_s",
+        "GDUR": "gust_duration_s",
+        "NG": "gyro_noise_radps",
+        "NA": "attitude_noise_rad",
+        "NF": "accel_noise_mps2",
+        "FLOW": "flow_factor",
+        "EI": "ei_factor",
+    }
+    return {k: float(d[EPISODE_3D.index(n)]) for k, n in names.items()}
+
+
+def _observe(env: Any) -> tuple[np.ndarray, dict[str, float]]:
+    """Re-measure the (single) rocket at its current state: (observation, info by name)."""
+    core = env.unwrapped.core
+    core.model.observe_rows(np.array([0]), *core._args)
+    return core.obs[0].copy(), dict(zip(core.info_record.names, core.info[0].tolist()))
 
 
 def _reward_kernel(env: Any, **q: float) -> tuple[int, dict[str, float], float]:
     """The env's reward/end rule on given quantities (to feed it NaN): (end reason, terms,
     reward)."""
     from flexrocket_env.envs import _kernels as K
+    from flexrocket_env.records import END_REASONS, REWARDS
 
-    tm = np.zeros(K.NR)
+    tm = np.zeros(len(REWARDS))
     code, r = K.reward_and_end(
         q.get("ok", True),
         q["err"],
@@ -125,13 +141,13 @@ def _reward_kernel(env: Any, **q: float) -> tuple[int, dict[str, float], float]:
         env.unwrapped.core.C,
         tm,
     )
-    return K.END_REASONS[code], dict(zip(K.REWARD_NAMES, tm.tolist())), r
+    return END_REASONS[code], dict(zip(REWARDS.names, tm.tolist())), r
 
 
 # -- shared flights ------------------------------------------------------------------------
 def _pid(env: Any, config: Any = None) -> Any:
-    from agents.pid import PIDController
-    from agents.pid3d import PID3DController
+    """The PID autopilot of the env (one row: ``act(obs[None])[0]`` is one action)."""
+    from agents.controllers import PID3DController, PIDController
 
     cls = PID3DController if env.action_space.shape == (2,) else PIDController
     return cls.from_env(env, config)
@@ -146,7 +162,7 @@ def _fly(env: Any, seed: int, n: int, actions: Any = None) -> tuple[list, list, 
         ctrl.reset()
     acts, infos, res = [], [info], []
     for k in range(n):
-        a = ctrl.act(obs, info) if ctrl is not None else actions[k]
+        a = ctrl.act(obs[None])[0] if ctrl is not None else actions[k]
         obs, r, te, tr, info = env.step(a)
         acts.append(np.asarray(a, dtype=np.float32))
         infos.append(info)
@@ -558,7 +574,7 @@ def test_planar_sensors_against_the_true_state(station):
     worst = np.zeros(11)
     checked = 0
     for k in range(1500):
-        a = ctrl.act(obs, info)
+        a = ctrl.act(obs[None])[0]
         obs, _, te, _, info = env.step(a)
         if te:  # the PID's filter is tuned for the IMU at 0.5 L; the check needs no success
             break
@@ -605,7 +621,7 @@ def test_sensor_noise_has_the_stated_sigma(level, factor):
     ctrl = _pid(env)
     res = []
     for _ in range(1200):
-        a = ctrl.act(obs, info)
+        a = ctrl.act(obs[None])[0]
         obs, _, te, _, info = env.step(a)
         exp = _planar_sensors(env, info, float(a[0]) * task.torque_limit_Nm, task)
         res.append((obs[:3] - exp[:3]) * [math.pi / 2, 0.1, G0])
@@ -622,14 +638,14 @@ def test_3d_sensors_against_the_true_state():
     for the attitude errors), and their elastic parts against a rocket held undeformed."""
     env = gym.make(ENV3, dispersion="off")
     task = env.unwrapped.task
-    from agents.pid3d import PID3DController
+    from agents.controllers import PID3DController
 
     ov = {"wind_peak_mps": 25.0, "wind_azimuth_rad": 1.2, "wind_peak_height_m": 1500.0}
     obs, info = env.reset(seed=0, options={"dispersion": dict(ov, wind_width_m=3000.0)})
     ctrl = PID3DController.from_env(env)
     ctrl.reset()
     for _ in range(600):
-        obs, _, te, _, info = env.step(ctrl.act(obs, info))
+        obs, _, te, _, info = env.step(ctrl.act(obs[None])[0])
         assert not te
     # undeform the rocket: the elastic terms vanish and the rigid ones remain
     core = env.unwrapped.core
@@ -638,10 +654,7 @@ def test_3d_sensors_against_the_true_state():
     y = core.Y[0].copy()
     y[lx.NQ0 :] = 0.0
     core.Y[0] = y
-    rows = np.array([0])
-    core._observe(rows)
-    obs = core.obs[0]
-    info = dict(zip(env.unwrapped._info_names, core.info[0].tolist()))
+    obs, info = _observe(env)
     q = y[lx.QUAT : lx.QUAT + 4]  # scalar first
     Cm = Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
     t = float(core.T[0])
@@ -688,7 +701,7 @@ def test_env_step_is_substeps_rk4_steps_of_the_dynamics():
     obs, info = env.reset(seed=0)
     ctrl = _pid(env)
     for _ in range(600):
-        obs, _, _, _, info = env.step(ctrl.act(obs, info))
+        obs, _, _, _, info = env.step(ctrl.act(obs[None])[0])
     s0 = _true_state(env)
     np.testing.assert_array_equal(s0["p"], p)  # dispersion off: the nominal vehicle
     rl = math.radians(task.rate_limit_degps)
@@ -754,8 +767,7 @@ def test_pid_gain_schedule_at_and_between_breakpoints(batch):
     """The PID law in angle mode, filters off: its action at burn fraction s is
     -(kp(s) + ki(s) dt) e / limit on an error alone and kd(s) g / limit on a rate alone, with
     kp, ki, kd interpolated linearly from configs/baselines/pid.yaml (held at the ends)."""
-    from agents.pid import PIDConfig
-    from agents.pid_batch import BatchPID
+    from agents.controllers import PIDConfig, PIDController
 
     tab = _yaml("pid.yaml")
     cfg = PIDConfig.load(filter_type="none", filter_attitude=False)
@@ -768,10 +780,10 @@ def test_pid_gain_schedule_at_and_between_breakpoints(batch):
     obs_e = np.array([_sensor_obs(s, e=e) for s in pts])
     obs_g = np.array([_sensor_obs(s, gyro=g) for s in pts])
     if batch:
-        from agents.common import Actuator
+        from agents.controllers import Actuator
 
         def acts(obs: np.ndarray) -> np.ndarray:
-            c = BatchPID(cfg, Actuator.from_task(task), dt, len(obs))
+            c = PIDController(cfg, Actuator.from_task(task), dt, len(obs))
             return c.act(obs)[:, 0]
     else:
 
@@ -780,7 +792,7 @@ def test_pid_gain_schedule_at_and_between_breakpoints(batch):
             for o in obs:
                 c = _pid(env, cfg)
                 c.reset()
-                out.append(c.act(o, {})[0])
+                out.append(c.act(o[None])[0, 0])
             return np.array(out)
 
     ae, ag = acts(obs_e), acts(obs_g)
@@ -794,20 +806,18 @@ def test_pid_gain_schedule_at_and_between_breakpoints(batch):
 
 @pytest.mark.parametrize("mode", ["torque", "angle"])
 def test_batch_pid_equals_scalar_pids_with_filters_and_partial_resets(mode):
-    """agents.pid_batch: N rows are N scalar PIDs bit for bit (module docstring), with the
+    """agents.controllers.pid: N rows are N one-row PIDs bit for bit (module docstring), with the
     bending filters on, load relief, saturation, and a reset of some rows mid-way."""
-    from agents.common import Actuator
-    from agents.pid import PIDConfig, PIDController
-    from agents.pid_batch import BatchPID
+    from agents.controllers import Actuator, PIDConfig, PIDController
 
     task = gym.make(ENV, action_mode=mode).unwrapped.task
     cfg = PIDConfig.load(load_relief_gain=0.003)
     act = Actuator.from_task(task)
     n = 5
-    batch = BatchPID(cfg, act, task.dt, n)
+    batch = PIDController(cfg, act, task.dt, n)
     batch.reset(np.array([True, False, False, False, True]))  # before any act: allowed
     np.testing.assert_array_equal(batch.last_cmd, np.zeros(n))
-    ones = [PIDController(cfg, act, task.dt) for _ in range(n)]
+    ones = [PIDController(cfg, act, task.dt, 1) for _ in range(n)]
     rng = np.random.default_rng(0)
     base = rng.uniform(-1, 1, (n, 11)).astype(np.float32)
     base[:, 10] = np.linspace(0.95, 0.05, n)
@@ -822,14 +832,14 @@ def test_batch_pid_equals_scalar_pids_with_filters_and_partial_resets(mode):
             obs[:, 9] = 30.0  # saturating error: the anti-windup path
         a = batch.act(obs)
         assert a.shape == (n, 1) and a.dtype == np.float32
-        exp = np.array([[c.act(o, {})[0]] for c, o in zip(ones, obs)], np.float32)
+        exp = np.concatenate([c.act(o[None]) for c, o in zip(ones, obs)])
         np.testing.assert_array_equal(a, exp)
-        np.testing.assert_array_equal(batch.xi, [c.xi for c in ones])
+        np.testing.assert_array_equal(batch.xi, np.concatenate([c.xi for c in ones]))
 
 
 def test_pid_load_relief_gain_and_schedule_ends():
     """cmd += k_lr a_f on the accelerometer alone; beyond the table the gains are held."""
-    from agents.pid import PIDConfig
+    from agents.controllers import PIDConfig
 
     env = gym.make(ENV, action_mode="angle")
     lim = math.radians(env.unwrapped.task.theta2_limit_deg)
@@ -838,7 +848,7 @@ def test_pid_load_relief_gain_and_schedule_ends():
     for s in (0.0, 0.4, 1.0):
         c.reset()
         o = _sensor_obs(s, accel=3.0)
-        assert c.act(o, {})[0] == pytest.approx(0.004 * float(o[2]) * G0 / lim, rel=1e-6)
+        assert c.act(o[None])[0, 0] == pytest.approx(0.004 * float(o[2]) * G0 / lim, rel=1e-6)
     tab = _yaml("pid.yaml")
     assert cfg.gains(-0.5) == (tab["kp"][0], tab["ki"][0], tab["kd"][0])
     assert cfg.gains(1.5) == (tab["kp"][-1], tab["ki"][-1], tab["kd"][-1])
@@ -846,7 +856,7 @@ def test_pid_load_relief_gain_and_schedule_ends():
 
 @pytest.fixture(scope="module")
 def lqr_angle():
-    from agents.lqr import LQRController
+    from agents.controllers import LQRController
 
     env = gym.make(ENV, action_mode="angle", observation_mode="full_state", dispersion="off")
     return env, LQRController.from_env(env)
@@ -891,14 +901,14 @@ def test_lqr_gain_schedule_at_and_between_breakpoints(lqr_angle):
         )
         o[8 + 2 * mu :] = [ref / (math.pi / 2), -0.1, (70.0 - t) / 70.0]
         c.reset()
-        yr, refr, tr = c.state_from_obs(o)
+        yr, refr, tr = (v[0] for v in c.state_from_obs(o[None]))
         k = np.array([_lerp(tr, times, list(G[:, i])) for i in range(G.shape[1])])
         ynom = c.nominal.state_at(tr)
         dx = yr[c._kernel_idx] - ynom[c._kernel_idx]
         dx[0] = yr[ix.TH1] - refr
         z = c.dt * dx[0]
         cmd = min(max(ynom[ix.TH2] - k[:-1] @ dx - k[-1] * z, -lim), lim)
-        assert c.act(o, {})[0] == pytest.approx(cmd / lim, rel=1e-6, abs=1e-7)
+        assert c.act(o[None])[0, 0] == pytest.approx(cmd / lim, rel=1e-6, abs=1e-7)
 
 
 # -- dispersion draws ----------------------------------------------------------------------
