@@ -1,4 +1,4 @@
-# Gain-scheduled discrete LQR (agents/lqr.py); validated into agents.lqr.LQRConfig.
+# Gain-scheduled discrete LQR (agents/controllers/lqr.py); validated into agents.controllers.lqr.LQRConfig.
 # Needs observation_mode="full_state".  Weights by Bryson's rule: Q_ii = 1 / max_i^2,
 # R = 1 / max_nozzle^2 (angles in deg here, converted to rad).
 schedule_times_s: [0.0, 5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0]

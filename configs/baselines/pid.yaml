@@ -1,4 +1,4 @@
-# Gain-scheduled PID pitch autopilot (agents/pid.py); validated into agents.pid.PIDConfig.
+# Gain-scheduled PID pitch autopilot (agents/controllers/pid.py); validated into agents.controllers.pid.PIDConfig.
 # Gains in rad of nozzle per rad of pitch error (kp), per rad s (ki), per rad/s (kd),
 # scheduled over the burn fraction s = t / t_burn.  Design (scripts/design.py): a PD with a
 # 4 rad/s crossover at lift-off, scaled by 1 / |M_delta(t)| (control moment per rad of nozzle,

@@ -28,7 +28,7 @@ default:
 
 flexrocket/FlexRocket-v0:
   # the recipe of agents/pretrained/flexrocket_v0_torque.zip (README "Training an RL
-  # controller"): a residual policy on top of the PID autopilot (agents/residual.py).  The
+  # controller"): a residual policy on top of the PID autopilot (agents/controllers/residual.py).  The
   # policy's output, low-passed at 1 Hz and scaled to +-1 deg, is added to the PID's nozzle
   # command, so a zero output is the PID.  gSDE exploration (state-dependent, fixed over a
   # rollout) learned about twice as fast as white Gaussian noise, which the vehicle filters
