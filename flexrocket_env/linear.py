@@ -300,17 +300,18 @@ def linearize(
     B = Bf[keep]
     C = Cf[:, keep]
     D = Df.copy()
+    names = [ix.state_names(mu)[i] for i in keep]
     if input == "angle":
         # servo: theta2_ddot = wn^2 (cmd - theta2) - 2 wn theta2_dot (env's angle mode)
         wn = servo_bandwidth_radps
         row = np.zeros(len(keep))
-        row[4], row[5] = -(wn**2), -2.0 * wn
+        row[names.index("theta2_rad")] = -(wn**2)
+        row[names.index("theta2_rate_radps")] = -2.0 * wn
         A = A + np.outer(B[:, 0], row)
         C = C + np.outer(D[:, 0], row)
         B = B.copy()
         B[:, 0] *= wn**2
         D[:, 0] *= wn**2
-    names = [ix.state_names(mu)[i] for i in keep]
     return control.ss(
         A,
         B,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -49,4 +50,6 @@ def check_output(out: str) -> None:
     for _, _, wall, x in flights:
         # wall is printed to 1 ms, x to 0.1: x wall = 2 s within the rounding of both
         w, x = float(wall), float(x)
-        assert x > 0 and abs(w - 2.0 / x) <= 0.0005 + 2.0 * 0.05 / x**2 + 1e-9, (w, x)
+        # the true factor lies in [x - 0.05, x + 0.05], so the wall time in 2 / that interval
+        lo, hi = 2.0 / (x + 0.05) - 0.0005, (2.0 / (x - 0.05) if x > 0.05 else math.inf) + 0.0005
+        assert x > 0 and lo - 1e-9 <= w <= hi + 1e-9, (w, x)

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.params import ConfigError, check_fields, config_field
+from flexrocket_env.linear import model_states
 
 from .base import reset_rows
 from .common import Actuator, check_dt, load_config, servo_torque
@@ -87,12 +88,32 @@ def lqr_scalar_closed_form(a: float, b: float, q: float, r: float) -> tuple[floa
     return b * p / r, p
 
 
+#: the rigid states the LQR feeds back, in the order of its gain (the linear model's u1 is not)
+RIGID_DESIGN_STATES = (
+    "theta1_rad",
+    "u2_mps",
+    "theta1_rate_radps",
+    "theta2_rad",
+    "theta2_rate_radps",
+)
+
+
+def design_state_names(mu_design: int) -> tuple[str, ...]:
+    """Names of the design states, in the order of the gain: the rigid ones, then the first
+    ``mu_design`` modal coordinates and their rates (kernel state names)."""
+    return (
+        RIGID_DESIGN_STATES
+        + tuple(f"q{i + 1}_m" for i in range(mu_design))
+        + tuple(f"q{i + 1}_rate_mps" for i in range(mu_design))
+    )
+
+
 def design_states(mu_design: int, mu: int) -> list[int]:
-    """Indices (in the linear model's states) of the design states."""
-    # linear-model states: th1, u1, u2, w, th2, th2d, q_1..q_mu, qd_1..qd_mu
-    keep = [0, 2, 3, 4, 5]
-    keep += [6 + i for i in range(mu_design)] + [6 + mu + i for i in range(mu_design)]
-    return keep
+    """Indices (in the states of :func:`flexrocket_env.linear.linear_model` with ``mu`` modes)
+    of the design states, found by name."""
+    names = ix.state_names(mu)
+    labels = [names[i] for i in model_states(mu)]
+    return [labels.index(n) for n in design_state_names(mu_design)]
 
 
 def design_gain(sysc: Any, cfg: LQRConfig, dt: float, mu: int) -> NDArray[np.float64]:
@@ -107,7 +128,7 @@ def design_gain(sysc: Any, cfg: LQRConfig, dt: float, mu: int) -> NDArray[np.flo
     sd = control.c2d(control.ss(A, B, np.eye(n), np.zeros((n, 1))), dt, method="zoh")
     Ad = np.zeros((n + 1, n + 1))
     Ad[:n, :n] = sd.A
-    Ad[n, 0] = dt
+    Ad[n, design_state_names(md).index("theta1_rad")] = dt  # the pitch-error integral
     Ad[n, n] = 1.0
     Bd = np.vstack([sd.B, [[0.0]]])
     deg = math.pi / 180.0
@@ -172,11 +193,8 @@ class LQRController:
             sysc = self.design_model(float(t), flex)
             gains.append(design_gain(sysc, config, self.dt, mu if flex else 0)[0])
         self.gains = np.array(gains)  # (n_times, n_design + 1)
-        keep = design_states(self.md, mu)
-        lin_states = [ix.TH1, ix.U1, ix.U2, ix.W, ix.TH2, ix.TH2D] + list(
-            range(ix.NQ0, ix.NQ0 + 2 * mu)
-        )
-        self._kernel_idx = [lin_states[k] for k in keep]
+        names = ix.state_names(mu)
+        self._kernel_idx = [names.index(n) for n in design_state_names(self.md)]
         self._zlim = math.radians(config.integrator_limit_deg_s)
         self.reset()
 
@@ -291,17 +309,17 @@ class LQRController:
         import control
 
         k = self.gain_at(t)
-        mu_sys = (len(state_labels) - 6) // 2
+        labels = list(state_labels)
+        mu_sys = (len(labels) - len(model_states(0))) // 2
         md = min(self.md, mu_sys)
-        keep = design_states(md, mu_sys)
-        md0 = self.md
-        kk = np.concatenate([k[:5], k[5 : 5 + md], k[5 + md0 : 5 + md0 + md]])
-        Kx = np.zeros((1, len(state_labels)))
-        Kx[0, keep] = kk
+        gain_names = design_state_names(self.md)  # the order of k
+        Kx = np.zeros((1, len(labels)))
+        for name in design_state_names(md):
+            Kx[0, labels.index(name)] = k[gain_names.index(name)]
         dt = self.dt
         # z_{k+1} = z_k + dt th1_k ; u = -Kz z - Kx x
-        B = np.zeros((1, len(state_labels)))
-        B[0, 0] = dt
+        B = np.zeros((1, len(labels)))
+        B[0, labels.index("theta1_rad")] = dt
         return control.ss(
             [[1.0]],
             B,
