@@ -24,6 +24,10 @@ from .task import AscentTask
 
 __all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict"]
 
+#: end codes of a running and of a successful episode (module constants: ``step`` is hot)
+_END_NONE, _END_SUCCESS = K.END.none, K.END.success
+_REWARD_NAMES = REWARDS.names
+
 #: (name, unit, scale) of the ``sensors`` observation: obs[i] = value / scale, clipped to +-10
 #: (from :data:`flexrocket_env.records.SENSORS`)
 SENSOR_OBS = tuple((f.name, f.unit, f.scale_doc or str(f.scale)) for f in SENSORS.fields)
@@ -43,9 +47,9 @@ def info_dict(
     """The ``info`` of one rocket (diagnostics in SI named by ``names``, reward terms, end
     reason)."""
     out: dict[str, Any] = dict(zip(names, info_row.tolist()))
-    out.update(zip(REWARDS.names, terms_row.tolist()))
+    out.update(zip(_REWARD_NAMES, terms_row.tolist()))
     out["termination_reason"] = END_REASONS[code]
-    out["is_success"] = code == K.END.success
+    out["is_success"] = code == _END_SUCCESS
     return out
 
 
@@ -219,6 +223,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._a = np.zeros((1, m))
         self._history: list[tuple[float, ...]] = []
         self._history_index = [self.core.info_record.index(n) for n in RENDER_HISTORY]
+        self._info_names = self.core.info_record.names  # looked up once: step is hot
         self._renderer: Any = None
 
     @property
@@ -243,7 +248,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         c.reset_rows([0], [self.np_random], None if ov is None else [ov])
         self._history.clear()
         self._record()
-        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self.core.info_record.names)
+        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self._info_names)
 
     def step(
         self, action: NDArray[np.float32]
@@ -254,7 +259,10 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             raise ValueError(f"action: expected shape ({m},), got {np.shape(action)}")
         if not np.isfinite(a).all():
             raise ValueError(f"action: must be finite, got {a[0] if a.size == 1 else a.tolist()!r}")
-        self._a[0, :] = a
+        if m == 1:
+            self._a[0, 0] = a[0]  # a scalar store is cheaper than a slice assignment
+        else:
+            self._a[0, :] = a
         c = self.core
         c.step(self._a)
         code = int(c.code[0])
@@ -264,9 +272,9 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return (
             c.obs[0].copy(),
             float(c.reward[0]),
-            code != K.END.none,
+            code != _END_NONE,
             False,
-            info_dict(c.info[0], c.terms[0], code, self.core.info_record.names),
+            info_dict(c.info[0], c.terms[0], code, self._info_names),
         )
 
     def _record(self) -> None:
