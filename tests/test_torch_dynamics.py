@@ -34,7 +34,6 @@ from flexrocket_env.records import (  # noqa: E402
     STATE,
 )
 from flexrocket_env.torchdyn import bench  # noqa: E402
-from flexrocket_env.torchdyn._batch import record_params  # noqa: E402
 
 ACCEL, TORQUE = ix.MODE_ACCEL, ix.MODE_TORQUE
 
@@ -162,7 +161,7 @@ def test_rhs_equals_numba_on_every_option_set(vname: str, mode: int) -> None:
     P = np.repeat(option_rows(v, opts), 2, axis=0)  # two random states per option set
     Y, t, u, wind = random_batch(P, mode, rng)
     D, tau = numba_rhs(t, Y, P, mode, u, wind)
-    Pr = np.stack([record_params(p) for p in P])
+    Pr = np.array(P, dtype=float)
     dy, tau_t = td.rhs(*as_t(t, Y, Pr), mode, *as_t(u, wind))
     # rows of every option set, mixed in one batch: the switches are chosen per row
     assert rel_diff(dy.numpy(), D) < RTOL and rel_diff(tau_t.numpy(), tau) < RTOL
@@ -189,7 +188,7 @@ def test_rk4_steps_equal_numba(vname: str, mode: int) -> None:
     Y, t, u, wind = random_batch(P, mode, rng)
     t = np.minimum(t, 60.0)  # keep the burnout (a step in thrust) out of the 0.25 s window
     h, nsteps = 5e-3, 50
-    Pr = np.stack([record_params(p) for p in P])
+    Pr = np.array(P, dtype=float)
     Yn, Yt = Y.copy(), torch.as_tensor(Y)
     k, out = np.empty((5, Y.shape[1])), np.empty(Y.shape[1])
     for s in range(nsteps):
@@ -218,7 +217,7 @@ def test_rk4_steps_equal_the_batched_numba_integrator() -> None:
         Y, t, u, wind = random_batch(P, mode, rng)
         Yn, tau_n = Y.copy(), np.empty(len(Y))
         integrators.rk4_batch(30.0, Yn, P, mode, u, wind, 4e-3, 5, tau_n)
-        Pr = np.stack([record_params(p) for p in P])
+        Pr = np.array(P, dtype=float)
         Yt, tau_t = td.rk4_steps(30.0, *as_t(Y, Pr), mode, *as_t(u, wind), 4e-3, 5)
         assert rel_diff(Yt.numpy(), Yn) < RTOL and rel_diff(tau_t.numpy(), tau_n) < RTOL
 
@@ -249,7 +248,7 @@ def _gradcheck_inputs(vname: str, options: str, mode: int):
     Y[:, ix.TH2] = rng.uniform(-0.5 * LIM, 0.5 * LIM, 3)  # away from the stops
     Y[:, ix.U1] = np.maximum(Y[:, ix.U1], 50.0)  # moving (alpha is smooth)
     t = rng.uniform(1.0, 60.0, 3)  # away from lift-off and burnout
-    p0 = record_params(P[0])
+    p0 = np.array(P[0], dtype=float)
     mu = int(p0[PARAMS.index("n_modes")])
     idx = np.concatenate(
         [np.arange(PARAMS.size(mu))[PARAMS.slice(n, mu)] for n in CONTINUOUS]
@@ -322,7 +321,7 @@ def P_numba_scales(mu: int) -> np.ndarray:
 def test_no_nan_gradient_at_rest_on_the_pad() -> None:
     """At lift-off the airspeed is zero: alpha is 0 and its gradient finite (no atan2(0, 0))."""
     v = VEHICLES["low_flex_2"]
-    p = torch.as_tensor(record_params(ix.pack(v, model_options("physical"))))
+    p = torch.as_tensor(ix.pack(v, model_options("physical")))
     y = torch.as_tensor(ix.initial_state(2))[None].clone().requires_grad_(True)
     dy, tau = td.rhs(0.0, y, p, ACCEL, 0.0, 0.0)
     (g,) = torch.autograd.grad(dy.sum() + tau.sum(), y)
@@ -355,7 +354,7 @@ def test_jacobians_equal_linearize(nominal, t: float, mode: int) -> None:
     y = nominal.state_at(t)
     p = nominal.p
     u = nominal.theta2_ddot_at(t) if mode == ACCEL else 3.0e3
-    pr = torch.as_tensor(record_params(p))
+    pr = torch.as_tensor(np.array(p, dtype=float))
 
     def f(z):
         dy, tau = td.rhs(t, z[None, :-2], pr, mode, z[-2:-1], z[-1:])
@@ -421,7 +420,7 @@ def test_sensors_equal_the_env_measurement(nominal) -> None:
         C = task_constants(task, nominal.p)
         obs, info, wind = _env_observe(Y, T, P, D, C)
         assert np.sum(np.abs(wind) > 5.0) >= 8  # the wind is on
-        m = td.measure(*as_t(T, Y, record_params(nominal.p), d), mode, 0.0, *as_t(wind))
+        m = td.measure(*as_t(T, Y, np.array(nominal.p, dtype=float), d), mode, 0.0, *as_t(wind))
         got = np.stack([m[k].numpy() for k in td.OUTPUTS[:3]], axis=1)
         assert rel_diff(got, obs[:, :3] * scales) < RTOL
         for k in td.OUTPUTS[3:]:
@@ -434,7 +433,7 @@ def test_sensors_equal_the_env_measurement(nominal) -> None:
 def test_cuda_agrees_with_cpu() -> None:
     rng = np.random.default_rng(9)
     P = option_rows(VEHICLES["high_flex_4"], ALL_OPTIONS)
-    Pr = torch.as_tensor(np.stack([record_params(p) for p in P]))
+    Pr = torch.as_tensor(np.array(P, dtype=float))
     for mode in (ACCEL, TORQUE):
         Y, t, u, wind = random_batch(P, mode, rng)
         args = (*as_t(t, Y, Pr), mode, *as_t(u, wind))
@@ -447,7 +446,7 @@ def test_cuda_agrees_with_cpu() -> None:
 
 
 def test_bad_arguments_name_the_argument() -> None:
-    p = torch.as_tensor(record_params(ix.pack(VEHICLES["low_flex_2"], model_options())))
+    p = torch.as_tensor(ix.pack(VEHICLES["low_flex_2"], model_options()))
     y = torch.zeros(3, STATE.size(2))
     with pytest.raises(ValueError, match="y: .*got last axis 11"):
         td.rhs(0.0, torch.zeros(3, 11, dtype=torch.float64), p, ACCEL, 0.0)

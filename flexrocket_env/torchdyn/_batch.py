@@ -8,12 +8,9 @@ implementations cannot disagree about where an entry lives.
 
 from __future__ import annotations
 
-import numpy as np
 import torch
-from numpy.typing import NDArray
 from torch import Tensor
 
-from ..dynamics import layout as _layout
 from ..records import EPISODE, PARAMS, STATE
 
 __all__ = [
@@ -28,7 +25,6 @@ __all__ = [
     "param_block",
     "state_block",
     "assemble",
-    "record_params",
 ]
 
 #: scalar parameter indices (records.PARAMS), e.g. ``P.length_m``
@@ -106,41 +102,3 @@ def assemble(n: int, pieces: dict[int, Tensor]) -> Tensor:
     if pos != n:
         raise ValueError(f"assemble: pieces cover {pos} entries, expected {n}")
     return torch.cat([pieces[s] for s in starts], dim=-1)
-
-
-# the numba layout's names (dynamics.layout) of the records.PARAMS fields
-_SCALARS = dict(
-    zip(
-        PARAMS.names[:27],
-        "MU L M10 MFLOW TBURN THRUST M2 R2 J2 G RHO0 DECAY AS LM ASCALE CX0 CXA CYA CMA CMX "
-        "XCP O_THRUST O_GRAV O_AERO JETD EXIT TH2LIM".split(),
-    )
-)
-_BLOCKS = {
-    "K": "stiffness_Npm",
-    "ZETA": "zeta",
-    "BH": "b_hat",
-    "GH": "g_hat",
-    "PHI_TIP": "phi_tip",
-    "PHI_MID": "phi_mid",
-    "PHI_CP": "phi_cp",
-    "KG": "kg",
-    "CURV": "curv_root",
-}
-
-
-def record_params(p: NDArray[np.float64]) -> NDArray[np.float64]:
-    """A vector (or (N, np) rows) packed by :func:`flexrocket_env.dynamics.layout.pack`,
-    moved entry by entry, by name, into the records.PARAMS layout the torch kernel reads.
-
-    The identity once ``dynamics.layout`` is generated from records.PARAMS (its modal blocks
-    start at entry 32 before that, at 27 in the declaration); a new copy either way.
-    """
-    p = np.asarray(p, dtype=float)
-    mu = int(np.ravel(p[..., _layout.MU])[0])
-    out = np.zeros(p.shape[:-1] + (PARAMS.size(mu),))
-    for name, const in _SCALARS.items():
-        out[..., PARAMS.index(name)] = p[..., getattr(_layout, const)]
-    for key, sl in _layout.offsets(mu).items():
-        out[..., PARAMS.slice(_BLOCKS[key], mu)] = p[..., sl]
-    return out

@@ -30,7 +30,6 @@ from ..dynamics import layout as ix
 from ..dynamics._jit import HAVE_NUMBA, njit
 from ..dynamics.params import model_options
 from ..records import STATE
-from ._batch import record_params
 from .integrators import rk4_step
 from .kernel import MODE_ACCEL, rhs
 
@@ -174,7 +173,7 @@ def run(
     torch.set_num_threads(torch_threads)
     try:
         for dev in devices:
-            rows += _torch_rows(dev, Y, record_params(P[0]), U, W, repeats)
+            rows += _torch_rows(dev, Y, P[0], U, W, repeats)
     finally:
         torch.set_num_threads(saved)
     return rows
