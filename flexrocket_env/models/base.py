@@ -66,8 +66,9 @@ class Model(Protocol):
         ...
 
     def substeps(self, vehicle: Any, options: Any, p: NDArray[np.float64], dt: float) -> int:
-        """RK4 steps per control step ``dt`` (:func:`substeps_for`)."""
-        ...
+        """RK4 steps per control step ``dt`` (:func:`substeps_for`); shared by the models,
+        which subclass this protocol."""
+        return substeps_for(self.free_flight_hz_max(vehicle, options, p), dt)
 
     def rhs(
         self,

@@ -13,12 +13,12 @@ from ..dynamics.frequencies import free_flight_hz
 from ..dynamics.kernel import rhs
 from ..dynamics.params import ModelOptions, Vehicle
 from ..records import PARAMS, STATE
-from .base import substeps_for
+from .base import Model
 
 __all__ = ["PlanarModel", "PLANAR"]
 
 
-class PlanarModel:
+class PlanarModel(Model):
     """The planar order-n model (:mod:`flexrocket_env.dynamics.kernel`, Eqs. 35-53, A1-A6)."""
 
     name = "planar"
@@ -44,9 +44,6 @@ class PlanarModel:
     def free_flight_hz_max(self, vehicle: Vehicle, options: ModelOptions, p: NDArray) -> float:
         f = free_flight_hz(p, float(p[ix.TBURN]))
         return float(f.max()) if f.size else 0.0
-
-    def substeps(self, vehicle: Vehicle, options: ModelOptions, p: NDArray, dt: float) -> int:
-        return substeps_for(self.free_flight_hz_max(vehicle, options, p), dt)
 
     def rhs(
         self,

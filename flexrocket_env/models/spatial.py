@@ -14,12 +14,12 @@ from ..dynamics.kernel3d import rhs3d
 from ..dynamics.params import ModelOptions
 from ..dynamics.params3d import Vehicle3D
 from ..records import PARAMS_3D, STATE_3D
-from .base import substeps_for
+from .base import Model
 
 __all__ = ["SpatialModel", "SPATIAL"]
 
 
-class SpatialModel:
+class SpatialModel(Model):
     """The general order-n model (:mod:`flexrocket_env.dynamics.kernel3d`)."""
 
     name = "spatial"
@@ -45,9 +45,6 @@ class SpatialModel:
     def free_flight_hz_max(self, vehicle: Vehicle3D, options: ModelOptions, p: NDArray) -> float:
         ff = frequencies3d(vehicle, options, vehicle.propulsion.burn_time_s)["free_flight_hz"]
         return float(max(ff)) if ff else 0.0
-
-    def substeps(self, vehicle: Vehicle3D, options: ModelOptions, p: NDArray, dt: float) -> int:
-        return substeps_for(self.free_flight_hz_max(vehicle, options, p), dt)
 
     def rhs(
         self,
