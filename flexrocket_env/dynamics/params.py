@@ -16,6 +16,7 @@ from typing import Any, ClassVar, TypeVar
 
 __all__ = [
     "ConfigError",
+    "UnknownKeywordError",
     "Body",
     "Nozzle",
     "Propulsion",
@@ -39,6 +40,15 @@ __all__ = [
 
 class ConfigError(ValueError):
     """A configuration value is missing, unknown, of the wrong type or out of range."""
+
+
+class UnknownKeywordError(ConfigError, TypeError):
+    """A keyword argument the callee does not take.
+
+    Also a :class:`TypeError`, the exception Python raises for an unexpected keyword: wrappers
+    that probe optional keywords (torchrl's ``GymEnv`` passes ``frameskip`` and drops it on a
+    ``TypeError`` saying "unexpected keyword argument 'frameskip'") work with the envs.
+    """
 
 
 def config_field(

@@ -134,10 +134,12 @@ class FlexRocket3DEnv(FlexRocketEnv):
     ranges; `vehicle` a built-in 3-D vehicle or a 3-D YAML path), validated with errors that
     name the keyword and the allowed range.  `substeps=0` picks the fewest RK4 steps with
     omega_max h <= 0.85 (4 for `paper_high_flex_3d`).  `render_mode`: None only (the env has
-    no renderer yet; `render()` warns and returns None).
+    no renderer yet; `render()` warns and returns None).  `numeric_info=True`: numeric-only
+    `info` as `FlexRocket-v0` (`termination_code` for `termination_reason`).
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; the `numeric_info` keyword added (default False: info unchanged);
+      an unknown keyword is also a `TypeError` (same message).
 
     ## Example
     >>> import gymnasium as gym

@@ -22,7 +22,7 @@ from .ascent import PLANAR_ASCENT, AscentModel
 from .core import AscentCore
 from .task import AscentTask
 
-__all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict"]
+__all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict", "check_numeric_info"]
 
 #: end codes of a running and of a successful episode (module constants: ``step`` is hot)
 _END_NONE, _END_SUCCESS = K.END.none, K.END.success
@@ -43,14 +43,26 @@ def info_dict(
     terms_row: NDArray[np.float64],
     code: int,
     names: tuple[str, ...] = INFO.names,
+    numeric: bool = False,
 ) -> dict[str, Any]:
     """The ``info`` of one rocket (diagnostics in SI named by ``names``, reward terms, end
-    reason)."""
+    reason: ``termination_reason``, a string, or with ``numeric`` ``termination_code``, the
+    end code, whose name is ``END_REASONS[code]``)."""
     out: dict[str, Any] = dict(zip(names, info_row.tolist()))
     out.update(zip(_REWARD_NAMES, terms_row.tolist()))
-    out["termination_reason"] = END_REASONS[code]
+    if numeric:
+        out["termination_code"] = code
+    else:
+        out["termination_reason"] = END_REASONS[code]
     out["is_success"] = code == _END_SUCCESS
     return out
+
+
+def check_numeric_info(numeric_info: Any) -> bool:
+    """The ``numeric_info`` keyword, checked: True or False."""
+    if not isinstance(numeric_info, (bool, np.bool_)):
+        raise ValueError(f"numeric_info: must be True or False, got {numeric_info!r}")
+    return bool(numeric_info)
 
 
 class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -177,7 +189,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     `servo_bandwidth_radps`, the load limits `qalpha_limit_Pa_rad`, `bending_limit_Nm`,
     `attitude_error_limit_deg`, the pitch program `pitch_*`, the disturbances
     `wind_speed_mps`, `gust_speed_mps`, `gust_time_s`, and the reward weights `w_*`,
-    `tracking_scale_deg`.
+    `tracking_scale_deg`.  An unknown keyword raises
+    `flexrocket_env.dynamics.params.UnknownKeywordError`, a `ValueError` and a `TypeError`
+    (what wrappers such as torchrl's `GymEnv` expect when they probe `frameskip`).
+
+    `numeric_info=True` (default False) makes `info` numeric only, for tensor-based libraries
+    (torchrl, skrl): `info["termination_code"]`, the end code (an int; its name is
+    `flexrocket_env.records.END_REASONS[code]`, 0 = running, 1 = burnout), replaces the
+    string `info["termination_reason"]`; every other entry is unchanged.
 
     ```python
     import gymnasium as gym
@@ -186,7 +205,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Version History
     * v0: initial version; `reset(options={"dispersion": ...})` added (episodes without it
-      unchanged).
+      unchanged); the `numeric_info` keyword added (default False: info unchanged); an
+      unknown keyword is also a `TypeError` (same message).
 
     ## Example
     >>> import gymnasium as gym
@@ -207,7 +227,10 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     #: the model the env flies (the 3-D env: :data:`.ascent.SPATIAL_ASCENT`)
     _model: AscentModel = PLANAR_ASCENT
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, render_mode: str | None = None, numeric_info: bool = False, **kwargs: Any
+    ) -> None:
+        self._numeric_info = check_numeric_info(numeric_info)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode: must be None or one of "
@@ -248,7 +271,9 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         c.reset_rows([0], [self.np_random], None if ov is None else [ov])
         self._history.clear()
         self._record()
-        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self._info_names)
+        return c.obs[0].copy(), info_dict(
+            c.info[0], c.terms[0], 0, self._info_names, self._numeric_info
+        )
 
     def step(
         self, action: NDArray[np.float32]
@@ -274,7 +299,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             float(c.reward[0]),
             code != _END_NONE,
             False,
-            info_dict(c.info[0], c.terms[0], code, self._info_names),
+            info_dict(c.info[0], c.terms[0], code, self._info_names, self._numeric_info),
         )
 
     def _record(self) -> None:

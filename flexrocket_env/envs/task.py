@@ -3,7 +3,8 @@
 One frozen dataclass, :class:`AscentTask`, is the single source of the defaults; every field
 carries its allowed range, and every env keyword argument is a field of it, so a bad keyword
 raises :class:`~flexrocket_env.dynamics.params.ConfigError` (a ``ValueError``) naming the
-keyword and the allowed range.
+keyword and the allowed range (an unknown keyword:
+:class:`~flexrocket_env.dynamics.params.UnknownKeywordError`, also a ``TypeError``).
 
 Dispersion levels (all draws from the env's generator at reset, in the order listed):
 
@@ -41,7 +42,7 @@ from numpy.typing import NDArray
 
 from ..dynamics import layout as ix
 from ..dynamics.basis import ModeBasis
-from ..dynamics.params import ConfigError, check_fields, config_field
+from ..dynamics.params import ConfigError, UnknownKeywordError, check_fields, config_field
 from ..models.base import substeps_for
 from ..models.planar import PLANAR
 from ..records import EPISODE, REWARDS, TASK
@@ -55,7 +56,12 @@ __all__ = [
     "check_episode_overrides",
     "episode_parameter_names",
     "substeps_for",
+    "ENV_KEYWORDS",
 ]
+
+#: keywords of the env classes that are not task fields (the vector envs add ``num_envs``,
+#: ``max_episode_steps`` and ``autoreset_mode``)
+ENV_KEYWORDS = ("render_mode", "numeric_info")
 
 DISPERSION_LEVELS = ("off", "nominal", "dispersed")
 
@@ -153,9 +159,10 @@ def build_task(cls: type[AscentTask], env_name: str, kwargs: dict[str, Any]) -> 
     names = [f.name for f in fields(cls)]
     unknown = sorted(set(kwargs) - set(names))
     if unknown:
-        raise ConfigError(
-            f"{unknown[0]}: unknown keyword argument of {env_name}; "
-            f"allowed: {names + ['render_mode']}"
+        # the parenthesis is Python's own wording, which wrappers probing keywords match
+        raise UnknownKeywordError(
+            f"{unknown[0]}: unknown keyword argument of {env_name} (got an unexpected keyword "
+            f"argument {unknown[0]!r}); allowed: {names + list(ENV_KEYWORDS)}"
         )
     return cls(**kwargs)
 

@@ -3,9 +3,26 @@
 Seeding rule: ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` (a list of seeds is used as
 given), so sub-env ``i`` follows exactly the trajectory of a single ``FlexRocket-v0`` reset with
 ``seed=s + i``; later episodes of a sub-env continue its own generator, as ``reset()`` without
-a seed does in the single env.  Autoreset follows Gymnasium 1.x ``NEXT_STEP``: the step after
-an episode ends resets that sub-env (its action is ignored) and returns the first observation
-with reward 0 and terminated = truncated = False.
+a seed does in the single env.
+
+Autoreset (``autoreset_mode=``, Gymnasium 1.x :class:`~gymnasium.vector.AutoresetMode`, also
+its string value; ``metadata["autoreset_mode"]`` and the ``autoreset_mode`` attribute say which)
+follows ``gymnasium.vector.SyncVectorEnv`` of the single env exactly:
+
+- ``NEXT_STEP`` (the default): the step after an episode ends resets that sub-env (its action
+  is ignored) and returns the first observation with reward 0 and terminated = truncated =
+  False.
+- ``SAME_STEP``: the step that ends an episode resets that sub-env at once: it returns the new
+  episode's first observation and reset info with the ending step's reward, terminated and
+  truncated; the last observation of the ended episode is ``infos["final_obs"][i]`` (an object
+  array, None for the other sub-envs) and its step info ``infos["final_info"]`` (a dict of
+  arrays like ``infos``), each with its ``_final_obs``/``_final_info`` mask.
+- ``DISABLED``: nothing resets itself; an ended sub-env must be restarted with
+  ``reset(options={"reset_mask": mask})`` before the next ``step``, which otherwise raises.
+
+``numeric_info=True`` (default False): numeric-only ``infos`` for tensor-based libraries: the
+end reason is ``infos["termination_code"]`` (int64; names ``flexrocket_env.records.END_REASONS``)
+instead of the string array ``infos["termination_reason"]``.
 
 Partial reset (Gymnasium 1.1+ convention, as ``SyncVectorEnv``): ``reset(options={"reset_mask":
 mask})`` with a bool array of shape (num_envs,) starts new episodes only in the masked sub-envs
@@ -36,16 +53,34 @@ from ..records.info import RENDER_HISTORY
 from . import _kernels as K
 from .ascent import PLANAR_ASCENT, AscentModel
 from .core import AscentCore
+from .flex_rocket_v0 import check_numeric_info
 
-__all__ = ["FlexRocketVectorEnv"]
+__all__ = ["FlexRocketVectorEnv", "check_autoreset_mode"]
+
+#: the string end reason of each end code, indexable by a code array
+_REASONS = np.asarray(END_REASONS, dtype=object)
+
+
+def check_autoreset_mode(autoreset_mode: Any) -> AutoresetMode:
+    """The ``autoreset_mode`` keyword, checked: an :class:`AutoresetMode` or its value."""
+    if isinstance(autoreset_mode, AutoresetMode):
+        return autoreset_mode
+    allowed = [m.value for m in AutoresetMode]
+    if isinstance(autoreset_mode, str) and autoreset_mode in allowed:
+        return AutoresetMode(autoreset_mode)
+    raise ValueError(
+        f"autoreset_mode: must be a gymnasium.vector.AutoresetMode or one of {allowed}, got "
+        f"{autoreset_mode!r}"
+    )
 
 
 class FlexRocketVectorEnv(VectorEnv):
     """``num_envs`` rockets of :class:`~flexrocket_env.envs.flex_rocket_v0.FlexRocketEnv`.
 
-    Takes the single env's keyword arguments plus ``num_envs`` and ``max_episode_steps``
-    (truncation, from the registration spec).  ``infos`` holds one array per key with its
-    ``_key`` mask (Gymnasium's vector info convention).
+    Takes the single env's keyword arguments plus ``num_envs``, ``max_episode_steps``
+    (truncation, from the registration spec) and ``autoreset_mode`` (``NEXT_STEP``,
+    ``SAME_STEP`` or ``DISABLED``; see the module docstring).  ``infos`` holds one array per key
+    with its ``_key`` mask (Gymnasium's vector info convention).
     """
 
     metadata = {
@@ -64,8 +99,12 @@ class FlexRocketVectorEnv(VectorEnv):
         num_envs: int = 1,
         max_episode_steps: int | None = 3600,
         render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        numeric_info: bool = False,
         **kwargs: Any,
     ) -> None:
+        self.autoreset_mode = check_autoreset_mode(autoreset_mode)
+        self._numeric_info = check_numeric_info(numeric_info)
         if (
             isinstance(num_envs, bool)
             or not isinstance(num_envs, (int, np.integer))
@@ -90,7 +129,11 @@ class FlexRocketVectorEnv(VectorEnv):
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
         self.core = AscentCore(self.num_envs, self.task, self._model)
-        self.metadata = dict(self.metadata, render_fps=int(round(self.task.control_hz)))
+        self.metadata = dict(
+            self.metadata,
+            render_fps=int(round(self.task.control_hz)),
+            autoreset_mode=self.autoreset_mode,
+        )
         self.single_action_space = spaces.Box(-1.0, 1.0, (self._model.n_actions,), dtype=np.float32)
         self.single_observation_space = spaces.Box(
             -10.0, 10.0, (self.core.n_obs,), dtype=np.float32
@@ -180,7 +223,8 @@ class FlexRocketVectorEnv(VectorEnv):
         self.core.reset_rows(rows, self._rngs, overrides)
         self._elapsed[rows] = 0
         self._autoreset[rows] = False
-        return self.core.obs.copy(), self._infos(np.zeros(N, dtype=np.int8))
+        # as SyncVectorEnv: the info masks are the reset mask (the other rows' values are kept)
+        return self.core.obs.copy(), self._infos(np.zeros(N, dtype=np.int8), mask.copy())
 
     def step(
         self, actions: NDArray[np.float32]
@@ -206,6 +250,12 @@ class FlexRocketVectorEnv(VectorEnv):
                 f"{np.flatnonzero(bad).tolist()}"
             )
         c = self.core
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset.any():
+            raise ValueError(
+                f"actions: sub-envs {np.flatnonzero(self._autoreset).tolist()} have ended; with "
+                "autoreset_mode=DISABLED restart them with reset(options={'reset_mask': mask}) "
+                "before the next step"
+            )
         c.step(np.ascontiguousarray(a))
         self._elapsed += 1
         code = c.code.copy()
@@ -216,7 +266,9 @@ class FlexRocketVectorEnv(VectorEnv):
             else np.zeros(N, dtype=bool)
         )
         reward = c.reward.copy()
-        if self._autoreset.any():
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            return self._step_same_step(reward, terminated, truncated, code)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._autoreset.any():
             rows = np.flatnonzero(self._autoreset)
             c.reset_rows(rows, self._rngs)
             self._elapsed[rows] = 0
@@ -228,19 +280,63 @@ class FlexRocketVectorEnv(VectorEnv):
         self._record()
         return c.obs.copy(), reward, terminated, truncated, self._infos(code)
 
-    def _infos(self, code: NDArray[np.int8]) -> dict[str, Any]:
+    def _step_same_step(
+        self,
+        reward: NDArray[np.float64],
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+        code: NDArray[np.int8],
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        """``SAME_STEP``: the ended sub-envs restart now; their last observation and step info
+        go to ``final_obs``/``final_info`` (as ``SyncVectorEnv`` does)."""
         c = self.core
+        ended = terminated | truncated
+        if not ended.any():
+            self._record()
+            return c.obs.copy(), reward, terminated, truncated, self._infos(code)
+        rows = np.flatnonzero(ended)
+        final_info = self._infos(code, mask=ended)
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for r in rows:
+            final_obs[r] = c.obs[r].copy()
+        self._record()  # the ending step, before sub-env 0 (the rendered one) restarts
+        c.reset_rows(rows, self._rngs)
+        self._elapsed[rows] = 0
+        code[rows] = K.END.none
+        self._record()
+        infos = self._infos(code)
+        infos["final_obs"], infos["_final_obs"] = final_obs, ended
+        infos["final_info"], infos["_final_info"] = final_info, ended
+        return c.obs.copy(), reward, terminated, truncated, infos
+
+    def _infos(
+        self, code: NDArray[np.int8], mask: NDArray[np.bool_] | None = None
+    ) -> dict[str, Any]:
+        """The vector ``infos`` of the current rows, every key with the mask ``mask`` (default:
+        all sub-envs)."""
+        c = self.core
+        mask = self._mask if mask is None else mask
         out: dict[str, Any] = {}
         for j, name in enumerate(self.core.info_record.names):
             out[name] = c.info[:, j].copy()
-            out["_" + name] = self._mask
+            out["_" + name] = mask
         for j, name in enumerate(REWARDS.names):
             out[name] = c.terms[:, j].copy()
-            out["_" + name] = self._mask
-        out["termination_reason"] = np.asarray(END_REASONS, dtype=object)[code]
-        out["_termination_reason"] = self._mask
+            out["_" + name] = mask
+        if self._numeric_info:
+            out["termination_code"] = code.astype(np.int64)
+            out["_termination_code"] = mask
+        else:
+            out["termination_reason"] = _REASONS[code]
+            out["_termination_reason"] = mask
         out["is_success"] = code == K.END.success
-        out["_is_success"] = self._mask
+        out["_is_success"] = mask
         return out
 
     def _record(self) -> None:
