@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agents.controllers.base import Controller
+from flexrocket_env.records import END_REASONS
 
 __all__ = [
     "EpisodeMetrics",
@@ -155,7 +156,11 @@ def rollout(
             ob.step(k, info, active)
         ended = active & (np.asarray(te) | np.asarray(tr))
         if ended.any():
-            reason[ended] = info["termination_reason"][ended]
+            if "termination_code" in info:  # an env made with numeric_info=True
+                codes = np.asarray(info["termination_code"])[ended]
+                reason[ended] = np.asarray(END_REASONS, dtype=object)[codes]
+            else:
+                reason[ended] = info["termination_reason"][ended]
             success[ended] = np.asarray(info["is_success"])[ended]
             t_end[ended] = np.asarray(info["time_s"])[ended]
             for ob in observers:

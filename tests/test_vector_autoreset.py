@@ -16,6 +16,7 @@ import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import flexrocket_env  # noqa: F401  (registers the envs)
+from agents.rollout import rollout
 from flexrocket_env import ENV_ID, ENV_ID_3D
 from flexrocket_env.dynamics.params import ConfigError, UnknownKeywordError
 from flexrocket_env.records import END_REASONS
@@ -169,3 +170,27 @@ def test_unknown_keyword_is_a_type_error(env_id):
         assert isinstance(e.value, ConfigError) and isinstance(e.value, UnknownKeywordError)
         assert "frameskip: unknown keyword argument of" in str(e.value)
         assert "numeric_info" in str(e.value)  # the allowed keywords are listed
+
+
+class _FullTorque:
+    """Full nozzle torque: tumbles past the tight attitude limit within a few steps."""
+
+    observation_mode = "sensors"
+
+    def reset(self, mask=None) -> None:
+        pass
+
+    def act(self, obs):
+        return np.ones((len(obs), 1), dtype=np.float32)
+
+
+def test_rollout_reads_the_numeric_end_code():
+    """``agents.rollout`` names the end from ``termination_code`` as from the string."""
+    eps = []
+    for numeric in (False, True):
+        venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                            max_episode_steps=LIMIT, numeric_info=numeric, **KW)  # fmt: skip
+        eps.append(rollout(venv, _FullTorque(), seed=0))
+    assert eps[0].reason.tolist() == eps[1].reason.tolist() == ["attitude_error_limit"] * 2
+    np.testing.assert_array_equal(eps[0].steps, eps[1].steps)
+    assert eps[0].steps.max() < LIMIT
