@@ -1,8 +1,9 @@
 """Native vector env of ``FlexRocket3D-v0``: N 3-D rockets stepped in one JIT call.
 
-:class:`~flexrocket_env.envs.vector.FlexRocketVectorEnv` (seeding rule, next-step autoreset,
-partial reset with ``options["reset_mask"]``, per-sub-env ``options["dispersion"]``, vector
-``infos``) over :class:`.core3d.AscentCore3D`; actions have shape (num_envs, 2).
+:class:`~flexrocket_env.envs.vector.FlexRocketVectorEnv` (seeding rule, ``autoreset_mode``
+NEXT_STEP by default, SAME_STEP or DISABLED, partial reset with ``options["reset_mask"]``,
+per-sub-env ``options["dispersion"]``, vector ``infos``, ``numeric_info``) over
+:class:`.core3d.AscentCore3D`; actions have shape (num_envs, 2).
 """
 
 from __future__ import annotations
