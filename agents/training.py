@@ -13,7 +13,9 @@ A run directory ``runs/NAME`` holds::
     model.zip               final model            vecnormalize.pkl   its VecNormalize stats
     best_model.zip          best eval mean return  best_vecnormalize.pkl
     checkpoints/            rl_model_N_steps.zip, rl_model_vecnormalize_N_steps.pkl,
-                            rl_model_replay_buffer_N_steps.pkl (off-policy algorithms)
+                            rl_model_replay_buffer_N_steps.pkl (off-policy algorithms),
+                            rl_model_N_steps.json (their sizes and sha256; agents.checkpoints)
+    .lock                   while a process trains it (one writer per run)
     eval/evaluations.npz    eval log (timesteps, returns, lengths, successes)
     tb/ALGO_1/              TensorBoard events (continued on resume)
     learning_curve.png      eval return and success rate against env steps
@@ -48,8 +50,10 @@ import yaml
 from flexrocket_env import ENV_ID
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError, builtin_config_dir, parse_overrides, read_yaml
+from flexrocket_env.folderlock import FolderBusyError, FolderLock
 from flexrocket_env.records import SENSORS
 
+from . import checkpoints
 from .controllers.sb3 import ALGOS
 from .rollout import rollout
 
@@ -107,7 +111,6 @@ _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu")
 #: constructor keywords that the pipeline sets itself
 _RESERVED = ("self", "env", "policy", "tensorboard_log", "verbose", "seed", "device")
 _RESERVED += ("_init_setup_model", "action_noise")
-_CKPT_PREFIX = "rl_model"
 
 
 def _config_dir() -> Any:
@@ -590,7 +593,6 @@ def _build_envs(cfg: TrainConfig, seed: int, steps: int = 0) -> tuple[Any, Any]:
 def _callbacks(cfg: TrainConfig, run: Path, eval_env: Any, resumed: bool) -> Any:
     from stable_baselines3.common.callbacks import (
         CallbackList,
-        CheckpointCallback,
         EvalCallback,
         StopTrainingOnRewardThreshold,
     )
@@ -602,20 +604,6 @@ def _callbacks(cfg: TrainConfig, run: Path, eval_env: Any, resumed: bool) -> Any
 
     # SB3 counts eval/checkpoint periods in calls of one learn(); a resume or a curriculum
     # stage starts a new learn(), so both trigger on multiples of env steps instead.
-    class StepCheckpoint(CheckpointCallback):
-        """CheckpointCallback every ``checkpoint_freq`` env steps of the whole run."""
-
-        def _init_callback(self) -> None:
-            super()._init_callback()
-            self._k = self.model.num_timesteps // ckpt_steps
-
-        def _on_step(self) -> bool:
-            k = self.num_timesteps // ckpt_steps
-            if k > self._k:
-                self._k = k
-                return super()._on_step()  # save_freq=1: saves now
-            return True
-
     class SeededEvalCallback(EvalCallback):
         """EvalCallback every ``eval_freq`` env steps of the whole run, on the same seeded
         episodes every time, continuing an earlier log, saving the VecNormalize stats of the
@@ -665,39 +653,29 @@ def _callbacks(cfg: TrainConfig, run: Path, eval_env: Any, resumed: bool) -> Any
         deterministic=True,
         verbose=1,
     )
-    ckpt = StepCheckpoint(
-        save_freq=1,  # gated by env steps in _on_step
-        save_path=str(run / "checkpoints"),
-        name_prefix=_CKPT_PREFIX,
-        save_replay_buffer=cfg.algo in ("sac", "td3"),
-        save_vecnormalize=_normalize_kwargs(hp) is not None,
-    )
+    ckpt = checkpoints.step_checkpoint(run, ckpt_steps)  # atomic, with a manifest
     return CallbackList([ckpt, eval_cb])
 
 
 def _save_checkpoint(model: Any, run: Path) -> Path:
-    """Checkpoint now (model, VecNormalize, replay buffer), named like CheckpointCallback."""
-    d = run / "checkpoints"
-    d.mkdir(parents=True, exist_ok=True)
-    n = model.num_timesteps
-    path = d / f"{_CKPT_PREFIX}_{n}_steps.zip"
-    model.save(path)
-    vn = model.get_vec_normalize_env()
-    if vn is not None:
-        vn.save(str(d / f"{_CKPT_PREFIX}_vecnormalize_{n}_steps.pkl"))
-    if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
-        model.save_replay_buffer(d / f"{_CKPT_PREFIX}_replay_buffer_{n}_steps.pkl")
-    return path
+    """Checkpoint now (model, VecNormalize, replay buffer), atomically (:mod:`.checkpoints`)."""
+    return checkpoints.save_checkpoint(model, run)
 
 
 def latest_checkpoint(run: Path) -> tuple[Path, int] | None:
-    """(model .zip, steps) of the newest checkpoint of a run, or None."""
-    best = None
-    for p in (run / "checkpoints").glob(f"{_CKPT_PREFIX}_*_steps.zip"):
-        m = re.fullmatch(rf"{_CKPT_PREFIX}_(\d+)_steps", p.stem)
-        if m and (best is None or int(m.group(1)) > best[1]):
-            best = (p, int(m.group(1)))
-    return best
+    """(model .zip, steps) of the newest checkpoint of a run, or None (not verified)."""
+    found = checkpoints.checkpoints(run)
+    return found[0] if found else None
+
+
+def _lock(run: Path, what: str) -> FolderLock:
+    """The run directory's writer lock; a busy run is a one-line :class:`ConfigError`."""
+    lock = FolderLock(run, what)
+    try:
+        lock.acquire()
+    except FolderBusyError as e:
+        raise ConfigError(str(e)) from None
+    return lock
 
 
 # -- train / resume --------------------------------------------------------------------------
@@ -765,10 +743,10 @@ def _learn(
     ckpt = _save_checkpoint(model, run)
     done = model.num_timesteps - start_steps
     if not interrupted:
-        model.save(run / "model.zip")
+        checkpoints.save_atomic(run / "model.zip", model.save)
         vn = model.get_vec_normalize_env()
         if vn is not None:
-            vn.save(str(run / "vecnormalize.pkl"))
+            checkpoints.save_atomic(run / "vecnormalize.pkl", lambda p: vn.save(str(p)))
         if (run / "eval" / "evaluations.npz").is_file():
             try:
                 plot_learning_curve(run)
@@ -810,7 +788,13 @@ def train(cfg: TrainConfig, run: str | Path, *, progress_bar: bool = True) -> Tr
             f"--out {run}: already holds a run; pass --resume {run} to continue it, or "
             f"choose another --out"
         )
-    run.mkdir(parents=True, exist_ok=True)
+    with _lock(run, f"--out {run}"):
+        if (run / "config.yaml").exists():  # another writer got there first
+            raise ConfigError(f"--out {run}: already holds a run")
+        return _train(cfg, run, progress_bar)
+
+
+def _train(cfg: TrainConfig, run: Path, progress_bar: bool) -> TrainResult:
     save_config(cfg, run / "config.yaml")
     _torch_threads(cfg)
     train_env, eval_env = _build_envs(cfg, cfg.seed)
@@ -866,46 +850,69 @@ def resume(
     command: str | None = None,
     progress_bar: bool = True,
 ) -> TrainResult:
-    """Continue a run from its newest checkpoint up to ``timesteps`` total env steps."""
-    from stable_baselines3.common.vec_env import VecNormalize
+    """Continue a run from its newest intact checkpoint up to ``timesteps`` total env steps.
 
+    Nothing in ``run`` changes (not ``config.yaml``) until a checkpoint is verified and
+    loaded: the checkpoints are tried newest first (:func:`.checkpoints.newest_intact`: the
+    manifest's sha256, the zip's CRCs, the companion files), each one skipped is reported on
+    stderr, and none intact is a :class:`ConfigError`.  The run is locked while it trains.
+    """
     run = Path(run)
     if not (run / "config.yaml").is_file():
         raise ConfigError(f"--resume {run}: no config.yaml, not a training run directory")
-    cfg = TrainConfig.from_dict(yaml.safe_load((run / "config.yaml").read_text()))
+    with _lock(run, f"--resume {run}"):
+        return _resume(run, timesteps, command, progress_bar)
+
+
+def _resume(
+    run: Path, timesteps: int | None, command: str | None, progress_bar: bool
+) -> TrainResult:
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    try:
+        cfg = TrainConfig.from_dict(yaml.safe_load((run / "config.yaml").read_text()))
+    except (yaml.YAMLError, KeyError, TypeError, ValueError) as e:
+        raise ConfigError(f"--resume {run}: config.yaml is not a training config ({e})") from None
     if timesteps is not None:
         _validate({"n_timesteps": timesteps}, cfg.algo, "command line")
         cfg.hyperparams["n_timesteps"] = int(timesteps)
-    cfg.commands.append(command or shlex.join(["flexrocket", "train", *sys.argv[1:]]))
-    cfg.versions = library_versions()
-    ck = latest_checkpoint(run)
+    normalized = _normalize_kwargs(cfg.hyperparams) is not None
+    off_policy = cfg.algo in ("sac", "td3")
+    ck, skipped = checkpoints.newest_intact(run, normalized, off_policy)
     if ck is None:
-        raise ConfigError(f"--resume {run}: no checkpoint in {run / 'checkpoints'}")
+        why = f" ({len(skipped)} damaged, see above)" if skipped else ""
+        raise ConfigError(f"--resume {run}: no intact checkpoint in {run / 'checkpoints'}{why}")
     path, steps = ck
-    save_config(cfg, run / "config.yaml")
+    names = checkpoints.checkpoint_files(steps)
     _torch_threads(cfg)
     # new episodes after the restart: the env generators are reseeded from the step count
     train_env, eval_env = _build_envs(cfg, cfg.seed + steps, steps)
-    vn_path = run / "checkpoints" / f"{_CKPT_PREFIX}_vecnormalize_{steps}_steps.pkl"
-    if isinstance(train_env, VecNormalize):
-        if not vn_path.is_file():
-            raise ConfigError(f"--resume {run}: missing {vn_path}")
-        train_env = VecNormalize.load(str(vn_path), train_env.venv)
-        train_env.training = True
-    cls = _algo_class(cfg.algo)
-    model = cls.load(
-        path,
-        env=train_env,
-        device="cpu",
-        tensorboard_log=str(run / "tb") if _has_tensorboard() else None,
-        **_resume_overrides(cfg),
-    )
+    try:
+        if isinstance(train_env, VecNormalize):
+            train_env = VecNormalize.load(str(path.parent / names["vecnormalize"]), train_env.venv)
+            train_env.training = True
+        cls = _algo_class(cfg.algo)
+        model = cls.load(
+            path,
+            env=train_env,
+            device="cpu",
+            tensorboard_log=str(run / "tb") if _has_tensorboard() else None,
+            **_resume_overrides(cfg),
+        )
+        if off_policy:
+            model.load_replay_buffer(path.parent / names["replay_buffer"])
+    except Exception as e:  # noqa: BLE001 - a checkpoint SB3 cannot load: nothing changed
+        train_env.close()
+        eval_env.close()
+        raise ConfigError(
+            f"--resume {run}: cannot load checkpoint {path.name} ({type(e).__name__}: {e})"
+        ) from None
     model.set_random_seed(cfg.seed + steps)
-    rb = run / "checkpoints" / f"{_CKPT_PREFIX}_replay_buffer_{steps}_steps.pkl"
-    if cfg.algo in ("sac", "td3"):
-        if not rb.is_file():
-            raise ConfigError(f"--resume {run}: missing replay buffer {rb}")
-        model.load_replay_buffer(rb)
+    # verified and loaded: from here on the run changes
+    checkpoints.remove_temporaries(run)
+    cfg.commands.append(command or shlex.join(["flexrocket", "train", *sys.argv[1:]]))
+    cfg.versions = library_versions()
+    save_config(cfg, run / "config.yaml")
     print(f"resuming {run} from {path.name} at {model.num_timesteps} steps", file=sys.stderr)
     return _learn(model, cfg, run, eval_env, True, progress_bar and _has_progress_bar())
 

@@ -13,6 +13,11 @@ Examples
     flexrocket montecarlo --controller pid --runs 10000 --out results/mc --resume
     flexrocket montecarlo --controller lqr --runs 2000 --backend dask --scheduler tcp://host:8786
     flexrocket montecarlo --replay results/mc 42
+
+``--out`` has one writer at a time (``.lock``) and one campaign (``manifest.json``: config
+hash, per part rows and sha256); ``--resume``, ``--replay`` and the summary check the parts
+against it.  Exit status: 0, 1 when the campaign cannot run or the store (or a replay) does
+not match, 2 on a bad argument, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -63,7 +68,16 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--batch-size", type=int, default=100, help="runs per batch (default 100)")
     ap.add_argument("--trace-every", type=int, default=25, help="steps between trace samples")
     ap.add_argument("--out", default="runs/montecarlo", help="results folder")
-    ap.add_argument("--resume", action="store_true", help="finish the campaign in --out")
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish the campaign in --out (parts failing the manifest check are re-flown)",
+    )
+    ap.add_argument(
+        "--force",
+        action="store_true",
+        help="discard the results in --out (another campaign's, or this one's) and fly anew",
+    )
     ap.add_argument("--confidence", type=float, default=0.95, help="of the Wilson interval")
     ap.add_argument("--no-plots", action="store_true", help="summary without plots")
     ap.add_argument("--replay", nargs=2, metavar=("DIR", "RUN_ID"), help="fly one run of DIR alone")
@@ -72,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns 0, 1 when the campaign cannot run, 2 on a bad argument."""
+    """Entry point; returns 0, 1 when the campaign cannot run or a check fails, 2 on a bad
+    argument."""
     args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)
     err = "flexrocket montecarlo: error:"
@@ -91,6 +106,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"{r['matches']}"
             )
             print("wrote " + ", ".join(str(p) for p in r["paths"]))
+            if r["matches"] is False:
+                print(
+                    f"{err} run {a.replay[1]}: the replay differs from the stored row "
+                    f"({', '.join(r['differs'])})",
+                    file=sys.stderr,
+                )
+                return 1
             return 0
         if not a.controller or a.runs is None:
             print(
@@ -117,6 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             workers=a.workers,
             scheduler=a.scheduler,
             resume=a.resume,
+            force=a.force,
             progress=not a.quiet,
             command=shlex.join(["flexrocket", "montecarlo", *args]),
             connect_timeout=a.connect_timeout,

@@ -9,7 +9,8 @@ or the order batches finish; :func:`replay` flies it alone.
 - :mod:`.spec`: dispersion definitions (YAML), the campaign, the per-run draws;
 - :mod:`.runner`: one batch on the native vector env (:func:`agents.rollout.rollout`), the
   local process pool and Dask, :func:`run_campaign`;
-- :mod:`.store`: Parquet parts, resume, :func:`read_results`;
+- :mod:`.store`: Parquet parts, their manifest (row counts, sha256, the config hash), the
+  folder lock, resume checks, :func:`read_results`;
 - :mod:`.statistics`: :func:`summarize` (Wilson interval, loads, correlations);
 - :mod:`.plots`: the summary's figures; :mod:`.replay`: one run alone.
 
@@ -31,17 +32,30 @@ from .spec import (
     run_seed_sequence,
 )
 from .statistics import summarize, wilson_interval
-from .store import done_batches, read_results
+from .store import (
+    StoreCheck,
+    campaign_lock,
+    check_store,
+    config_hash,
+    done_batches,
+    load_manifest,
+    read_results,
+)
 
 __all__ = [
     "Campaign",
     "DispersionSpec",
     "Distribution",
     "MonteCarloError",
+    "StoreCheck",
     "campaign_fields",
+    "campaign_lock",
+    "check_store",
+    "config_hash",
     "done_batches",
     "fly_batch",
     "load_dispersion",
+    "load_manifest",
     "parse_distribution",
     "read_results",
     "replay",

@@ -17,29 +17,54 @@ from flexrocket_env import ENV_ID
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.dynamics.params import ConfigError
 
-from .errors import MonteCarloError
 from .runner import spec_of
 from .spec import Campaign, run_parameters
-from .store import read_results
+from .store import campaign_lock, load_campaign_config, read_results
 
-__all__ = ["replay"]
+__all__ = ["COMPARED", "replay"]
+
+
+#: stored columns a replay must reproduce exactly (the episode result's attribute names)
+COMPARED = (
+    "success",
+    "reason",
+    "t_end_s",
+    "pitch_rms_deg",
+    "max_qalpha_Pa_rad",
+    "max_bending_frac",
+    "max_gimbal_deg",
+    "max_gimbal_rate_degps",
+    "ret",
+)
 
 
 def replay(out: str | Path, run_id: int) -> dict[str, Any]:
     """Fly run ``run_id`` of the campaign in ``out`` alone (single env, scalar controller).
 
+    The store is checked first (config.yaml against manifest.json, every part against its
+    size, sha256 and row count): a mismatch raises :class:`MonteCarloError` naming it.
     Writes ``out/replay/run_IIIIII.csv`` (full trajectory) and ``.png``; returns {"result":
-    the :class:`agents.evaluation.EpisodeResult`, "stored": the stored row or None,
-    "matches": whether the metrics equal the stored ones, "paths": files written}.
+    the :class:`agents.evaluation.EpisodeResult`, "stored": the stored row or None (not flown
+    yet), "matches": whether the metrics equal the stored ones (None if not stored),
+    "differs": the columns that differ, "paths": files written}.
     """
     out = Path(out)
-    try:
-        cfg = yaml.safe_load((out / "config.yaml").read_text())
-    except OSError as e:
-        raise MonteCarloError(f"{out}: no config.yaml of a campaign ({e.strerror})") from None
-    camp = Campaign(**cfg["campaign"])
-    if not 0 <= run_id < camp.runs:
-        raise ConfigError(f"run_id: {run_id} is out of range, allowed [0, {camp.runs - 1}]")
+    with campaign_lock(out, f"replay {run_id}"):
+        cfg, man = load_campaign_config(out)
+        camp = Campaign(**cfg["campaign"])
+        if not 0 <= run_id < camp.runs:
+            raise ConfigError(f"run_id: {run_id} is out of range, allowed [0, {camp.runs - 1}]")
+        stored = None
+        if man is not None and man["parts"]:  # the store is checked before anything is flown
+            t = read_results(out)
+            rows = t.filter(np.asarray(t.column("run_id").to_numpy() == run_id)).to_pylist()
+            stored = rows[0] if rows else None
+        return _replay(out, run_id, cfg, camp, stored)
+
+
+def _replay(
+    out: Path, run_id: int, cfg: dict[str, Any], camp: Campaign, stored: dict[str, Any] | None
+) -> dict[str, Any]:
     spec = spec_of(cfg)
     env_seed, params = run_parameters(camp.seed, run_id, spec)
     kw = cfg["env_kwargs"]
@@ -47,32 +72,11 @@ def replay(out: str | Path, run_id: int) -> dict[str, Any]:
     env = gym.make(ENV_ID, **kw)
     (res,) = episode_results(env, ctrl, env_seed, record=True, options={"dispersion": params})
     env.close()
-    stored = None
-    try:
-        t = read_results(out)
-        rows = t.filter(np.asarray(t.column("run_id").to_numpy() == run_id)).to_pylist()
-        stored = rows[0] if rows else None
-    except MonteCarloError:
-        pass
-    matches = None
+    matches, differs = None, []
     if stored is not None:
-        matches = (
-            stored["seed"] == env_seed
-            and stored["success"] == res.success
-            and stored["reason"] == res.reason
-            and all(
-                stored[k] == getattr(res, k)
-                for k in (
-                    "t_end_s",
-                    "pitch_rms_deg",
-                    "max_qalpha_Pa_rad",
-                    "max_bending_frac",
-                    "max_gimbal_deg",
-                    "max_gimbal_rate_degps",
-                )
-            )
-            and stored["ret"] == res.ret
-        )
+        differs = ["seed"] if stored["seed"] != env_seed else []
+        differs += [k for k in COMPARED if stored[k] != getattr(res, k)]
+        matches = not differs
     d = out / "replay"
     d.mkdir(parents=True, exist_ok=True)
     assert res.trace is not None
@@ -92,13 +96,20 @@ def replay(out: str | Path, run_id: int) -> dict[str, Any]:
         paths.append(base.with_suffix(".png"))
     except ImportError:  # pragma: no cover - the plot extra
         pass
-    meta = {"run_id": run_id, "env_seed": env_seed, "parameters": params, "matches_stored": matches}
+    meta = {
+        "run_id": run_id,
+        "env_seed": env_seed,
+        "parameters": params,
+        "matches_stored": matches,
+        "differs": differs,
+    }
     write_atomic(base.with_suffix(".yaml"), yaml.safe_dump(meta, sort_keys=False).encode())
     paths.append(base.with_suffix(".yaml"))
     return {
         "result": res,
         "stored": stored,
         "matches": matches,
+        "differs": differs,
         "paths": paths,
         "parameters": params,
     }

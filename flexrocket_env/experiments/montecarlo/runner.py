@@ -12,9 +12,12 @@ time history (pitch error, root bending moment / limit).
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict
@@ -23,6 +26,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import yaml
 from numpy.typing import NDArray
 
 from agents.controllers.registry import make_controller
@@ -33,9 +37,22 @@ from flexrocket_env.dynamics.params import ConfigError
 
 from .errors import MonteCarloError, require
 from .spec import Campaign, DispersionSpec, dispersion_from_mapping, load_dispersion, run_parameters
-from .store import check_resume, done_batches, versions, write_part
+from .store import (
+    campaign_diff,
+    campaign_lock,
+    check_store,
+    config_hash,
+    discard_store,
+    done_batches,
+    load_manifest,
+    new_manifest,
+    reject_parts,
+    versions,
+    write_manifest,
+    write_part,
+)
 
-__all__ = ["END_NAMES", "fly_batch", "resolve", "run_campaign"]
+__all__ = ["END_NAMES", "die_with_parent", "fly_batch", "resolve", "run_campaign"]
 
 #: ``info`` entries kept of every run's last step (the end state)
 END_NAMES = (
@@ -198,7 +215,46 @@ def _local_executor(workers: int) -> Any:
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=mp.get_context("spawn"),
+        initializer=die_with_parent,
+        initargs=(os.getpid(),),
+    )
+
+
+#: seconds between the parent checks of a pool worker's watchdog thread
+WATCHDOG_PERIOD_S = 0.5
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Pool worker initialiser: end this process when ``parent_pid`` ends, however it ends.
+
+    On Linux the kernel sends SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``, called
+    through ctypes; the local pool's workers are started by the main thread, whose end is the
+    process's).  Everywhere, a daemon thread also checks every :data:`WATCHDOG_PERIOD_S` that
+    the parent is still ours (a dead parent's children are adopted, so ``getppid`` changes)
+    and exits at once if not.  A parent that died before this call is caught by the first
+    check.  (Dask's worker processes already exit when their nanny's pipe closes,
+    ``distributed.process.AsyncProcess``.)
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no libc prctl: the watchdog
+            pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(WATCHDOG_PERIOD_S)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
 
 
 def _dask_client(scheduler: str | None, workers: int, connect_timeout: float) -> tuple[Any, Any]:
@@ -232,6 +288,7 @@ def run_campaign(
     workers: int | None = None,
     scheduler: str | None = None,
     resume: bool = False,
+    force: bool = False,
     progress: bool = True,
     command: str = "",
     connect_timeout: float = 10.0,
@@ -258,69 +315,20 @@ def run_campaign(
         client, cluster = _dask_client(scheduler, workers, connect_timeout)
     try:
         job = resolve(campaign)
-        done = done_batches(out)
-        if resume:
-            check_resume(out, job)
-        elif done:
-            raise MonteCarloError(
-                f"{out}: has results of a campaign (runs/); pass --resume to finish it, or "
-                "use another --out"
+        with campaign_lock(out, command):
+            return _fly(
+                job,
+                campaign,
+                out,
+                backend,
+                workers,
+                client,
+                resume,
+                force,
+                progress,
+                command,
+                on_batch,
             )
-        write_resolved_config(
-            out / "config.yaml", {**job, "command": command, "versions": versions()}
-        )
-        todo = [b for b in range(campaign.n_batches) if b not in done]
-        total_done = sum(len(campaign.batch_runs(b)) for b in done if b < campaign.n_batches)
-        bar = _progress(campaign.runs, total_done) if progress else None
-        t0 = time.perf_counter()
-        flown = 0
-
-        def finished(res: Mapping[str, Any]) -> None:
-            nonlocal flown
-            write_part(out, res)
-            m = len(res["columns"]["run_id"])
-            flown += m
-            if bar is not None:
-                bar.update(m)
-            if on_batch is not None:
-                on_batch(int(res["batch"]))
-
-        try:
-            if backend == "dask":
-                from dask.distributed import as_completed
-
-                futs = [client.submit(fly_batch, job, b, 1, pure=False) for b in todo]
-                for fut in as_completed(futs):
-                    finished(fut.result())
-            elif workers == 1 or len(todo) <= 1:
-                for b in todo:
-                    finished(fly_batch(job, b))
-            else:
-                from concurrent.futures import as_completed as cf_completed
-
-                ex = _local_executor(workers)
-                futs = [ex.submit(fly_batch, job, b, 1) for b in todo]
-                try:
-                    with _sigterm_as_interrupt():
-                        for fut in cf_completed(futs):
-                            finished(fut.result())
-                except BaseException:
-                    # interrupted: batches on disk stay; stop the workers, do not wait for them
-                    ex.shutdown(wait=False, cancel_futures=True)
-                    for proc in list((getattr(ex, "_processes", None) or {}).values()):
-                        proc.terminate()
-                    raise
-                ex.shutdown()
-        finally:
-            if bar is not None:
-                bar.close()
-        dt = time.perf_counter() - t0
-        return {
-            "runs_flown": flown,
-            "seconds": dt,
-            "runs_per_s": flown / dt if dt > 0 else float("nan"),
-            "batches": len(todo),
-        }
     finally:
         if client is not None:
             client.close()
@@ -328,13 +336,138 @@ def run_campaign(
             cluster.close()
 
 
+def _open_store(
+    job: Mapping[str, Any], out: Path, resume: bool, force: bool
+) -> tuple[dict[str, Any], set[int]]:
+    """Check the folder's store against the campaign (lock held); (manifest, good batches).
+
+    One campaign per folder (config hash); without ``resume`` a folder with results is
+    refused, with it every part is checked and the bad ones are moved aside to be re-flown;
+    ``force`` discards another campaign's (or this one's) results instead.
+    """
+    h = config_hash(job)
+    has_cfg = (out / "config.yaml").is_file()
+    for tmp in (out / "runs").glob(".part-*"):  # a writer killed mid-part (the lock is ours)
+        tmp.unlink(missing_ok=True)
+    try:
+        man = load_manifest(out)
+    except MonteCarloError:
+        if not force:
+            raise
+        man = None
+    old_cfg: dict[str, Any] | None = None
+    if has_cfg:
+        try:
+            old_cfg = yaml.safe_load((out / "config.yaml").read_text())
+        except yaml.YAMLError:
+            old_cfg = None
+    old_hash = man["config_sha256"] if man else (config_hash(old_cfg) if old_cfg else None)
+    has_parts = bool(done_batches(out)) or bool(list((out / "runs").glob("part-*.parquet")))
+    if resume and old_hash is None and not force:
+        raise MonteCarloError(f"{out}: --resume: no config.yaml of a campaign here")
+    if old_hash is not None and old_hash != h:
+        if not force:
+            diff = campaign_diff(old_cfg, job) if isinstance(old_cfg, dict) else "config.yaml"
+            raise MonteCarloError(
+                f"{out}: holds another campaign; the campaign differs from the one there "
+                f"({diff}; config hash {h[:12]} != {old_hash[:12]}); use the same arguments "
+                "with --resume, another --out, or --force to discard its results"
+            )
+        print(f"{out}: --force: discarding the results of another campaign", file=sys.stderr)
+        discard_store(out)
+        man = None
+    elif has_parts and not resume:
+        if not force:
+            raise MonteCarloError(
+                f"{out}: has results of a campaign (runs/); pass --resume to finish it, "
+                "--force to fly it again, or use another --out"
+            )
+        print(f"{out}: --force: discarding the results there", file=sys.stderr)
+        discard_store(out)
+        man = None
+    if man is None or man["config_sha256"] != h:
+        man = new_manifest(job)
+    check = check_store(out, man)
+    if check.problems:
+        reject_parts(out, check, man)
+    return man, check.good
+
+
+def _fly(
+    job: Mapping[str, Any],
+    campaign: Campaign,
+    out: Path,
+    backend: str,
+    workers: int,
+    client: Any,
+    resume: bool,
+    force: bool,
+    progress: bool,
+    command: str,
+    on_batch: Callable[[int], None] | None,
+) -> dict[str, Any]:
+    """Fly the missing batches (the folder lock is held)."""
+    man, done = _open_store(job, out, resume, force)
+    write_resolved_config(out / "config.yaml", {**job, "command": command, "versions": versions()})
+    write_manifest(out, man)
+    todo = [b for b in range(campaign.n_batches) if b not in done]
+    total_done = sum(len(campaign.batch_runs(b)) for b in done if b < campaign.n_batches)
+    bar = _progress(campaign.runs, total_done) if progress else None
+    t0 = time.perf_counter()
+    flown = 0
+
+    def finished(res: Mapping[str, Any]) -> None:
+        nonlocal flown
+        write_part(out, res, man)
+        m = len(res["columns"]["run_id"])
+        flown += m
+        if bar is not None:
+            bar.update(m)
+        if on_batch is not None:
+            on_batch(int(res["batch"]))
+
+    try:
+        if backend == "dask":
+            from dask.distributed import as_completed
+
+            futs = [client.submit(fly_batch, job, b, 1, pure=False) for b in todo]
+            for fut in as_completed(futs):
+                finished(fut.result())
+        elif workers == 1 or len(todo) <= 1:
+            for b in todo:
+                finished(fly_batch(job, b))
+        else:
+            from concurrent.futures import as_completed as cf_completed
+
+            ex = _local_executor(workers)
+            futs = [ex.submit(fly_batch, job, b, 1) for b in todo]
+            try:
+                with _sigterm_as_interrupt():
+                    for fut in cf_completed(futs):
+                        finished(fut.result())
+            except BaseException:
+                # interrupted: batches on disk stay; stop the workers, do not wait for them
+                ex.shutdown(wait=False, cancel_futures=True)
+                for proc in list((getattr(ex, "_processes", None) or {}).values()):
+                    proc.terminate()
+                raise
+            ex.shutdown()
+    finally:
+        if bar is not None:
+            bar.close()
+    dt = time.perf_counter() - t0
+    return {
+        "runs_flown": flown,
+        "seconds": dt,
+        "runs_per_s": flown / dt if dt > 0 else float("nan"),
+        "batches": len(todo),
+    }
+
+
 class _sigterm_as_interrupt:  # noqa: N801 (a context manager used like a function)
     """Turn SIGTERM into KeyboardInterrupt while the pool runs (main thread only)."""
 
     def __enter__(self) -> None:
-        import signal
-        import threading
-
         self._old = None
         if threading.current_thread() is threading.main_thread():
 
@@ -344,8 +477,6 @@ class _sigterm_as_interrupt:  # noqa: N801 (a context manager used like a functi
             self._old = signal.signal(signal.SIGTERM, handler)
 
     def __exit__(self, *exc: Any) -> None:
-        import signal
-
         if self._old is not None:
             signal.signal(signal.SIGTERM, self._old)
 

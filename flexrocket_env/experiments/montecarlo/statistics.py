@@ -11,13 +11,12 @@ from statistics import NormalDist
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from flexrocket_env.atomic import write_atomic
 
 from .plots import figures
-from .store import read_results
+from .store import campaign_lock, load_campaign_config, read_results
 
 __all__ = ["LOADS", "summarize", "wilson_interval"]
 
@@ -61,10 +60,20 @@ def _correlations(t: Any, names: Sequence[str], y: NDArray[np.float64]) -> list[
 
 
 def summarize(out: str | Path, confidence: float = 0.95, plots: bool = True) -> dict[str, Any]:
-    """summary.json, summary.md and the plots of the campaign in ``out``; returns the summary."""
+    """summary.json, summary.md and the plots of the campaign in ``out``; returns the summary.
+
+    The store is checked first (:func:`.store.read_results`): a bad part raises
+    :class:`MonteCarloError` naming it.  Takes the folder's lock (a running campaign there is
+    another writer).
+    """
     out = Path(out)
-    cfg = yaml.safe_load((out / "config.yaml").read_text())
-    t = read_results(out, traces=plots)
+    with campaign_lock(out, "summary"):
+        return _summarize(out, confidence, plots)
+
+
+def _summarize(out: Path, confidence: float, plots: bool) -> dict[str, Any]:
+    cfg, man = load_campaign_config(out)  # config.yaml against manifest.json
+    t = read_results(out, traces=plots)  # every part against manifest.json
     n = t.num_rows
     succ = t.column("success").to_numpy(zero_copy_only=False).astype(bool)
     k = int(succ.sum())
@@ -100,6 +109,7 @@ def summarize(out: str | Path, confidence: float = 0.95, plots: bool = True) -> 
         )
         corr = _correlations(t, spread, ratio)
     summary = {
+        "config_sha256": man["config_sha256"] if man else None,
         "runs": n,
         "expected_runs": cfg["campaign"]["runs"],
         "successes": k,
