@@ -29,6 +29,7 @@ lost at 60 s scores < 3000); training stops there (``StopTrainingOnRewardThresho
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import inspect
 import json
@@ -39,7 +40,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -668,14 +669,18 @@ def latest_checkpoint(run: Path) -> tuple[Path, int] | None:
     return found[0] if found else None
 
 
-def _lock(run: Path, what: str) -> FolderLock:
+@contextlib.contextmanager
+def _lock(run: Path, what: str) -> Iterator[FolderLock]:
     """The run directory's writer lock; a busy run is a one-line :class:`ConfigError`."""
     lock = FolderLock(run, what)
     try:
         lock.acquire()
     except FolderBusyError as e:
         raise ConfigError(str(e)) from None
-    return lock
+    try:
+        yield lock
+    finally:
+        lock.release()
 
 
 # -- train / resume --------------------------------------------------------------------------

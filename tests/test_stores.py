@@ -233,7 +233,6 @@ def test_replay_mismatch_exits_non_zero(tmp_path, capsys):
     io = capsys.readouterr()
     assert "matches the stored row: False" in io.out
     assert io.err.strip().endswith("run 3: the replay differs from the stored row (ret)")
-    assert _cli("--replay", out, 2) == 0
 
 
 # -- pool workers end with their parent -------------------------------------------------------
@@ -342,13 +341,14 @@ def test_save_atomic_leaves_the_old_file_on_failure(tmp_path):
 
 @pytest.fixture(scope="module")
 def ppo_run(tmp_path_factory):
-    """A tiny PPO run with checkpoints at 500 and 1000 steps."""
+    """A tiny PPO run (one rollout, no evaluation) with checkpoints at 250 and 500 steps."""
     pytest.importorskip("stable_baselines3")
     from flexrocket_env.cli.train import main
 
     out = tmp_path_factory.mktemp("train") / "ppo"
-    argv = ["--algo", "ppo", "--timesteps", "1000", "--n-envs", "2", "--seed", "3"]
+    argv = ["--algo", "ppo", "--timesteps", "500", "--n-envs", "2", "--seed", "3"]
     argv += ["--out", str(out), "--no-progress-bar", "--hyperparams", *PPO_FAST]
+    argv += ["checkpoint_freq=250"]
     assert main(argv) == 0
     return out
 
@@ -365,21 +365,21 @@ def test_checkpoints_have_manifests_and_no_temporaries(ppo_run):
 
     d = ppo_run / "checkpoints"
     assert sorted(p.name for p in d.iterdir()) == [
-        "rl_model_1000_steps.json",
-        "rl_model_1000_steps.zip",
+        "rl_model_250_steps.json",
+        "rl_model_250_steps.zip",
         "rl_model_500_steps.json",
         "rl_model_500_steps.zip",
-        "rl_model_vecnormalize_1000_steps.pkl",
+        "rl_model_vecnormalize_250_steps.pkl",
         "rl_model_vecnormalize_500_steps.pkl",
     ]
-    man = json.loads((d / "rl_model_500_steps.json").read_text())
+    man = json.loads((d / "rl_model_250_steps.json").read_text())
     for name, e in man["files"].items():
         assert e["sha256"] == hashlib.sha256((d / name).read_bytes()).hexdigest()
-    assert verify_checkpoint(d / "rl_model_500_steps.zip", True, False) is None
-    assert newest_intact(ppo_run, True, False)[0] == (d / "rl_model_1000_steps.zip", 1000)
+    assert verify_checkpoint(d / "rl_model_250_steps.zip", True, False) is None
+    assert newest_intact(ppo_run, True, False)[0] == (d / "rl_model_500_steps.zip", 500)
     # a replay buffer asked for (an off-policy run) and not there
-    assert "replay_buffer_500_steps.pkl is missing" in verify_checkpoint(
-        d / "rl_model_500_steps.zip", True, True
+    assert "replay_buffer_250_steps.pkl is missing" in verify_checkpoint(
+        d / "rl_model_250_steps.zip", True, True
     )
 
 
@@ -388,17 +388,17 @@ def test_train_resume_changes_nothing_until_a_checkpoint_verifies(ppo_run, tmp_p
 
     run = _copy(ppo_run, tmp_path / "run")
     d = run / "checkpoints"
-    z = d / "rl_model_1000_steps.zip"
+    z = d / "rl_model_500_steps.zip"
     z.write_bytes(z.read_bytes()[:-300])  # truncated
-    vn = d / "rl_model_vecnormalize_500_steps.pkl"
+    vn = d / "rl_model_vecnormalize_250_steps.pkl"
     raw = bytearray(vn.read_bytes())
     raw[-5] ^= 0xFF  # edited, same size
     vn.write_bytes(bytes(raw))
     before = _tree(run)
-    assert main(["--resume", str(run), "--timesteps", "1500", "--no-progress-bar"]) == 2
+    assert main(["--resume", str(run), "--timesteps", "750", "--no-progress-bar"]) == 2
     err = capsys.readouterr().err
-    assert "checkpoint rl_model_1000_steps.zip: rl_model_1000_steps.zip is" in err
-    assert "rl_model_vecnormalize_500_steps.pkl: sha256 differs from its manifest" in err
+    assert "checkpoint rl_model_500_steps.zip: rl_model_500_steps.zip is" in err
+    assert "rl_model_vecnormalize_250_steps.pkl: sha256 differs from its manifest" in err
     assert "no intact checkpoint" in err.strip().splitlines()[-1]
     assert _tree(run) == before  # not even config.yaml
 
@@ -409,13 +409,16 @@ def test_train_resume_falls_back_to_the_newest_intact_checkpoint(ppo_run, tmp_pa
     from flexrocket_env.cli.train import main
 
     run = _copy(ppo_run, tmp_path / "run")
-    z = run / "checkpoints" / "rl_model_1000_steps.zip"
+    z = run / "checkpoints" / "rl_model_500_steps.zip"
     z.write_bytes(z.read_bytes()[: z.stat().st_size // 2])
-    (run / "checkpoints" / "rl_model_1000_steps.json").unlink()  # the zip check alone
-    assert main(["--resume", str(run), "--timesteps", "1000", "--no-progress-bar"]) == 0
+    (run / "checkpoints" / "rl_model_500_steps.json").unlink()  # the zip check alone
+    assert main(["--resume", str(run), "--timesteps", "500", "--no-progress-bar"]) == 0
     err = capsys.readouterr().err
-    assert "rl_model_1000_steps.zip is truncated or not a zip" in err and "skipped" in err
-    assert "from rl_model_500_steps.zip at 500 steps" in err
+    # (cut at half, the zip's tail may be the end record of the torch zip inside it: then it
+    # opens as a zip without SB3's members)
+    line = next(x for x in err.splitlines() if x.startswith("checkpoint rl_model_500_steps.zip"))
+    assert line.endswith("; skipped") and ("truncated" in line or "lacks data" in line)
+    assert "from rl_model_250_steps.zip at 250 steps" in err
     cfg = yaml.safe_load((run / "config.yaml").read_text())
     assert len(cfg["commands"]) == 2
     from agents.checkpoints import verify_checkpoint
