@@ -300,25 +300,31 @@ def test_sigkill_of_montecarlo_leaves_no_workers(tmp_path, backend):
     LocalCluster) workers are gone within a few seconds."""
     if backend == "dask":
         pytest.importorskip("distributed")
-    out = tmp_path / "mc"
-    argv = ["--controller", "pid", "--runs", "40", "--batch-size", "1", "--workers", "2"]
+    out, workers = tmp_path / "mc", list[int]()
+    argv = ["--controller", "pid", "--runs", "6", "--batch-size", "1", "--workers", "2"]
     argv += ["--backend", backend, "--out", str(out), "--quiet", "--no-plots"]
     code = (
         "import sys; from flexrocket_env.cli.montecarlo import main; sys.exit(main(sys.argv[1:]))"
     )
     parent = subprocess.Popen([sys.executable, "-c", code, *argv])
-    t0 = time.monotonic()
-    while not list((out / "runs").glob("part-*.parquet")) and time.monotonic() - t0 < 120:
-        time.sleep(0.1)
-    assert parent.poll() is None, "the campaign ended before it could be killed"
-    workers = [
-        w for w in _children(parent.pid) if "python" in Path(f"/proc/{w}/cmdline").read_text()
-    ]
-    workers += [g for w in workers for g in _children(w)]
-    assert len(workers) >= 2
+    try:
+        t0 = time.monotonic()
+        while not list((out / "runs").glob("part-*.parquet")) and time.monotonic() - t0 < 120:
+            time.sleep(0.1)
+        assert parent.poll() is None, "the campaign ended before it could be killed"
+        # the workers (dask: renamed "dask worker [...]") and multiprocessing's resource tracker
+        workers = _children(parent.pid)
+        workers += [g for w in workers for g in _children(w)]
+        assert len(workers) >= 3
+    except BaseException:  # leave nothing running behind a failure
+        for pid in [*workers, *_children(parent.pid)]:
+            os.kill(pid, signal.SIGKILL)
+        parent.kill()
+        parent.wait()
+        raise
     _kill_and_watch(parent, workers, within_s=5.0)
     # the killed campaign resumes: its lock was dropped by the kernel
-    assert _cli(*argv[:-2], "--workers", "1", "--resume") == 0
+    assert _cli(*argv, "--workers", "1", "--resume") == 0
 
 
 # -- training checkpoints ---------------------------------------------------------------------
