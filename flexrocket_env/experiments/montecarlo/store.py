@@ -152,7 +152,7 @@ def load_manifest(out: str | Path) -> dict[str, Any] | None:
     if not ok:
         raise MonteCarloError(
             f"{path}: not a flexrocket campaign manifest (format {MANIFEST_FORMAT} version "
-            f"{MANIFEST_VERSION}); the store cannot be checked"
+            f"{MANIFEST_VERSION}); the store cannot be checked (--force discards it)"
         )
     return m
 
