@@ -129,10 +129,16 @@ class FolderLock:
                 raise
             holder = self._read_holder(fd)  # re-read: now nobody can write it
             if holder and holder.get("pid") != os.getpid():
-                alive = holder.get("host") == socket.gethostname() and _pid_alive(
-                    int(holder.get("pid", -1))
+                here = holder.get("host") == socket.gethostname()
+                pid = holder.get("pid")
+                state = (
+                    "released on another host"
+                    if not here
+                    else "still running, without the lock"
+                    if isinstance(pid, int) and _pid_alive(pid)
+                    else "no longer running"
                 )
-                self.stale = _describe(holder) + ("" if alive else ", no longer running")
+                self.stale = f"{_describe(holder)}, {state}"
                 print(
                     f"{self.what}: taking over the stale lock of {self.stale} ({self.path})",
                     file=sys.stderr,
