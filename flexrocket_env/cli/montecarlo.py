@@ -68,20 +68,16 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--batch-size", type=int, default=100, help="runs per batch (default 100)")
     ap.add_argument("--trace-every", type=int, default=25, help="steps between trace samples")
     ap.add_argument("--out", default="runs/montecarlo", help="results folder")
-    ap.add_argument(
-        "--resume",
-        action="store_true",
-        help="finish the campaign in --out (parts failing the manifest check are re-flown)",
-    )
+    ap.add_argument("--resume", action="store_true", help="finish the campaign in --out")
+    ap.add_argument("--confidence", type=float, default=0.95, help="of the Wilson interval")
+    ap.add_argument("--no-plots", action="store_true", help="summary without plots")
+    ap.add_argument("--replay", nargs=2, metavar=("DIR", "RUN_ID"), help="fly one run of DIR alone")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
     ap.add_argument(
         "--force",
         action="store_true",
         help="discard the results in --out (another campaign's, or this one's) and fly anew",
     )
-    ap.add_argument("--confidence", type=float, default=0.95, help="of the Wilson interval")
-    ap.add_argument("--no-plots", action="store_true", help="summary without plots")
-    ap.add_argument("--replay", nargs=2, metavar=("DIR", "RUN_ID"), help="fly one run of DIR alone")
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 
 
