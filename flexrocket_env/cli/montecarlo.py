@@ -82,8 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns 0, 1 when the campaign cannot run or a check fails, 2 on a bad
-    argument."""
+    """Entry point; returns 0, 1 when the campaign cannot run, 2 on a bad argument."""
     args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)
     err = "flexrocket montecarlo: error:"
