@@ -160,7 +160,8 @@ def _summary_md(s: Mapping[str, Any], cfg: Mapping[str, Any]) -> str:
     lines += [
         "",
         "Plots: loads_hist.png, envelope.png, scatter.png.  Data: runs/part-*.parquet "
-        "(one row per run); config.yaml (resolved campaign).",
+        "(one row per run); manifest.json (their row counts and sha256, checked before this "
+        "summary); config.yaml (resolved campaign).",
         "",
     ]
     return "\n".join(lines)
