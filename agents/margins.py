@@ -17,14 +17,28 @@ at its frequency stays below -6 dB (``bending_peak_db``).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from flexrocket_env.linear import elastic_poles, linear_model, select
+from flexrocket_env.linear3d import linear_model as linear_model3d
 
-__all__ = ["LoopMargins", "lqr_return_ratio", "margins", "pid_return_ratio", "return_ratio"]
+__all__ = [
+    "DiskMargins",
+    "LoopMargins",
+    "axis_loop",
+    "disk_margins",
+    "lqr3d_return_ratio",
+    "lqr_return_ratio",
+    "margins",
+    "pid3d_return_ratio",
+    "pid_return_ratio",
+    "plant3d",
+    "return_ratio",
+]
 
 TARGET_GM_DB = 6.0
 TARGET_PM_DEG = 30.0
@@ -209,3 +223,160 @@ def margins(L: Any, t: float, loop: str, sysc: Any | None = None) -> LoopMargins
             mag = np.abs(L(np.exp(1j * w * dt)))
             peak = float(20 * np.log10(np.max(mag)))
     return LoopMargins(float(t), loop, stable, gm_low, gm_high, pm_deg, wc, fb, peak)
+
+
+# -- both axes (FlexRocket3D-v0) ------------------------------------------------------------
+#: the sensors each 3-D PID channel flies (pitch, yaw) and the input signs of the yaw
+#: channel's mirrored view (agents.controllers.pid3d: attitude -psi, rate -omega_2, accel +,
+#: output negated: net (+1, +1, -1))
+SENSORS_3D = (
+    ("attitude_rad", "gyro_radps", "accel_mps2"),
+    ("yaw_attitude_rad", "yaw_gyro_radps", "accel_z_mps2"),
+)
+YAW_SIGNS = (1.0, 1.0, -1.0)
+
+
+def plant3d(
+    t: float, dt: float, nominal: Any, outputs: Sequence[str] | str, servo: Any = None
+) -> tuple[Any, Any]:
+    """Discrete (zoh) 3-D plant from the two gimbal commands (pitch, yaw) to ``outputs``
+    (names, or ``"states"``), and the continuous model.  ``servo=None``: angle mode (the
+    env's servo in the model); ``(actuator, wn, zeta)``: torque mode, the sampled inner servo
+    of the controller closed on each axis.  No feedthrough (the env samples the sensors at
+    the end of the step, :func:`plant`)."""
+    import control
+
+    sysc = linear_model3d(t, input="angle" if servo is None else "torque", nominal=nominal)
+    names = sysc.state_labels if outputs == "states" else list(outputs)
+    if outputs == "states":
+        n = sysc.nstates
+        G = control.ss(sysc.A, sysc.B[:, :2], np.eye(n), np.zeros((n, 2)), outputs=names)
+    else:
+        G = select(sysc, names, sysc.input_labels[:2])
+    Gd = control.c2d(G, dt, method="zoh")
+    A, B, C = Gd.A, Gd.B, Gd.C
+    if servo is not None:
+        act, wn, zeta = servo
+        j2 = act.nozzle_inertia_kgm2
+        Ks = np.zeros((2, sysc.nstates))
+        for k, (angle, rate) in enumerate(
+            (("theta2_rad", "theta2_rate_radps"), ("yaw_gimbal_rad", "yaw_gimbal_rate_radps"))
+        ):
+            Ks[k, sysc.state_labels.index(angle)] = -j2 * wn * wn
+            Ks[k, sysc.state_labels.index(rate)] = -2 * zeta * j2 * wn
+        A, B = A + B @ Ks, B * (j2 * wn * wn)
+    Gd = control.ss(
+        A,
+        B,
+        C,
+        np.zeros((C.shape[0], 2)),
+        dt,
+        inputs=["theta2_cmd_rad", "yaw_gimbal_cmd_rad"],
+        outputs=names,
+        states=sysc.state_labels,
+    )
+    return Gd, sysc
+
+
+def pid3d_controller(ctrl: Any, t: float) -> Any:
+    """The discrete two-channel small-signal law of a
+    :class:`agents.controllers.pid3d.PID3DController` at flight time t: inputs the six
+    sensors of :data:`SENSORS_3D`, outputs the two commands."""
+    import control
+
+    k = ctrl.channels.linear_controller(t / ctrl.actuator.burn_time_s)
+    A = np.block([[k.A, np.zeros_like(k.A)], [np.zeros_like(k.A), k.A]])
+    B = np.block([[k.B, np.zeros_like(k.B)], [np.zeros_like(k.B), k.B * np.array(YAW_SIGNS)]])
+    C = np.block([[k.C, np.zeros_like(k.C)], [np.zeros_like(k.C), k.C]])
+    D = np.block([[k.D, np.zeros_like(k.D)], [np.zeros_like(k.D), k.D * np.array(YAW_SIGNS)]])
+    return control.ss(
+        A,
+        B,
+        C,
+        D,
+        k.dt,
+        inputs=[*SENSORS_3D[0], *SENSORS_3D[1]],
+        outputs=["theta2_cmd_rad", "yaw_gimbal_cmd_rad"],
+        name="pid3d",
+    )
+
+
+def pid3d_return_ratio(ctrl: Any, t: float, nominal: Any) -> tuple[Any, Any]:
+    """(L (2 x 2, loop broken at both commands), continuous plant) of the 3-D PID."""
+    Gd, sysc = plant3d(t, ctrl.dt, nominal, [*SENSORS_3D[0], *SENSORS_3D[1]], _servo(ctrl))
+    return return_ratio(pid3d_controller(ctrl, t), Gd), sysc
+
+
+def lqr3d_return_ratio(ctrl: Any, t: float, nominal: Any = None) -> tuple[Any, Any]:
+    """(L (2 x 2), continuous plant) of an :class:`agents.controllers.lqr3d.LQR3DController`."""
+    Gd, sysc = plant3d(t, ctrl.dt, nominal or ctrl.nominal, "states", _servo(ctrl))
+    return return_ratio(ctrl.linear_controller(t, sysc.state_labels), Gd), sysc
+
+
+def axis_loop(L: Any, axis: int) -> Any:
+    """The SISO return ratio of loop ``axis`` with the other loop closed:
+    ``[(I + L E) ^ -1 L]_ii``, E selecting the other loop (negative feedback)."""
+    import control
+
+    m = L.ninputs
+    E = np.zeros((m, m))
+    for j in range(m):
+        if j != axis:
+            E[j, j] = 1.0
+    cl = control.feedback(L, control.ss([], [], [], E, L.dt))
+    return control.ss(cl.A, cl.B[:, [axis]], cl.C[[axis]], cl.D[np.ix_([axis], [axis])], L.dt)
+
+
+@dataclass(frozen=True)
+class DiskMargins:
+    """MIMO robustness of a 2 x 2 loop at one frozen time, from the frequency response
+    over the control band (0.1 rad/s to Nyquist).
+
+    ``alpha``: the balanced (skew 0) disk margin of simultaneous, independent gain and phase
+    changes in both channels, bounded below by the unstructured value
+    ``2 / max_w sigma_max(S - T)`` (S = (I + L)^-1, T = I - S); its gain range
+    ``[(1 - a/2)/(1 + a/2), (1 + a/2)/(1 - a/2)]`` and phase ``2 atan(a/2)`` follow.
+    ``return_difference_min``: min_w sigma_min(I + L) (the smallest return difference).
+    """
+
+    t_s: float
+    alpha: float
+    gm_db: float
+    pm_deg: float
+    return_difference_min: float
+    loop_alpha: tuple[float, ...]
+
+    def row(self) -> dict[str, Any]:
+        """A flat dict for tables."""
+        d = asdict(self)
+        for i, a in enumerate(d.pop("loop_alpha")):
+            d[f"disk_alpha_axis{i}"] = a
+        return d
+
+
+def _disk(alpha: float) -> tuple[float, float]:
+    if not alpha < 2.0:
+        return math.inf, 90.0
+    gm = 20 * math.log10((1 + alpha / 2) / (1 - alpha / 2))
+    return gm, math.degrees(2 * math.atan(alpha / 2))
+
+
+def disk_margins(L: Any, t: float) -> DiskMargins:
+    """MIMO disk margins of the discrete return ratio ``L`` (see :class:`DiskMargins`);
+    per loop, the balanced disk margin of each axis loop with the other closed."""
+    dt = L.dt
+    omega = np.geomspace(0.1, 0.999 * math.pi / dt, 2000)
+    Lf = np.moveaxis(L(np.exp(1j * omega * dt)), -1, 0)  # (nw, m, m)
+    eye = np.eye(Lf.shape[1])
+    S = np.linalg.inv(eye + Lf)
+    T = eye - S
+    smax = np.linalg.svd(S - T, compute_uv=False)[:, 0].max()
+    rd = np.linalg.svd(eye + Lf, compute_uv=False)[:, -1].min()
+    alpha = 2.0 / smax
+    loops = []
+    for i in range(Lf.shape[1]):
+        li = axis_loop(L, i)(np.exp(1j * omega * dt)).reshape(-1)
+        si = 1.0 / (1.0 + li)
+        loops.append(float(2.0 / np.max(np.abs(2 * si - 1))))
+    gm, pm = _disk(alpha)
+    return DiskMargins(float(t), float(alpha), gm, pm, float(rd), tuple(loops))

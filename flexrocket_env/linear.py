@@ -66,6 +66,7 @@ __all__ = [
     "linear_model",
     "model_states",
     "elastic_poles",
+    "close_servo",
     "select",
 ]
 
@@ -302,16 +303,8 @@ def linearize(
     D = Df.copy()
     names = [ix.state_names(mu)[i] for i in keep]
     if input == "angle":
-        # servo: theta2_ddot = wn^2 (cmd - theta2) - 2 wn theta2_dot (env's angle mode)
         wn = servo_bandwidth_radps
-        row = np.zeros(len(keep))
-        row[names.index("theta2_rad")] = -(wn**2)
-        row[names.index("theta2_rate_radps")] = -2.0 * wn
-        A = A + np.outer(B[:, 0], row)
-        C = C + np.outer(D[:, 0], row)
-        B = B.copy()
-        B[:, 0] *= wn**2
-        D[:, 0] *= wn**2
+        A, B, C, D = close_servo(A, B, C, D, names, 0, "theta2_rad", "theta2_rate_radps", wn)
     return control.ss(
         A,
         B,
@@ -322,6 +315,33 @@ def linearize(
         outputs=list(OUTPUT_NAMES),
         name=name,
     )
+
+
+def close_servo(
+    A: NDArray[np.float64],
+    B: NDArray[np.float64],
+    C: NDArray[np.float64],
+    D: NDArray[np.float64],
+    names: Sequence[str],
+    col: int,
+    angle: str,
+    rate: str,
+    wn: float,
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Attach the env's angle-mode servo to the acceleration input ``col``: that input becomes
+    the commanded angle, theta_ddot = wn^2 (cmd - theta) - 2 wn theta_dot, with theta, its
+    rate the states named ``angle``, ``rate`` (new arrays; the servo's limits are not in the
+    linear model).  Shared by the planar and the 3-D models (one call per gimbal axis)."""
+    row = np.zeros(len(names))
+    row[list(names).index(angle)] = -(wn**2)
+    row[list(names).index(rate)] = -2.0 * wn
+    A = A + np.outer(B[:, col], row)
+    C = C + np.outer(D[:, col], row)
+    B = B.copy()
+    D = D.copy()
+    B[:, col] *= wn**2
+    D[:, col] *= wn**2
+    return A, B, C, D
 
 
 def _rigid(nom: NominalTrajectory) -> tuple[NDArray, NDArray, NDArray]:

@@ -24,6 +24,7 @@ as the PID, and the gains are designed on the torque-input model with that servo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -38,7 +39,14 @@ from .base import reset_rows
 from .common import Actuator, check_dt, load_config, servo_torque
 from .observations import full_state
 
-__all__ = ["LQRConfig", "LQRController", "design_gain", "lqr_scalar_closed_form"]
+__all__ = [
+    "LQRConfig",
+    "LQRController",
+    "close_inner_servo",
+    "design_gain",
+    "dlqr_design",
+    "lqr_scalar_closed_form",
+]
 
 
 @dataclass(frozen=True)
@@ -116,21 +124,47 @@ def design_states(mu_design: int, mu: int) -> list[int]:
     return [labels.index(n) for n in design_state_names(mu_design)]
 
 
-def design_gain(sysc: Any, cfg: LQRConfig, dt: float, mu: int) -> NDArray[np.float64]:
-    """Discrete LQR gain on the design states plus the pitch integral, shape (1, n + 1)."""
+def dlqr_design(
+    sysc: Any,
+    states: Sequence[str],
+    inputs: Sequence[str],
+    integrals: Sequence[str],
+    q_diag: Sequence[float],
+    r_diag: Sequence[float],
+    dt: float,
+) -> NDArray[np.float64]:
+    """Discrete LQR gain of the continuous model ``sysc`` on the states and inputs named,
+    with the integrals of the states named in ``integrals`` appended to the state.
+
+    The reduced model (``states`` x ``inputs``) is discretised with a zero-order hold at the
+    control interval ``dt`` and augmented with z_{k+1} = z_k + dt x_name for each integral;
+    ``q_diag`` weights the states then the integrals, ``r_diag`` the inputs
+    (``control.dlqr``).  Shared by the planar and the 3-D LQR (the law is designed by
+    name, never by a hand-numbered index).  Returns K, shape (len(inputs),
+    len(states) + len(integrals)).
+    """
     import control
 
-    md = min(cfg.bending_modes, mu)
-    keep = design_states(md, mu)
+    keep = [list(sysc.state_labels).index(n) for n in states]
+    cols = [list(sysc.input_labels).index(n) for n in inputs]
     A = sysc.A[np.ix_(keep, keep)]
-    B = sysc.B[keep, :1]
-    n = len(keep)
-    sd = control.c2d(control.ss(A, B, np.eye(n), np.zeros((n, 1))), dt, method="zoh")
-    Ad = np.zeros((n + 1, n + 1))
+    B = sysc.B[np.ix_(keep, cols)]
+    n, m, ni = len(keep), len(cols), len(integrals)
+    sd = control.c2d(control.ss(A, B, np.eye(n), np.zeros((n, m))), dt, method="zoh")
+    Ad = np.zeros((n + ni, n + ni))
     Ad[:n, :n] = sd.A
-    Ad[n, design_state_names(md).index("theta1_rad")] = dt  # the pitch-error integral
-    Ad[n, n] = 1.0
-    Bd = np.vstack([sd.B, [[0.0]]])
+    for k, name in enumerate(integrals):
+        Ad[n + k, list(states).index(name)] = dt
+        Ad[n + k, n + k] = 1.0
+    Bd = np.vstack([sd.B, np.zeros((ni, m))])
+    K, _S, _E = control.dlqr(Ad, Bd, np.diag(q_diag), np.diag(r_diag))
+    return np.asarray(K, dtype=float)
+
+
+def plane_weights(cfg: LQRConfig, md: int) -> list[float]:
+    """Bryson weights 1 / max^2 of one plane's design states (attitude, lateral velocity,
+    attitude rate, gimbal angle and rate unweighted, then ``md`` modal coordinates and
+    rates), in the order of :func:`design_state_names`."""
     deg = math.pi / 180.0
     qd = [
         1 / (cfg.max_pitch_error_deg * deg) ** 2,
@@ -139,12 +173,56 @@ def design_gain(sysc: Any, cfg: LQRConfig, dt: float, mu: int) -> NDArray[np.flo
         0.0,
         0.0,
     ]
-    qd += [1 / cfg.max_modal_deflection_m**2] * md + [1 / cfg.max_modal_rate_mps**2] * md
-    qd += [1 / (cfg.max_pitch_integral_deg_s * deg) ** 2]
-    Q = np.diag(qd)
-    R = np.array([[1 / (cfg.max_nozzle_deg * deg) ** 2]])
-    K, _S, _E = control.dlqr(Ad, Bd, Q, R)
-    return np.asarray(K, dtype=float)
+    return qd + [1 / cfg.max_modal_deflection_m**2] * md + [1 / cfg.max_modal_rate_mps**2] * md
+
+
+def integral_weight(cfg: LQRConfig) -> float:
+    """Bryson weight of an attitude-error integral."""
+    return 1 / (cfg.max_pitch_integral_deg_s * math.pi / 180.0) ** 2
+
+
+def nozzle_weight(cfg: LQRConfig) -> float:
+    """Bryson weight R of a nozzle command."""
+    return 1 / (cfg.max_nozzle_deg * math.pi / 180.0) ** 2
+
+
+def design_gain(sysc: Any, cfg: LQRConfig, dt: float, mu: int) -> NDArray[np.float64]:
+    """Discrete LQR gain on the design states plus the pitch integral, shape (1, n + 1)."""
+    md = min(cfg.bending_modes, mu)
+    return dlqr_design(
+        sysc,
+        design_state_names(md),
+        sysc.input_labels[:1],
+        ("theta1_rad",),
+        plane_weights(cfg, md) + [integral_weight(cfg)],
+        [nozzle_weight(cfg)],
+        dt,
+    )
+
+
+def close_inner_servo(
+    sys: Any, act: Actuator, cfg: LQRConfig, axes: Sequence[tuple[int, str, str, str]]
+) -> Any:
+    """A torque-input model with the controller's inner gimbal servo closed on each axis
+    (continuous form): for each ``(input column, angle state, rate state, command name)``,
+    tau = J2 wn^2 (cmd - theta) - 2 zeta J2 wn theta_dot, and that input becomes the command.
+    """
+    import control
+
+    j2 = act.nozzle_inertia_kgm2
+    wn, z = cfg.servo_wn_radps, cfg.servo_zeta
+    A, B = sys.A, sys.B.copy()
+    inputs = list(sys.input_labels)
+    labels = list(sys.state_labels)
+    for col, angle, rate, cmd in axes:
+        row = np.zeros(sys.nstates)
+        row[labels.index(angle)], row[labels.index(rate)] = -j2 * wn * wn, -2 * z * j2 * wn
+        A = A + np.outer(B[:, col], row)
+        B[:, col] *= j2 * wn * wn
+        inputs[col] = cmd
+    return control.ss(
+        A, B, sys.C, sys.D, states=sys.state_labels, inputs=inputs, outputs=sys.output_labels
+    )
 
 
 class LQRController:
@@ -208,25 +286,9 @@ class LQRController:
 
         if self.actuator.action_mode == "angle":
             return linear_model(t, bending=bending, input="angle", nominal=self.nominal)
-        import control
-
         sys = linear_model(t, bending=bending, input="torque", nominal=self.nominal)
-        j2 = self.actuator.nozzle_inertia_kgm2
-        wn, z = self.config.servo_wn_radps, self.config.servo_zeta
-        row = np.zeros(sys.nstates)
-        row[4], row[5] = -j2 * wn * wn, -2 * z * j2 * wn  # theta2, theta2_rate
-        B = sys.B.copy()
-        A = sys.A + np.outer(B[:, 0], row)
-        B[:, 0] *= j2 * wn * wn
-        return control.ss(
-            A,
-            B,
-            sys.C,
-            sys.D,
-            states=sys.state_labels,
-            inputs=["theta2_cmd_rad", "wind_mps"],
-            outputs=sys.output_labels,
-        )
+        axis = (0, "theta2_rad", "theta2_rate_radps", "theta2_cmd_rad")
+        return close_inner_servo(sys, self.actuator, self.config, [axis])
 
     @classmethod
     def from_env(cls, env: Any, config: LQRConfig | None = None) -> LQRController:

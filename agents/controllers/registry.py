@@ -20,6 +20,7 @@ from flexrocket_env.dynamics.params import ConfigError, to_dict
 from .base import Controller, ZeroController
 from .common import Actuator, task_of
 from .lqr import LQRConfig, LQRController
+from .lqr3d import LQR3DController
 from .pid import PIDConfig, PIDController
 from .pid3d import PID3DController
 
@@ -68,20 +69,12 @@ def _pid(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) ->
 def _lqr(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) -> tuple:
     cfg = LQRConfig.load(configs.get("lqr", "lqr"))
     task = task_of(kw, env_id)
-    return LQRController.for_task(task, cfg, n), {"type": "lqr", **to_dict(cfg)}
+    cls = LQR3DController if env_id == ENV_ID_3D else LQRController
+    return cls.for_task(task, cfg, n), {"type": "lqr", **to_dict(cfg)}
 
 
 register(ControllerEntry("pid", _pid, "sensors"))
-register(
-    ControllerEntry(
-        "lqr",
-        _lqr,
-        "full_state",
-        (ENV_ID,),
-        "the LQR baseline is designed on the planar model; for "
-        f"{ENV_ID_3D} use pid, zero or an SB3 model",
-    )
-)
+register(ControllerEntry("lqr", _lqr, "full_state"))
 register(ControllerEntry("zero", _zero, None))
 
 
