@@ -398,7 +398,7 @@ class FrozenModel:
 
 def _scales(mu: int) -> NDArray[np.float64]:
     """Typical magnitude of each linear state (floor of the difference step), then inputs."""
-    s = [0.01] * 3 + [10.0] * 3 + [0.01] * 3 + [0.01] * 4 + [1e-3] * (2 * mu)
+    s = [1.0] * 3 + [10.0] * 3 + [0.01] * 3 + [0.01] * 4 + [1e-3] * (2 * mu)
     return np.array(s + [1.0] * 4)
 
 
