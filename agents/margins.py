@@ -243,10 +243,19 @@ def plant3d(
     (names, or ``"states"``), and the continuous model.  ``servo=None``: angle mode (the
     env's servo in the model); ``(actuator, wn, zeta)``: torque mode, the sampled inner servo
     of the controller closed on each axis.  No feedthrough (the env samples the sensors at
-    the end of the step, :func:`plant`)."""
+    the end of the step, :func:`plant`).
+
+    Roll (``roll_rad``, ``omega1_radps``) is left out: the single nozzle has no roll
+    authority and no loop reads roll, so the free roll pair (a double integrator, z = 1)
+    is no part of either loop and would only mask the loops' own stability verdict; what
+    the truncation drops is the first-order coupling of roll into the yaw plane through
+    gravity and the nominal pitch rate, a disturbance the loops do not feed back.
+    """
     import control
 
-    sysc = linear_model3d(t, input="angle" if servo is None else "torque", nominal=nominal)
+    sysc = _without_roll(
+        linear_model3d(t, input="angle" if servo is None else "torque", nominal=nominal)
+    )
     names = sysc.state_labels if outputs == "states" else list(outputs)
     if outputs == "states":
         n = sysc.nstates
@@ -276,6 +285,25 @@ def plant3d(
         states=sysc.state_labels,
     )
     return Gd, sysc
+
+
+ROLL_STATES = ("roll_rad", "omega1_radps")
+
+
+def _without_roll(sys: Any) -> Any:
+    """The 3-D linear model without the roll states (see :func:`plant3d`)."""
+    import control
+
+    keep = [i for i, n in enumerate(sys.state_labels) if n not in ROLL_STATES]
+    return control.ss(
+        sys.A[np.ix_(keep, keep)],
+        sys.B[keep],
+        sys.C[:, keep],
+        sys.D,
+        states=[sys.state_labels[i] for i in keep],
+        inputs=sys.input_labels,
+        outputs=sys.output_labels,
+    )
 
 
 def pid3d_controller(ctrl: Any, t: float) -> Any:
@@ -334,7 +362,8 @@ class DiskMargins:
 
     ``alpha``: the balanced (skew 0) disk margin of simultaneous, independent gain and phase
     changes in both channels, bounded below by the unstructured value
-    ``2 / max_w sigma_max(S - T)`` (S = (I + L)^-1, T = I - S); its gain range
+    ``2 / max_w sigma_max(S - T)`` (S = (I + L)^-1, T = I - S) reported here (a full complex
+    perturbation instead of the diagonal one of the structured value mu); its gain range
     ``[(1 - a/2)/(1 + a/2), (1 + a/2)/(1 - a/2)]`` and phase ``2 atan(a/2)`` follow.
     ``return_difference_min``: min_w sigma_min(I + L) (the smallest return difference).
     """
@@ -363,7 +392,11 @@ def _disk(alpha: float) -> tuple[float, float]:
 
 def disk_margins(L: Any, t: float) -> DiskMargins:
     """MIMO disk margins of the discrete return ratio ``L`` (see :class:`DiskMargins`);
-    per loop, the balanced disk margin of each axis loop with the other closed."""
+    per loop, the balanced disk margin of each axis loop with the other closed
+    (``control.disk_margins`` on the SISO loop; its MIMO form needs slycot, which is not
+    installed, so the two-loop value is the unstructured bound computed here)."""
+    import control
+
     dt = L.dt
     omega = np.geomspace(0.1, 0.999 * math.pi / dt, 2000)
     Lf = np.moveaxis(L(np.exp(1j * omega * dt)), -1, 0)  # (nw, m, m)
@@ -375,8 +408,11 @@ def disk_margins(L: Any, t: float) -> DiskMargins:
     alpha = 2.0 / smax
     loops = []
     for i in range(Lf.shape[1]):
-        li = axis_loop(L, i)(np.exp(1j * omega * dt)).reshape(-1)
-        si = 1.0 / (1.0 + li)
-        loops.append(float(2.0 / np.max(np.abs(2 * si - 1))))
+        li = axis_loop(L, i)
+        if hasattr(control, "disk_margins"):  # python-control >= 0.10.2 (SISO: no slycot)
+            loops.append(float(control.disk_margins(li, omega, skew=0.0)[0]))
+        else:  # pragma: no cover - older python-control: the same formula by hand
+            si = 1.0 / (1.0 + li(np.exp(1j * omega * dt)).reshape(-1))
+            loops.append(float(2.0 / np.max(np.abs(2 * si - 1))))
     gm, pm = _disk(alpha)
     return DiskMargins(float(t), float(alpha), gm, pm, float(rd), tuple(loops))

@@ -13,8 +13,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from flexrocket_env import ENV_ID, ENV_ID_3D
 from flexrocket_env.dynamics.params import ConfigError
-from flexrocket_env.experiments.design import design_study
+from flexrocket_env.experiments.design import design_study, design_study_3d
 
 __all__ = ["build_parser", "main"]
 
@@ -23,6 +24,12 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket design``."""
     ap = argparse.ArgumentParser(prog="flexrocket design", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="results/design", help="output directory")
+    ap.add_argument(
+        "--env",
+        default=ENV_ID,
+        choices=(ENV_ID, ENV_ID_3D),
+        help="the env (FlexRocket3D-v0: 3-D poles, per-axis and MIMO margins)",
+    )
     ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
     ap.add_argument("--times", type=int, default=36, help="frozen times over the burn")
     return ap
@@ -39,12 +46,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("flexrocket design: error: --times: must be >= 2", file=sys.stderr)
         return 2
     try:
-        paths = design_study(Path(a.out), kw, a.times)
+        study = design_study_3d if a.env == ENV_ID_3D else design_study
+        paths = study(Path(a.out), kw, a.times)
     except (ConfigError, ValueError) as e:
         print(f"flexrocket design: error: {e}", file=sys.stderr)
         return 2
     print(f"wrote {len(paths)} files to {a.out} ({shlex.join(['flexrocket', 'design', *args])})")
-    print((Path(a.out) / "margins.md").read_text())
+    table = "margins_3d.md" if a.env == ENV_ID_3D else "margins.md"
+    print((Path(a.out) / table).read_text())
     return 0
 
 

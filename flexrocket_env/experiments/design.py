@@ -16,6 +16,16 @@ Writes into ``--out``:
 * ``margins.csv`` and ``margins.md``: gain and phase margins of the PID and LQR loops (angle
   and torque mode), rigid and with bending, at frozen times across the burn
   (``control.stability_margins`` on the loop's frequency response, :mod:`agents.margins`).
+
+For ``FlexRocket3D-v0`` (:func:`design_study_3d`, ``flexrocket design --env
+flexrocket/FlexRocket3D-v0``):
+
+* ``bending_migration_3d.png``: the elastic poles of the 3-D linear model (both planes, angle
+  servo attached) against the 3-D free-flight frequencies (:func:`.dynamics.frequencies3d`);
+* ``margins_3d.csv`` and ``margins_3d.md``: per gimbal axis (pitch, yaw) the gain and phase
+  margins of the 3-D PID and LQR loops with the other axis closed, the axis loop's disk
+  margin, and the MIMO disk margin of both loops together (:func:`agents.margins.
+  disk_margins`), angle and torque mode, at frozen times across the burn.
 """
 
 from __future__ import annotations
@@ -33,12 +43,27 @@ from scipy.linalg import eig
 
 from agents import margins as M
 from agents.controllers.lqr import LQRController
+from agents.controllers.lqr3d import LQR3DController
 from agents.controllers.pid import PIDController
+from agents.controllers.pid3d import PID3DController
+from flexrocket_env import ENV_ID_3D
+from flexrocket_env import linear3d as L3
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.dynamics.frequencies import free_flight_hz
+from flexrocket_env.dynamics.frequencies3d import frequencies3d
+from flexrocket_env.dynamics.params import model_options
 from flexrocket_env.linear import elastic_poles, linear_model, nominal_trajectory, select
+from flexrocket_env.models import SPATIAL
 
-__all__ = ["STATIONS", "design_study", "frozen_times", "margins_table", "transmission_zeros"]
+__all__ = [
+    "STATIONS",
+    "design_study",
+    "design_study_3d",
+    "frozen_times",
+    "margins_table",
+    "margins_table_3d",
+    "transmission_zeros",
+]
 
 STATIONS = (0.2, 0.4, 0.5, 0.6, 0.8)
 
@@ -75,8 +100,61 @@ def margins_table(nominal: Any, controllers: dict[tuple[str, str], Any]) -> list
     return rows
 
 
-def _md(rows: list[dict[str, Any]]) -> str:
-    cols = [
+AXES_3D = ("pitch", "yaw")
+COLS_3D = [
+    "controller",
+    "action_mode",
+    "time",
+    "t_s",
+    "axis",
+    "closed_loop_stable",
+    "gm_low_db",
+    "gm_high_db",
+    "pm_deg",
+    "crossover_radps",
+    "bending_hz",
+    "bending_peak_db",
+    "meets_targets",
+    "axis_disk_alpha",
+    "mimo_disk_alpha",
+    "mimo_disk_gm_db",
+    "mimo_disk_pm_deg",
+    "return_difference_min",
+]
+
+
+def margins_table_3d(nominal: Any, controllers: dict[tuple[str, str], Any]) -> list[dict[str, Any]]:
+    """Rows of the 3-D margins table: (name, action mode) -> 3-D controller; per frozen
+    time one row per gimbal axis (that loop broken, the other closed), with the MIMO disk
+    margin of both loops on each row."""
+    fns = {"pid": M.pid3d_return_ratio, "lqr": M.lqr3d_return_ratio}
+    rows = []
+    for (name, mode), ctrl in controllers.items():
+        for label, t in frozen_times(nominal).items():
+            L, sysc = fns[name](ctrl, t, nominal)
+            dm = M.disk_margins(L, t)
+            for ax, axis in enumerate(AXES_3D):
+                m = M.margins(M.axis_loop(L, ax), t, "bending", sysc).row()
+                m.pop("loop")
+                rows.append(
+                    {
+                        "controller": name,
+                        "action_mode": mode,
+                        "time": label,
+                        "axis": axis,
+                        **m,
+                        "axis_disk_alpha": dm.loop_alpha[ax],
+                        "mimo_disk_alpha": dm.alpha,
+                        "mimo_disk_gm_db": dm.gm_db,
+                        "mimo_disk_pm_deg": dm.pm_deg,
+                        "return_difference_min": dm.return_difference_min,
+                    }
+                )
+    return [{c: r[c] for c in COLS_3D} for r in rows]
+
+
+def _md(rows: list[dict[str, Any]], cols: list[str] | None = None) -> str:
+    cols = cols or [
         "controller",
         "action_mode",
         "time",
@@ -100,6 +178,14 @@ def _md(rows: list[dict[str, Any]]) -> str:
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     lines += ["| " + " | ".join(f(r[c]) for c in cols) + " |" for r in rows]
     return "\n".join(lines) + "\n"
+
+
+def _csv(rows: list[dict[str, Any]]) -> bytes:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue().encode()
 
 
 def _fig(nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (8, 5)) -> tuple[Any, Any]:
@@ -270,6 +356,75 @@ def design_study(out: Path, env_kwargs: dict[str, Any], n_times: int = 36) -> li
     files["nichols.png"] = _png(fig_n)
     files["bode.png"] = _png(fig_b)
 
+    paths = []
+    for name in sorted(files, key=lambda n: n.startswith("margins")):
+        write_atomic(out / name, files[name])
+        paths.append(out / name)
+    return paths
+
+
+def design_study_3d(out: Path, env_kwargs: dict[str, Any], n_times: int = 36) -> list[Path]:
+    """The 3-D study (``FlexRocket3D-v0``): the bending-migration figure and the per-axis and
+    MIMO margins table into ``out`` (see the module docstring)."""
+    out.mkdir(parents=True, exist_ok=True)
+    kw = dict(env_kwargs)
+    kw.update(action_mode="angle")
+    nom = L3.nominal_trajectory(**kw)
+    tb = float(nom.t[-1])
+    times = np.linspace(0.5, tb - 0.1, n_times)
+    files: dict[str, bytes] = {}
+
+    # -- bending poles against the free-flight frequencies -------------------------------
+    mu = nom.mu
+    task = nom.task
+    v3 = SPATIAL.load_vehicle(task.vehicle)
+    opts = model_options(task.model)
+    freq = np.full((times.size, mu), np.nan)
+    zeta = np.full((times.size, mu), np.nan)
+    ff = np.full((times.size, mu), np.nan)
+    for i, t in enumerate(times):
+        modes = L3.elastic_poles(L3.linear_model(float(t), input="angle", nominal=nom))
+        for j, (f, z) in enumerate(modes[:mu]):
+            freq[i, j], zeta[i, j] = f, z
+        ff[i] = frequencies3d(v3, opts, float(t))["free_flight_hz"][:mu]
+    fig, ax = _fig(2, 1, (8, 6))
+    for j in range(mu):
+        plane = "pitch/yaw pair" if j % 2 == 0 else "(second of the pair)"
+        ax[0, 0].plot(times, freq[:, j], color=f"C{j // 2}", ls="-" if j % 2 == 0 else "--",
+                      label=f"pole {j + 1}, in flight {plane}")  # fmt: skip
+        ax[0, 0].plot(times, ff[:, j], ":", color="k", label="free flight" if j == 0 else None)
+        ax[1, 0].plot(times, zeta[:, j], color=f"C{j // 2}", ls="-" if j % 2 == 0 else "--")
+    ax[0, 0].set_ylabel("frequency (Hz)")
+    ax[0, 0].set_title("3-D bending poles (thrust, aero, angle servo) vs free-flight frequencies")
+    ax[0, 0].legend(fontsize=7)
+    ax[1, 0].set_ylabel("damping ratio")
+    ax[1, 0].set_xlabel("flight time (s)")
+    for a in ax[:, 0]:
+        a.grid(True, alpha=0.3)
+    files["bending_migration_3d.png"] = _png(fig)
+
+    # -- margins per axis and MIMO (PID, LQR; angle and torque mode) ---------------------
+    ctrls: dict[tuple[str, str], Any] = {}
+    for mode in ("angle", "torque"):
+        env = gym.make(ENV_ID_3D, **{**kw, "action_mode": mode})
+        ctrls["pid", mode] = PID3DController.from_env(env)
+    for mode in ("angle", "torque"):
+        env = gym.make(ENV_ID_3D, **{**kw, "action_mode": mode, "observation_mode": "full_state"})
+        ctrls["lqr", mode] = LQR3DController.from_env(env)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rows = margins_table_3d(nom, ctrls)
+    files["margins_3d.csv"] = _csv(rows)
+    files["margins_3d.md"] = (
+        "# Stability margins on both axes of FlexRocket3D-v0 (loop broken at one gimbal "
+        "command, the other axis closed; discrete at the control rate)\n\nTargets as the "
+        "planar table (6 dB, 30 deg, bending gain-stabilised at -6 dB; the LQR's mode 1 is "
+        "phase-stabilised by design).  axis_disk_alpha: the balanced disk margin of the axis "
+        "loop; mimo_disk_*: the disk margin of simultaneous independent gain and phase "
+        "changes in both channels (unstructured bound 2 / max sigma(S - T)), its gain (dB) "
+        "and phase (deg) margins; return_difference_min: min sigma(I + L).  Roll (free, no "
+        "roll authority) is outside both loops.\n\n" + _md(rows, COLS_3D)
+    ).encode()
     paths = []
     for name in sorted(files, key=lambda n: n.startswith("margins")):
         write_atomic(out / name, files[name])
