@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import fields
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -46,7 +47,7 @@ from .lqr import (
     plane_weights,
 )
 
-__all__ = ["LQR3DController", "design_state_names3d", "AXES"]
+__all__ = ["AXES", "LQR3DController", "design_model", "design_state_names3d", "schedule"]
 
 #: per axis (pitch, yaw): command input, attitude state, gimbal angle and rate states
 AXES = (
@@ -80,6 +81,46 @@ _OBS_TO_STATE = {
 }
 
 
+def design_model(t: float, nominal: Any, actuator: Actuator, config: LQRConfig) -> Any:
+    """The 3-D linear model at t with both gimbal commands as inputs: the env's angle servo,
+    or in torque mode the torque model with the controller's inner servo closed."""
+    if actuator.action_mode == "angle":
+        return linear_model(t, input="angle", nominal=nominal)
+    sys = linear_model(t, input="torque", nominal=nominal)
+    axes = [(k, a[2], a[3], a[0]) for k, a in enumerate(AXES)]
+    return close_inner_servo(sys, actuator, config, axes)
+
+
+def schedule(config: LQRConfig, nominal: Any) -> NDArray[np.float64]:
+    """The design times: the config's, within [0.5 s, burnout - 0.1 s] (as the planar LQR:
+    at rest the lateral velocity is an unweighted integrator; thrust ends at burnout)."""
+    t_end = float(nominal.t[-1]) - 0.1
+    return np.array(sorted({min(max(t, 0.5), t_end) for t in config.schedule_times_s}))
+
+
+@lru_cache(maxsize=16)
+def _gains(
+    config: LQRConfig, actuator: Actuator, dt: float, items: tuple[tuple[str, Any], ...]
+) -> NDArray[np.float64]:
+    """The scheduled gains (n_times, 2, n_design + 2), cached per design (read-only)."""
+    nom = nominal_trajectory(**dict(items))
+    md = min(config.bending_modes, nom.mu // 2)
+    names = design_state_names3d(md)
+    q = plane_weights(config, md) * 2 + [integral_weight(config)] * 2
+    r = [nozzle_weight(config)] * 2
+    inputs = [a[0] for a in AXES]
+    integrals = [a[1] for a in AXES]
+    g = np.array(
+        [
+            dlqr_design(design_model(float(t), nom, actuator, config), names, inputs,
+                        integrals, q, r, dt)
+            for t in schedule(config, nom)
+        ]
+    )  # fmt: skip
+    g.setflags(write=False)
+    return g
+
+
 class LQR3DController:
     """Gain-scheduled two-axis discrete LQR with integral action (module docstring).
 
@@ -109,20 +150,8 @@ class LQR3DController:
         self.mu = mu = nom.mu
         self.md = min(config.bending_modes, mu // 2)
         self.design_names = design_state_names3d(self.md)
-        t_end = float(nom.t[-1]) - 0.1  # as the planar LQR: thrust ends at burnout
-        self.times = np.array(sorted({min(max(t, 0.5), t_end) for t in config.schedule_times_s}))
-        q = plane_weights(config, self.md) * 2 + [integral_weight(config)] * 2
-        r = [nozzle_weight(config)] * 2
-        inputs = [a[0] for a in AXES]
-        integrals = [a[1] for a in AXES]
-        self.gains = np.array(
-            [
-                dlqr_design(
-                    self.design_model(float(t)), self.design_names, inputs, integrals, q, r, self.dt
-                )
-                for t in self.times
-            ]
-        )  # (n_times, 2, n_design + 2)
+        self.times = schedule(config, nom)
+        self.gains = _gains(config, actuator, self.dt, tuple(sorted(env_kwargs.items())))
         names = lx.state_names(mu)
         self._kernel = {nm: names.index(nm) for nm in self.design_names if nm in names}
         self._zlim = math.radians(config.integrator_limit_deg_s)
@@ -131,11 +160,7 @@ class LQR3DController:
 
     def design_model(self, t: float) -> Any:
         """The 3-D linear model the gains are designed on, with both commands as inputs."""
-        if self.actuator.action_mode == "angle":
-            return linear_model(t, input="angle", nominal=self.nominal)
-        sys = linear_model(t, input="torque", nominal=self.nominal)
-        axes = [(k, a[2], a[3], a[0]) for k, a in enumerate(AXES)]
-        return close_inner_servo(sys, self.actuator, self.config, axes)
+        return design_model(t, self.nominal, self.actuator, self.config)
 
     @classmethod
     def from_env(cls, env: Any, config: LQRConfig | None = None) -> LQR3DController:
@@ -217,9 +242,8 @@ class LQR3DController:
         self.z = np.clip(self.z + self.dt * err, -self._zlim, self._zlim)
         k = self.gain_at(t)  # (N, 2, n + 2)
         nd = dx.shape[1]
-        u = np.einsum("rij,rj->ri", k[:, :, :nd], dx) + np.einsum(
-            "rij,rj->ri", k[:, :, nd:], self.z
-        )
+        # one product per row (a batched product may round differently with N)
+        u = np.array([kr[:, :nd] @ dr + kr[:, nd:] @ zr for kr, dr, zr in zip(k, dx, self.z)])
         lim = act.theta2_limit_rad
         cmd = np.clip(cmd_nom - u, -lim, lim)
         self.last_cmd = cmd

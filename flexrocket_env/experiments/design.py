@@ -388,10 +388,10 @@ def design_study_3d(out: Path, env_kwargs: dict[str, Any], n_times: int = 36) ->
             freq[i, j], zeta[i, j] = f, z
         ff[i] = frequencies3d(v3, opts, float(t))["free_flight_hz"][:mu]
     fig, ax = _fig(2, 1, (8, 6))
-    for j in range(mu):
-        plane = "pitch/yaw pair" if j % 2 == 0 else "(second of the pair)"
+    for j in range(mu):  # the poles come in pitch/yaw pairs (axisymmetric body)
+        name = f"mode {j // 2 + 1}, pitch and yaw planes, in flight" if j % 2 == 0 else None
         ax[0, 0].plot(times, freq[:, j], color=f"C{j // 2}", ls="-" if j % 2 == 0 else "--",
-                      label=f"pole {j + 1}, in flight {plane}")  # fmt: skip
+                      label=name)  # fmt: skip
         ax[0, 0].plot(times, ff[:, j], ":", color="k", label="free flight" if j == 0 else None)
         ax[1, 0].plot(times, zeta[:, j], color=f"C{j // 2}", ls="-" if j % 2 == 0 else "--")
     ax[0, 0].set_ylabel("frequency (Hz)")
