@@ -36,6 +36,10 @@ The second input is always the horizontal wind ``wind_mps`` (m/s, +X).  The rigi
 (``bending=False``) is the linearisation of the same vehicle packed with no modes (not a
 truncation of the flexible one, whose rigid rows carry the modal inertia coupling).
 
+The 3-D env's models (both planes, roll, two gimbal axes) are :mod:`flexrocket_env.linear3d`,
+built the same way (the servo closure :func:`close_servo` is shared);
+:func:`flexrocket_env.linear3d.linear_model_for` answers for either env by its id.
+
 This module may import python-control; :mod:`flexrocket_env.dynamics` never does.
 """
 

@@ -35,6 +35,7 @@ CASES = [
     ("pid", ENV_ID_3D, "torque"),
     ("lqr", ENV_ID, "torque"),
     ("lqr", ENV_ID, "angle"),
+    ("lqr", ENV_ID_3D, "torque"),
     ("zero", ENV_ID_3D, "torque"),
 ]
 
@@ -82,8 +83,7 @@ def test_registry_names_and_errors():
     assert list(REGISTRY) == ["pid", "lqr", "zero"]
     _, kw, cfg = make_controller("lqr", {"observation_mode": "sensors"}, {})
     assert kw["observation_mode"] == "full_state" and cfg["type"] == "lqr"
-    with pytest.raises(ConfigError, match="designed on the planar model"):
-        make_controller("lqr", {}, {}, ENV_ID_3D)
+    assert REGISTRY["lqr"].envs == (ENV_ID, ENV_ID_3D)  # the 3-D LQR: agents.controllers.lqr3d
     with pytest.raises(ConfigError, match="must be pid, lqr, zero or the path"):
         make_controller("bogus", {}, {})
     with pytest.raises(ConfigError, match="env_id"):

@@ -330,8 +330,13 @@ def test_flexrocket_evaluate_runs_the_3d_env(tmp_path: Path, capsys) -> None:
     ep_pid = dict(zip(ep[0].split(","), ep[1].split(",")))
     att = float(pid["attitude_rms_deg"])
     assert float(ep_pid["attitude_rms_deg"]) == pytest.approx(att, rel=1e-5)
-    assert main(["--env", ENV_ID, "--controller", "lqr", "--episodes", "1", "--quiet"]) == 2
-    assert "LQR baseline is designed on the planar model" in capsys.readouterr().err
+    # the two-axis LQR (agents.controllers.lqr3d) flies it on the full state
+    out = tmp_path / "eval3d_lqr"
+    argv = ["--env", ENV_ID, "--controller", "lqr", "--episodes", "1", "--seed", "3"]
+    assert main([*argv, "--dispersion", "dispersed", "--out", str(out), "--quiet"]) == 0
+    rows = (out / "summary.csv").read_text().splitlines()
+    lqr = dict(zip(rows[0].split(","), rows[1].split(",")))
+    assert lqr["controller"] == "lqr" and float(lqr["success_rate"]) == 1.0
 
 
 def _reflect(y: np.ndarray, mu: int) -> np.ndarray:

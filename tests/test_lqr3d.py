@@ -15,7 +15,6 @@ control = pytest.importorskip("control")
 
 import flexrocket_env  # noqa: E402, F401
 from agents import margins as M  # noqa: E402
-from agents.controllers.base import check_controller  # noqa: E402
 from agents.controllers.lqr import LQRConfig  # noqa: E402
 from agents.controllers.lqr3d import LQR3DController, design_state_names3d  # noqa: E402
 from agents.controllers.pid3d import PID3DController  # noqa: E402
@@ -74,9 +73,7 @@ def test_lqr3d_checks_its_inputs():
     c = LQR3DController.from_env(env, LQRConfig.load())
     with pytest.raises(ValueError, match="obs"):
         c.act(np.zeros((1, 5), dtype=np.float32))
-    obs = np.stack([env.reset(seed=s)[0] for s in (0, 1)])
-    obs[1, :3] += 0.01  # two different rows
-    check_controller(lambda n: LQR3DController.for_task(env.unwrapped.task, n=n), obs)
+    # the protocol (rows together = rows alone, reset by mask): tests/test_controllers.py
 
 
 def _toy_loop(dt=0.02):

@@ -14,6 +14,10 @@ In flight the gains are interpolated linearly in time between the t_j and the co
 ``theta2_cmd = theta2_nom(t) - K [x - x_nom(t); z]``, with ``x_nom`` the nominal trajectory of
 :mod:`flexrocket_env.linear` and theta1 - theta_ref as the attitude deviation.
 
+The design is written by state *name* (:func:`dlqr_design`, :func:`plane_weights`,
+:func:`close_inner_servo`) and shared with the two-axis LQR of ``FlexRocket3D-v0``
+(:mod:`.lqr3d`), which applies the same weights to each plane.
+
 This controller needs the true state: it runs with ``observation_mode="full_state"``
 (:class:`agents.controllers.pid.PIDController` is the one that flies on the sensors).
 ``angle`` mode commands the nozzle angle; ``torque`` mode closes the same inner gimbal servo
