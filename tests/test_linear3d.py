@@ -14,7 +14,7 @@ from scipy.linalg import eigh  # noqa: E402
 from flexrocket_env import ENV_ID, ENV_ID_3D  # noqa: E402
 from flexrocket_env import linear as lin  # noqa: E402
 from flexrocket_env import linear3d as L3  # noqa: E402
-from flexrocket_env.config import load_vehicle3d  # noqa: E402
+from flexrocket_env.config import load_vehicle, load_vehicle3d  # noqa: E402
 from flexrocket_env.dynamics import layout as ix  # noqa: E402
 from flexrocket_env.dynamics import layout3d as lx  # noqa: E402
 from flexrocket_env.dynamics.basis import default_shapes  # noqa: E402
@@ -149,13 +149,14 @@ def _to3d(y2, n):
 
 @pytest.mark.parametrize("input_", ["angle", "torque"])
 def test_in_plane_block_equals_the_planar_model(input_):
-    """paper_high_flex_3d on the closed-form cantilever modes against its planar equivalent
-    at the same in-flight operating point: the pitch-plane block of A, B, C equals the planar
-    model's, and the planes do not couple (reflection symmetry)."""
+    """paper_high_flex_3d on the closed-form cantilever modes against paper_high_flex (its
+    planar equivalent) at the same in-flight operating point: the pitch-plane block of A, B,
+    C equals the planar model's, and the planes do not couple (reflection symmetry)."""
     v3c = load_vehicle3d("paper_high_flex_3d", {"modes.source": "cantilever"})
     opts = model_options("physical")
-    pv = v3c.planar_equivalent()
-    p2, p3 = ix.pack(pv, opts), lx.pack3d(v3c, opts)
+    p2, p3 = ix.pack(load_vehicle("paper_high_flex"), opts), lx.pack3d(v3c, opts)
+    # paper_high_flex is the 3-D vehicle's planar equivalent (same packed parameters)
+    assert np.array_equal(p2, ix.pack(v3c.planar_equivalent(), opts))
     src = modal_source(v3c, opts)
     t, n, xs = 30.0, 2, 0.4 * v3c.beam.length_m
     y2 = ix.initial_state(n)
