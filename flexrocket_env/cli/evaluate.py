@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--env",
         default=ENV_IDS[0],
         choices=ENV_IDS,
-        help="the env (FlexRocket3D-v0: pid on both axes, zero or an SB3 model)",
+        help="the env (FlexRocket3D-v0: pid or lqr on both axes, zero or an SB3 model)",
     )
     ap.add_argument("--episodes", type=int, default=10, help="episodes per controller")
     ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k")
