@@ -11,7 +11,9 @@ A run directory ``runs/NAME`` holds::
 
     config.yaml             resolved config, exact command(s), library versions
     model.zip               final model            vecnormalize.pkl   its VecNormalize stats
-    best_model.zip          best eval mean return  best_vecnormalize.pkl
+                                                   vecnormalize.npz   its observation stats
+                                                                      (safe: no pickle)
+    best_model.zip          best eval mean return  best_vecnormalize.pkl / .npz
     checkpoints/            rl_model_N_steps.zip, rl_model_vecnormalize_N_steps.pkl,
                             rl_model_replay_buffer_N_steps.pkl (off-policy algorithms)
     eval/evaluations.npz    eval log (timesteps, returns, lengths, successes)
@@ -44,13 +46,15 @@ from typing import Any
 
 import numpy as np
 import yaml
+from stable_baselines3.common.callbacks import ProgressBarCallback
 
-from flexrocket_env import ENV_ID
+from flexrocket_env import ENV_ID, ENV_ID_RESIDUAL
+from flexrocket_env import REWARD_THRESHOLD as _REWARD_THRESHOLD
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError, builtin_config_dir, parse_overrides, read_yaml
 from flexrocket_env.records import SENSORS
 
-from .controllers.sb3 import ALGOS
+from .controllers.sb3 import ALGOS, parse_policy_kwargs, save_vecnormalize_stats
 from .rollout import rollout
 
 __all__ = [
@@ -67,8 +71,9 @@ __all__ = [
     "evaluate_controller",
 ]
 
-#: eval mean return that counts as solved (see the module docstring)
-REWARD_THRESHOLD = 3300.0
+#: eval mean return that counts as solved (see the module docstring; the env specs'
+#: ``reward_threshold``)
+REWARD_THRESHOLD = _REWARD_THRESHOLD
 
 #: keys of a hyperparameter block that configure the pipeline, not the SB3 algorithm
 PIPELINE_KEYS: dict[str, str] = {
@@ -103,7 +108,6 @@ PIPELINE_KEYS: dict[str, str] = {
 
 _VEC_ENVS = ("native", "subproc", "dummy")
 _NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
-_ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "gelu")
 #: constructor keywords that the pipeline sets itself
 _RESERVED = ("self", "env", "policy", "tensorboard_log", "verbose", "seed", "device")
 _RESERVED += ("_init_setup_model", "action_noise")
@@ -128,27 +132,58 @@ def allowed_keys(algo: str) -> list[str]:
     return sorted(set(own) | set(PIPELINE_KEYS))
 
 
-def _block(data: Mapping[str, Any], env_id: str, where: str) -> dict[str, Any]:
-    """``default`` updated by the ``env_id`` block (zoo layout)."""
+def _block(data: Mapping[str, Any], env_id: str, where: str, required: bool) -> dict[str, Any]:
+    """The hyperparameters of ``env_id`` in a zoo-format file: its block, complete (the zoo
+    does not merge); ``default`` only when the file has no block for the id."""
     for k, v in data.items():
         if v is not None and not isinstance(v, dict):
             raise ConfigError(f"{where}: {k}: expected a mapping of hyperparameters")
+    if env_id in data:
+        return dict(data[env_id] or {})
+    if "default" in data:
+        return dict(data["default"] or {})
+    if required:
+        raise ConfigError(
+            f"{where}: no block for {env_id}; blocks: {sorted(data)} (pass --config FILE with "
+            f"a block for the env id)"
+        )
+    return {}
+
+
+def pipeline_settings(env_id: str = ENV_ID) -> dict[str, Any]:
+    """``flexrocket train``'s own settings for ``env_id`` (``configs/sb3/pipeline.yml``:
+    ``default`` updated by the env id's block) and the env spec's ``reward_threshold``."""
+    import gymnasium as gym
+
+    f = _config_dir() / "pipeline.yml"
+    data = yaml.safe_load(f.read_text()) or {}
     out = dict(data.get("default") or {})
     out.update(data.get(env_id) or {})
+    if "reward_threshold" not in out:
+        try:
+            out["reward_threshold"] = gym.spec(env_id).reward_threshold
+        except gym.error.Error:
+            out["reward_threshold"] = REWARD_THRESHOLD
     return out
 
 
 def load_hyperparams(
     algo: str, env_id: str = ENV_ID, config: str | Path | None = None
 ) -> dict[str, Any]:
-    """Package hyperparameters of ``algo`` for ``env_id``, updated by a user file."""
+    """Hyperparameters of ``algo`` for ``env_id``: the pipeline settings, then the env id's
+    block of ``configs/sb3/ALGO.yml`` (rl-zoo3 format), then a user file's block (same
+    format; its keys update the package's, mappings key by key)."""
     _algo_class(algo)
     f = _config_dir() / f"{algo}.yml"
-    hp = _block(yaml.safe_load(f.read_text()) or {}, env_id, f"configs/sb3/{algo}.yml")
-    _validate(hp, algo, f"configs/sb3/{algo}.yml")
+    where = f"configs/sb3/{algo}.yml"
+    data = yaml.safe_load(f.read_text()) or {}
+    hp = pipeline_settings(env_id)
+    zoo = _block(data, env_id, where, required=config is None)
+    _validate(zoo, algo, where, env_id)
+    hp.update(zoo)
     if config is not None:
-        user = _block(read_yaml(config), env_id, str(config))
-        _validate(user, algo, str(config))
+        user = _block(read_yaml(config), env_id, str(config), required=not zoo)
+        _validate(user, algo, str(config), env_id)
         for k, v in user.items():
             if isinstance(v, dict) and isinstance(hp.get(k), dict):
                 hp[k] = {**hp[k], **v}
@@ -157,8 +192,42 @@ def load_hyperparams(
     return hp
 
 
-def _validate(hp: Mapping[str, Any], algo: str, where: str) -> None:
+#: rl-zoo3 keys that ``flexrocket train`` does not take (they import code a config names)
+_ZOO_ONLY = ("env_wrapper", "vec_env_wrapper", "callback", "frame_stack", "monitor_kwargs")
+_ZOO_ONLY += ("replay_buffer_class",)
+
+
+def kwargs_mapping(value: Any, key: str, where: str) -> Any:
+    """``policy_kwargs`` / ``normalize`` as a YAML-safe mapping.
+
+    The zoo's string form ``"dict(activation_fn=nn.Tanh, net_arch=[64, 64])"`` is parsed
+    without ``eval`` (:func:`agents.controllers.sb3.parse_policy_kwargs`); an activation is
+    kept as its name ``nn.Tanh`` (resolved to the torch class when the model is built).
+    ``normalize: true/false`` stays a bool.
+    """
+    from .controllers.sb3 import parse_policy_kwargs
+
+    if isinstance(value, bool) and key == "normalize":
+        return value
+    if not isinstance(value, (str, Mapping)):
+        raise ConfigError(f"{where}: {key}: must be a mapping or a dict(...) string, got {value!r}")
+    out = parse_policy_kwargs(value, f"{where}: {key}")
+    if isinstance(out.get("activation_fn"), type):
+        out["activation_fn"] = f"nn.{out['activation_fn'].__name__}"
+    return out
+
+
+def _validate(hp: Mapping[str, Any], algo: str, where: str, env_id: str = ENV_ID) -> None:
     allowed = allowed_keys(algo)
+    for k in list(hp):
+        if k in _ZOO_ONLY:
+            raise ConfigError(
+                f"{where}: {k}: an rl-zoo3 key that flexrocket train does not take (it names "
+                f"code to import); train with python -m rl_zoo3.train, or use the env id "
+                f"{ENV_ID_RESIDUAL} instead of a residual wrapper"
+            )
+        if k in ("policy_kwargs", "normalize"):
+            hp[k] = kwargs_mapping(hp[k], k, where)  # type: ignore[index]
     for k, v in hp.items():
         if k not in allowed:
             raise ConfigError(
@@ -166,8 +235,6 @@ def _validate(hp: Mapping[str, Any], algo: str, where: str) -> None:
             )
         if k == "vec_env" and v not in _VEC_ENVS:
             raise ConfigError(f"{where}: vec_env: must be one of {list(_VEC_ENVS)}, got {v!r}")
-        if k == "normalize" and not isinstance(v, (bool, dict)):
-            raise ConfigError(f"{where}: normalize: must be true/false or a mapping, got {v!r}")
         if k == "normalize" and isinstance(v, dict):
             bad = sorted(set(v) - set(_NORMALIZE_KEYS))
             if bad:
@@ -180,14 +247,17 @@ def _validate(hp: Mapping[str, Any], algo: str, where: str) -> None:
         if k in ("n_timesteps", "n_envs", "eval_freq", "n_eval_episodes", "checkpoint_freq"):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 1 or v != int(v):
                 raise ConfigError(f"{where}: {k}: must be a whole number >= 1, got {v!r}")
+        if k == "reward_threshold" and v is not None:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+                raise ConfigError(f"{where}: reward_threshold: must be a number or null, got {v!r}")
     _check_guide(hp, algo, where)
     _check_residual(hp, where)
     if "curriculum" in hp:
-        _check_curriculum(hp["curriculum"], hp.get("env_kwargs") or {}, where)
+        _check_curriculum(hp["curriculum"], hp.get("env_kwargs") or {}, where, env_id)
     if "policy_kwargs" in hp:
         _check_policy_kwargs(hp["policy_kwargs"], algo, hp.get("policy", "MlpPolicy"), where)
     if "env_kwargs" in hp:
-        _check_env_kwargs(hp["env_kwargs"], where)
+        _check_env_kwargs(hp["env_kwargs"], where, env_id)
 
 
 def _check_guide(hp: Mapping[str, Any], algo: str, where: str) -> None:
@@ -277,14 +347,13 @@ def _check_policy_kwargs(pk: Mapping[str, Any], algo: str, policy: str, where: s
                 f"{where}: policy_kwargs.{k}: unknown keyword of {pcls.__name__}; "
                 f"allowed: {sorted(names)}"
             )
-        if k == "activation_fn" and v not in _ACTIVATIONS:
-            raise ConfigError(
-                f"{where}: policy_kwargs.activation_fn: must be one of {list(_ACTIVATIONS)}, "
-                f"got {v!r}"
-            )
+        if k == "activation_fn":
+            parse_policy_kwargs({k: v}, f"{where}: policy_kwargs")  # a torch.nn activation
 
 
-def _check_curriculum(stages: Any, base: Mapping[str, Any], where: str) -> None:
+def _check_curriculum(
+    stages: Any, base: Mapping[str, Any], where: str, env_id: str = ENV_ID
+) -> None:
     if not isinstance(stages, list):
         raise ConfigError(f"{where}: curriculum: must be a list of stages, got {stages!r}")
     last = 0
@@ -303,15 +372,34 @@ def _check_curriculum(stages: Any, base: Mapping[str, Any], where: str) -> None:
         kw = st.get("env_kwargs") or {}
         if not isinstance(kw, dict):
             raise ConfigError(f"{where}: curriculum[{i}].env_kwargs: must be a mapping")
-        _check_env_kwargs({**base, **kw}, f"{where}: curriculum[{i}]")
+        _check_env_kwargs({**base, **kw}, f"{where}: curriculum[{i}]", env_id)
 
 
-def _check_env_kwargs(kw: Mapping[str, Any], where: str) -> None:
-    from flexrocket_env.envs.task import make_task
+#: keywords of FlexRocketResidual-v0 on top of FlexRocket-v0's
+_RESIDUAL_ENV_KEYS = ("residual_scale_deg", "residual_filter_hz", "obs_stats")
 
-    task_kw = {k: v for k, v in kw.items() if k != "max_episode_steps"}
+
+def split_residual_kwargs(kw: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(FlexRocket-v0 keywords, the residual env's own keywords) of FlexRocketResidual-v0's."""
+    base = {k: v for k, v in kw.items() if k not in _RESIDUAL_ENV_KEYS}
+    return base, {k: v for k, v in kw.items() if k in _RESIDUAL_ENV_KEYS}
+
+
+def _check_env_kwargs(kw: Mapping[str, Any], where: str, env_id: str = ENV_ID) -> None:
+    from .controllers.common import task_of
+
+    task_kw = dict(kw)
+    if env_id == ENV_ID_RESIDUAL:
+        task_kw, own = split_residual_kwargs(task_kw)
+        hp = {"residual": "pid", **{k: v for k, v in own.items() if k != "obs_stats"}}
+        _check_residual(hp, f"{where}: env_kwargs")
+        if own.get("obs_stats") is not None:
+            raise ConfigError(
+                f"{where}: env_kwargs.obs_stats: frozen statistics are for flying a trained "
+                f"policy; training normalises with the normalize key"
+            )
     try:
-        make_task(**task_kw)
+        task_of(task_kw, ENV_ID if env_id == ENV_ID_RESIDUAL else env_id)
     except (ConfigError, ValueError, TypeError) as e:
         raise ConfigError(f"{where}: env_kwargs: {e}") from None
 
@@ -383,7 +471,8 @@ def resolve_config(
         v = _number(v)
         head, _, tail = k.partition(".")
         if tail:
-            cli.setdefault(head, dict(hp.get(head) or {}))[tail] = v
+            base = hp.get(head)
+            cli.setdefault(head, dict(base) if isinstance(base, Mapping) else {})[tail] = v
         else:
             cli[head] = v
     if ekw:
@@ -392,8 +481,13 @@ def resolve_config(
         cli["n_timesteps"] = timesteps
     if n_envs is not None:
         cli["n_envs"] = n_envs
-    _validate(cli, algo, "command line")
+    _validate(cli, algo, "command line", env_id)
     hp.update(cli)
+    if env_id == ENV_ID_RESIDUAL and hp.get("residual") is not None:
+        raise ConfigError(
+            f"residual: {hp['residual']}: {ENV_ID_RESIDUAL} has the PID inside already; "
+            f"residual is for {ENV_ID} (pass --hyperparams residual=null)"
+        )
     _check_schedules(hp, "resolved config")
     _check_residual(hp, "resolved config")
     hp.setdefault("policy", "MlpPolicy")
@@ -470,6 +564,22 @@ def make_vec_env(
     from .vec_adapter import make_native_vec_env
 
     kw = dict(env_kwargs or {})
+    if env_id == ENV_ID_RESIDUAL and kind == "native":
+        # the PID inside the env, on the native vector env: FlexRocket-v0 rows behind the
+        # training wrapper ResidualPIDVecEnv (the same steps as FlexRocketResidual-v0's)
+        from .controllers.residual import ResidualPIDVecEnv
+
+        base, own = split_residual_kwargs(kw)
+        if own.get("obs_stats") is not None:
+            raise ConfigError("env_kwargs.obs_stats: not with vec_env native (training)")
+        hz = own.get("residual_filter_hz", 1.0)
+        venv = make_vec_env(ENV_ID, n_envs, base, kind, seed)
+        return ResidualPIDVecEnv(
+            venv,
+            base,
+            float(own.get("residual_scale_deg", 1.0)),
+            None if hz is None else float(hz),
+        )
     if kind == "native":
         venv = make_native_vec_env(env_id, n_envs, kw)
     elif kind in ("subproc", "dummy"):
@@ -508,7 +618,6 @@ def _schedule(v: Any) -> Any:
 
 def _algo_kwargs(cfg: TrainConfig, n_actions: int) -> dict[str, Any]:
     """SB3 constructor keywords from the resolved hyperparameters."""
-    import torch
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     kw = {k: copy.deepcopy(v) for k, v in cfg.hyperparams.items() if k not in PIPELINE_KEYS}
@@ -517,15 +626,8 @@ def _algo_kwargs(cfg: TrainConfig, n_actions: int) -> dict[str, Any]:
             kw[k] = _schedule(kw[k])
     if isinstance(kw.get("train_freq"), list):
         kw["train_freq"] = tuple(kw["train_freq"])
-    pk = kw.get("policy_kwargs")
-    if pk and "activation_fn" in pk:
-        pk["activation_fn"] = {
-            "tanh": torch.nn.Tanh,
-            "relu": torch.nn.ReLU,
-            "elu": torch.nn.ELU,
-            "leaky_relu": torch.nn.LeakyReLU,
-            "gelu": torch.nn.GELU,
-        }[pk["activation_fn"]]
+    if kw.get("policy_kwargs"):
+        kw["policy_kwargs"] = parse_policy_kwargs(kw["policy_kwargs"])  # names -> torch classes
     noise = cfg.hyperparams.get("noise_type")
     if noise:
         std = float(cfg.hyperparams.get("noise_std", 0.1)) * np.ones(n_actions)
@@ -636,16 +738,26 @@ def _callbacks(cfg: TrainConfig, run: Path, eval_env: Any, resumed: bool) -> Any
                 if self.evaluations_results:
                     self.best_mean_reward = float(max(np.mean(r) for r in self.evaluations_results))
 
+        def _on_training_end(self) -> None:
+            # a run shorter than eval_freq, or ending between evaluations: evaluate the
+            # final model too (and save best_model.zip if it is the best)
+            done = self.model.num_timesteps >= int(hp["n_timesteps"])
+            last = self.evaluations_timesteps[-1] if self.evaluations_timesteps else None
+            if done and last != self.model.num_timesteps:
+                self._k = -1
+                self._on_step()
+
         def _on_step(self) -> bool:
             k = self.num_timesteps // eval_steps
             if k > self._k:
-                self._k = k
+                self._k = max(k, 0)
                 self.eval_env.seed(eval_seed)
                 best = self.best_mean_reward
                 ok = super()._on_step()
                 vn = self.model.get_vec_normalize_env()
                 if self.best_mean_reward > best and vn is not None:
                     vn.save(str(run / "best_vecnormalize.pkl"))
+                    save_vecnormalize_stats(vn, run / "best_vecnormalize.npz")
                 return ok
             return True
 
@@ -745,13 +857,14 @@ def _learn(
                 _switch_env(model, cfg, model.num_timesteps)
             if cfg.hyperparams.get("curriculum"):
                 print(f"curriculum stage to {until} steps: env_kwargs {kw}", file=sys.stderr)
-            callbacks = CallbackList([_callbacks(cfg, run, eval_env, resumed or not first)])
+            cbs = [_callbacks(cfg, run, eval_env, resumed or not first)]
+            if progress_bar:
+                cbs.append(_ProgressBar(total))
             model.learn(
                 total_timesteps=min(until, total) - model.num_timesteps,
-                callback=callbacks,
+                callback=CallbackList(cbs),
                 reset_num_timesteps=first and not resumed,
                 tb_log_name=cfg.algo.upper(),
-                progress_bar=progress_bar,
             )
             first = False
             if model.num_timesteps < min(until, total):  # stopped: reward threshold reached
@@ -769,6 +882,7 @@ def _learn(
         vn = model.get_vec_normalize_env()
         if vn is not None:
             vn.save(str(run / "vecnormalize.pkl"))
+            save_vecnormalize_stats(vn, run / "vecnormalize.npz")
         if (run / "eval" / "evaluations.npz").is_file():
             try:
                 plot_learning_curve(run)
@@ -781,6 +895,40 @@ def _learn(
             file=sys.stderr,
         )
     return TrainResult(run, model, model.num_timesteps, wall, done / max(wall, 1e-9), interrupted)
+
+
+class _ProgressBar(ProgressBarCallback):
+    """SB3's progress bar over the run's ``n_timesteps``, never past it.
+
+    SB3 finishes the rollout it is in (PPO: ``n_steps * n_envs`` env steps), so a run ends
+    up to one rollout past ``n_timesteps`` (20,000 asked: 24,576 flown with 8 x 1024), and
+    SB3's own bar shows 24,576/20,000.  This one stops at the total and says what was flown.
+    """
+
+    def __init__(self, total: int) -> None:
+        super().__init__()
+        self.total = int(total)
+
+    def _on_training_start(self) -> None:
+        from stable_baselines3.common import callbacks
+
+        done = min(self.model.num_timesteps, self.total)
+        self.pbar = callbacks.tqdm(total=self.total, initial=done)
+
+    def _on_step(self) -> bool:
+        left = self.total - self.pbar.n
+        if left > 0:
+            self.pbar.update(min(self.training_env.num_envs, left))
+        return True
+
+    def _on_training_end(self) -> None:
+        super()._on_training_end()
+        if self.model.num_timesteps > self.total:
+            print(
+                f"flew {self.model.num_timesteps} env steps (n_timesteps {self.total}: the last "
+                f"rollout is completed)",
+                file=sys.stderr,
+            )
 
 
 def _switch_env(model: Any, cfg: TrainConfig, steps: int) -> None:
@@ -856,6 +1004,7 @@ def _guide(model: Any, cfg: TrainConfig, run: Path, train_env: Any) -> None:
     model.save(run / "bc_model.zip")
     if vn is not None:
         vn.save(str(run / "bc_model_vecnormalize.pkl"))
+        save_vecnormalize_stats(vn, run / "bc_model_vecnormalize.npz")
     write_atomic(run / "bc_stats.json", json.dumps(stats, indent=1))
 
 

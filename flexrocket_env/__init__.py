@@ -1,7 +1,11 @@
 """flexrocket: variable-mass flexible rocket dynamics (Banerjee) and a Gymnasium env.
 
 Importing the package registers ``flexrocket/FlexRocket-v0`` and ``flexrocket/FlexRocket3D-v0``
-(single env and native vector env each) with Gymnasium.  The import stays light: no env
+(single env and native vector env each) with Gymnasium, and
+``flexrocket/FlexRocketResidual-v0`` (FlexRocket-v0 with the PID autopilot inside, the action a
+residual on its command: the env of the shipped residual policy; its entry point is
+``agents.controllers.residual_env``, imported only by ``gymnasium.make``).  Every spec has
+``reward_threshold`` :data:`REWARD_THRESHOLD` (the project's "solved").  The import stays light: no env
 module, numba or matplotlib is loaded.
 ``flexrocket_env.dynamics`` needs only numpy and scipy: without gymnasium installed the
 package still imports and the dynamics work (tests/test_imports.py blocks gymnasium, torch
@@ -10,10 +14,14 @@ and control and runs a simulation).
 
 from __future__ import annotations
 
-__all__ = ["ENV_ID", "ENV_ID_3D"]
+__all__ = ["ENV_ID", "ENV_ID_3D", "ENV_ID_RESIDUAL", "REWARD_THRESHOLD"]
 
 ENV_ID = "flexrocket/FlexRocket-v0"
 ENV_ID_3D = "flexrocket/FlexRocket3D-v0"
+ENV_ID_RESIDUAL = "flexrocket/FlexRocketResidual-v0"
+#: mean episode return that counts as solved: a 3500-step burn with a tracking reward of at
+#: most 1 per step plus the burnout bonus of 100 (agents/training.py explains the figure)
+REWARD_THRESHOLD = 3300.0
 
 
 def _register() -> None:
@@ -30,7 +38,15 @@ def _register() -> None:
                 entry_point=f"flexrocket_env.envs.{single}",
                 vector_entry_point=f"flexrocket_env.envs.{vector}",
                 max_episode_steps=3600,
+                reward_threshold=REWARD_THRESHOLD,
             )
+    if ENV_ID_RESIDUAL not in registry:
+        register(
+            id=ENV_ID_RESIDUAL,
+            entry_point="agents.controllers.residual_env:make_residual_env",
+            max_episode_steps=3600,
+            reward_threshold=REWARD_THRESHOLD,
+        )
 
 
 try:

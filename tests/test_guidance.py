@@ -59,7 +59,7 @@ def test_bc_reduces_action_error_and_loads(tmp_path):
     model.save(tmp_path / "m.zip")
     venv.save(str(tmp_path / "m_vecnormalize.pkl"))
     (tmp_path / "m_config.yaml").write_text(json.dumps({"algo": "ppo", "env_kwargs": KW}))
-    ctrl = SB3Controller.load(tmp_path / "m.zip")
+    ctrl = SB3Controller.load(tmp_path / "m.zip", trust_pickle=True)  # this test's own pickle
     env = gym.make(ENV_ID, **KW)
     obs, _ = env.reset(seed=1)
     a = ctrl.act(obs[None])[0]
@@ -77,8 +77,9 @@ def test_guide_key_in_pipeline(tmp_path):
     stats = json.loads((out / "bc_stats.json").read_text())
     assert stats["bc_rmse"] < stats["bc_rmse_before"]
     assert (out / "bc_model_vecnormalize.pkl").is_file()
+    assert (out / "bc_model_vecnormalize.npz").is_file()
     ctrl = SB3Controller.load(out / "bc_model.zip")
-    assert ctrl.obs_normalizer is not None
+    assert ctrl.obs_stats is not None
     SB3Controller.load(out)  # the fine-tuned model
 
 

@@ -74,9 +74,10 @@ def test_every_module_and_data_file_is_shipped(wheel: Path) -> None:
     for f in configs:
         rel = f.relative_to(ROOT / "configs").as_posix()
         assert f"flexrocket_env/configs/{rel}" in names, f"configs/{rel} is missing"
-    # the shipped policy
+    # the shipped policy: model, normalisation statistics (.npz, no pickle), config
     pretrained = [f for f in (ROOT / "agents" / "pretrained").iterdir() if f.is_file()]
-    assert {f.suffix for f in pretrained} >= {".zip", ".pkl", ".yaml"}
+    assert {f.suffix for f in pretrained} >= {".zip", ".npz", ".yaml"}
+    assert ".pkl" not in {f.suffix for f in pretrained}  # issue 14: no pickle shipped
     for f in pretrained:
         assert f"agents/pretrained/{f.name}" in names
     assert "flexrocket_env/py.typed" in names

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import shutil
 import sys
 
@@ -147,7 +148,9 @@ def test_vector_env_partial_reset():
 
 def test_ppo_train_save_reload_evaluate(tmp_path):
     run = _train(tmp_path, "ppo", "ppo", 2000, PPO_FAST)
-    for f in ("model.zip", "vecnormalize.pkl", "config.yaml", "eval/evaluations.npz"):
+    for f in ("model.zip", "vecnormalize.pkl", "vecnormalize.npz", "config.yaml"):
+        assert (run / f).is_file(), f
+    for f in ("eval/evaluations.npz", "best_model.zip", "best_vecnormalize.npz"):
         assert (run / f).is_file(), f
     assert not list(run.glob(".*"))  # atomic writes leave no temporaries
     cfg = yaml.safe_load((run / "config.yaml").read_text())
@@ -162,25 +165,41 @@ def test_ppo_train_save_reload_evaluate(tmp_path):
     venv = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point")
     check_controller(lambda n: SB3Controller.load(run, n=n), venv.reset(seed=4)[0])
     assert ctrl.model.num_timesteps == 2000
-    assert ctrl.obs_normalizer is not None and ctrl.obs_normalizer.obs_rms.count > 2000
+    with open(run / "vecnormalize.pkl", "rb") as f:  # written by this test's run
+        vn = pickle.load(f)
+    assert vn.obs_rms.count > 2000  # the .npz holds the training statistics
+    np.testing.assert_array_equal(ctrl.obs_stats["mean"], vn.obs_rms.mean)
+    np.testing.assert_array_equal(ctrl.obs_stats["var"], vn.obs_rms.var)
     _check_episode(ctrl, seed=0)
     # deterministic, and the observation is normalised with the saved statistics
     env = gym.make(ENV_ID)
     obs, info = env.reset(seed=1)
     np.testing.assert_array_equal(ctrl.act(obs[None]), ctrl.act(obs[None]))
-    norm = ctrl.obs_normalizer.normalize_obs(obs)
+    norm = vn.normalize_obs(obs)
     raw_act, _ = ctrl.model.predict(norm.astype(np.float32), deterministic=True)
     np.testing.assert_allclose(ctrl.act(obs[None])[0], np.clip(raw_act, -1, 1))
 
-    # a model .zip with the pretrained naming: STEM.zip, STEM_vecnormalize.pkl, STEM_config.yaml
+    # a model .zip with the pretrained naming: STEM.zip, STEM_vecnormalize.npz/.pkl,
+    # STEM_config.yaml
     pre = tmp_path / "pretrained"
     pre.mkdir()
     shutil.copy(run / "model.zip", pre / "m.zip")
+    shutil.copy(run / "vecnormalize.npz", pre / "m_vecnormalize.npz")
     shutil.copy(run / "vecnormalize.pkl", pre / "m_vecnormalize.pkl")
     shutil.copy(run / "config.yaml", pre / "m_config.yaml")
-    assert find_artifacts(pre / "m.zip")[1:] == (pre / "m_vecnormalize.pkl", pre / "m_config.yaml")
+    art = find_artifacts(pre / "m.zip")
+    assert (art.stats_npz, art.stats_pkl, art.config) == (
+        pre / "m_vecnormalize.npz",
+        pre / "m_vecnormalize.pkl",
+        pre / "m_config.yaml",
+    )
     ctrl2 = SB3Controller.load(pre / "m.zip")
     np.testing.assert_array_equal(ctrl2.act(obs[None]), ctrl.act(obs[None]))
+    (pre / "m_vecnormalize.npz").unlink()  # the pickle alone: only when trusted
+    with pytest.raises(ValueError, match="trust-pickle"):
+        SB3Controller.load(pre / "m.zip")
+    ctrl3 = SB3Controller.load(pre / "m.zip", trust_pickle=True)
+    np.testing.assert_array_equal(ctrl3.act(obs[None]), ctrl.act(obs[None]))
     with pytest.raises(ValueError, match="action_mode"):
         SB3Controller.load(run, env=gym.make(ENV_ID, action_mode="angle"))
 
@@ -263,7 +282,7 @@ def test_curriculum_stages_and_eval_on_the_task(tmp_path, capsys):
     assert "stage to 1500 steps" in err
     assert SB3Controller.load(run).model.num_timesteps == 1500
     ev = np.load(run / "eval" / "evaluations.npz")["timesteps"].tolist()
-    assert ev == [1000]  # the eval log runs across stages
+    assert ev == [1000, 1500]  # the eval log runs across stages; a final eval at the end
     # resuming inside a stage uses that stage's env kwargs
     (run / "model.zip").unlink()
     for p in (run / "checkpoints").glob("*_1[05]00_steps.*"):

@@ -23,6 +23,8 @@ excites bending mode 1 (4.4 Hz), which raised the peak root bending moment by ha
   VecEnvs of the pipeline reset done sub-envs in the same step, :mod:`agents.vec_adapter`).
 - :func:`combine`: the output stage, shared with the
   :class:`~agents.controllers.sb3.SB3Controller` of a residual policy.
+- :class:`ResidualPIDEnv` (:mod:`agents.controllers.residual_env`): the same on one env, the
+  env id ``flexrocket/FlexRocketResidual-v0`` (the PID inside the env).
 """
 
 from __future__ import annotations
@@ -36,68 +38,30 @@ from numpy.typing import NDArray
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
-from flexrocket_env.config import ConfigError
-
-from ..filters import Biquad, lowpass_tf
-from .common import Actuator, task_of
-from .pid import PIDConfig, PIDController
+from .residual_env import (
+    DEFAULT_SCALE_DEG,
+    ResidualPIDEnv,
+    combine,
+    make_pid,
+    make_residual_env,
+    residual_filter,
+    residual_settings,
+)
 
 __all__ = [
+    "DEFAULT_SCALE_DEG",
     "RESIDUALS",
+    "ResidualPIDEnv",
     "ResidualPIDVecEnv",
     "combine",
     "make_pid",
+    "make_residual_env",
     "residual_filter",
     "residual_settings",
 ]
 
 #: allowed values of the ``residual`` pipeline key (None: off)
 RESIDUALS = ("pid",)
-#: default ``residual_scale_deg``: nozzle-angle command residual at a = +-1
-DEFAULT_SCALE_DEG = 1.0
-
-
-def residual_settings(hp: Mapping[str, Any]) -> tuple[str | None, float, float | None]:
-    """(``residual``, ``residual_scale_deg``, ``residual_filter_hz``) of hyperparameters."""
-    hz = hp.get("residual_filter_hz")
-    return (
-        hp.get("residual"),
-        float(hp.get("residual_scale_deg", DEFAULT_SCALE_DEG)),
-        None if hz is None else float(hz),
-    )
-
-
-def residual_filter(hz: float | None, dt: float, n: int = 1) -> Biquad | None:
-    """Low-pass of the residual at ``hz`` (None: none, damping 0.7), ``n`` rows."""
-    if hz is None:
-        return None
-    return Biquad(lowpass_tf(hz, 0.7, dt), n)
-
-
-def make_pid(env_kwargs: Mapping[str, Any], n: int = 1) -> PIDController:
-    """The built-in PID for ``FlexRocket-v0`` envs of ``env_kwargs``, ``n`` rows."""
-    kw = dict(env_kwargs)
-    if kw.get("observation_mode", "sensors") != "sensors":
-        raise ConfigError(
-            "residual: pid: the PID flies sensors observations; env_kwargs.observation_mode "
-            f"must be sensors, got {kw['observation_mode']!r}"
-        )
-    kw["observation_mode"] = "sensors"
-    task = task_of(kw)
-    return PIDController(PIDConfig.load(), Actuator.from_task(task), task.dt, n)
-
-
-def combine(
-    pid: PIDController, obs: NDArray, residual: NDArray, scale_rad: float
-) -> NDArray[np.float32]:
-    """Env actions (N, 1) of a PID that has just acted on ``obs`` (N, 11), plus a residual.
-
-    ``pid.last_cmd`` (rad, already clipped to the limit) + ``scale_rad * residual`` (N,),
-    clipped to the gimbal limit, through the PID's output stage.  ``residual`` = 0 returns
-    the PID's own action bit for bit.
-    """
-    r = np.asarray(residual, dtype=np.float64).reshape(-1)
-    return pid.output(pid.last_cmd + scale_rad * r, obs)
 
 
 class ResidualPIDVecEnv(VecEnvWrapper):
