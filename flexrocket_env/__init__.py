@@ -5,8 +5,8 @@ Importing the package registers ``flexrocket/FlexRocket-v0`` and ``flexrocket/Fl
 ``flexrocket/FlexRocketResidual-v0`` (FlexRocket-v0 with the PID autopilot inside, the action a
 residual on its command: the env of the shipped residual policy; its entry point is
 ``agents.controllers.residual_env``, imported only by ``gymnasium.make``).  Every spec has
-``reward_threshold`` :data:`REWARD_THRESHOLD` (the project's "solved").  The import stays light: no env
-module, numba or matplotlib is loaded.
+``reward_threshold`` :data:`REWARD_THRESHOLD` (the project's "solved").  The import stays
+light: no env module, numba or matplotlib is loaded.
 ``flexrocket_env.dynamics`` needs only numpy and scipy: without gymnasium installed the
 package still imports and the dynamics work (tests/test_imports.py blocks gymnasium, torch
 and control and runs a simulation).

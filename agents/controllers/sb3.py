@@ -478,9 +478,9 @@ def safe_custom_objects(
     Spaces: the given ones (the env's), else ``Box`` spaces rebuilt from the readable bounds
     SB3 writes beside the pickle.  The policy class: the algorithm's policy of the class name
     written beside it.  ``policy_kwargs``: the readable copy (``activation_fn`` /
-    ``optimizer_class`` only as torch classes by name), else the given ones (the config's).  Schedules:
-    constants of the readable value (for prediction; a model loaded this way is not meant to
-    continue training).  Training state (last observations, episode buffers, buffer
+    ``optimizer_class`` only as torch classes by name), else the given ones (the config's).
+    Schedules: constants of the readable value (for prediction; a model loaded this way is
+    not meant to continue training).  Training state (last observations, episode buffers, buffer
     classes, action noise): None.  Any other pickled entry: None, with a warning naming it.
     """
     path = Path(path)
