@@ -14,7 +14,7 @@ import io
 import math
 import sys
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -162,8 +162,12 @@ def evaluate(
     configs: dict[str, str] | None = None,
     progress: bool = True,
     env_id: str = ENV_ID,
+    sb3: Mapping[str, Any] | None = None,
 ) -> list[Summary]:
-    """Run ``episodes`` seeded episodes (seed + k) for every controller on ``env_id``."""
+    """Run ``episodes`` seeded episodes (seed + k) for every controller on ``env_id``.
+
+    ``sb3``: keywords of ``SB3Controller.load`` for model paths (``algo``, ``trust_pickle``).
+    """
     import gymnasium as gym
 
     out = []
@@ -179,7 +183,7 @@ def evaluate(
             bar = None
     try:
         for name in controllers:
-            ctrl, kw, cfg = make_controller(name, env_kwargs, configs or {}, env_id)
+            ctrl, kw, cfg = make_controller(name, env_kwargs, configs or {}, env_id, sb3=sb3)
             env = gym.make(env_id, **kw)
             if hasattr(ctrl, "check_env"):
                 ctrl.check_env(env)  # SB3: same spaces and modes as in training

@@ -95,7 +95,9 @@ def label(name: str) -> str:
     return name if name in REGISTRY else f"sb3:{Path(name).name}"
 
 
-def _sb3(name: str, kw: dict[str, Any], n: int) -> tuple[Controller, dict[str, Any]]:
+def _sb3(
+    name: str, kw: dict[str, Any], n: int, sb3: Mapping[str, Any] | None = None
+) -> tuple[Controller, dict[str, Any]]:
     try:
         from .sb3 import SB3Controller
     except ImportError as e:
@@ -103,7 +105,7 @@ def _sb3(name: str, kw: dict[str, Any], n: int) -> tuple[Controller, dict[str, A
             f"--controller {name!r}: loading an SB3 model needs agents/controllers/sb3.py "
             f"(SB3Controller) and stable-baselines3, the rl extra ({e})"
         ) from None
-    ctrl = SB3Controller.load(name, n=n)
+    ctrl = SB3Controller.load(name, n=n, **dict(sb3 or {}))
     # the observation mode the policy was trained with (its config beside the model)
     trained = (ctrl.config or {}).get("env_kwargs", {})
     mode = trained.get("observation_mode") or ctrl.observation_mode
@@ -118,11 +120,14 @@ def make_controller(
     configs: Mapping[str, str] | None = None,
     env_id: str = ENV_ID,
     n: int = 1,
+    sb3: Mapping[str, Any] | None = None,
 ) -> tuple[Controller, dict[str, Any], dict[str, Any]]:
     """(controller of ``n`` rows, env kwargs it needs, its resolved config) for a registered
     name or the path of an SB3 model, on the env ``env_id`` (:data:`ENV_IDS`).
 
-    ``configs`` maps a controller name to its config (built-in name or YAML path).
+    ``configs`` maps a controller name to its config (built-in name or YAML path).  ``sb3``:
+    keywords of :meth:`agents.controllers.sb3.SB3Controller.load` for a model path
+    (``algo``, ``trust_pickle``).
     """
     if env_id not in ENV_IDS:
         raise ConfigError(f"env_id: must be one of {list(ENV_IDS)}, got {env_id!r}")
@@ -134,7 +139,7 @@ def make_controller(
                 f"--controller {name!r}: must be {', '.join(REGISTRY)} or the path of an SB3 "
                 "model (.zip or a directory)"
             )
-        ctrl, cfg = _sb3(name, kw, n)
+        ctrl, cfg = _sb3(name, kw, n, sb3)
         return ctrl, kw, cfg
     if env_id not in entry.envs:
         raise ConfigError(f"--controller {name}: {entry.why_not}")

@@ -90,6 +90,7 @@ __all__ = [
     "ALGOS",
     "LOADABLE_ALGOS",
     "Artifacts",
+    "ModelNotFoundError",
     "SB3Controller",
     "convert_vecnormalize",
     "find_artifacts",
@@ -252,6 +253,10 @@ def _zoo_config(params: Path) -> dict[str, Any]:
 
 
 # -- finding the files -----------------------------------------------------------------------
+class ModelNotFoundError(ConfigError, FileNotFoundError):
+    """No model at the path given (a ``ConfigError``: the CLIs report it in one line)."""
+
+
 @dataclass(frozen=True)
 class Artifacts:
     """The files of one model: the ``.zip``, its statistics (``.npz`` safe, ``.pkl`` pickle)
@@ -283,7 +288,7 @@ def find_artifacts(path: str | Path) -> Artifacts:
         if params is not None:  # a zoo run folder
             model = _first([p / f"{params.name}.zip", p / "best_model.zip"])
             if model is None:
-                raise FileNotFoundError(f"{p}: rl-zoo3 run folder without {params.name}.zip")
+                raise ModelNotFoundError(f"{p}: rl-zoo3 run folder without {params.name}.zip")
             return Artifacts(
                 model,
                 _first([params / "vecnormalize.npz"]),
@@ -293,7 +298,7 @@ def find_artifacts(path: str | Path) -> Artifacts:
             )
         model = p / "model.zip"
         if not model.is_file():
-            raise FileNotFoundError(
+            raise ModelNotFoundError(
                 f"{p}: no model.zip in this run directory (training not finished? "
                 f"checkpoints are in {p / 'checkpoints'})"
             )
@@ -306,7 +311,7 @@ def find_artifacts(path: str | Path) -> Artifacts:
     if p.suffix != ".zip":
         p = p.with_suffix(".zip")
     if not p.is_file():
-        raise FileNotFoundError(f"{path}: no such model (.zip) or run directory")
+        raise ModelNotFoundError(f"{path}: no such model (.zip) or run directory")
     stem, d = p.stem, p.parent
     m = _CKPT.match(stem)
     if m:  # a checkpoint of CheckpointCallback

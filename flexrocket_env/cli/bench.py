@@ -25,12 +25,16 @@ from flexrocket_env.experiments.bench import (
     vector_rate,
 )
 
+from .common import HelpFormatter
+
 __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket bench``."""
-    ap = argparse.ArgumentParser(prog="flexrocket bench", description=__doc__)
+    ap = argparse.ArgumentParser(
+        formatter_class=HelpFormatter, prog="flexrocket bench", description=__doc__
+    )
     ap.add_argument(
         "--quick", action="store_true", help="few steps, N in (1, 64), 2 s flights (for tests)"
     )

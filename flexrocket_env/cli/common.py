@@ -7,7 +7,19 @@ from typing import Any
 
 from flexrocket_env.config import DEFAULT_VEHICLE, parse_overrides
 
-__all__ = ["add_model_args", "split_overrides"]
+__all__ = ["HelpFormatter", "add_model_args", "split_overrides"]
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` shows every option's default (argparse's ``ArgumentDefaultsHelpFormatter``),
+    except where the help text already states it or there is none (None, a flag's False)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        d = action.default
+        if "default" in text or d is None or d is False or d == [] or d is argparse.SUPPRESS:
+            return action.help
+        return super()._get_help_string(action)
 
 
 def add_model_args(ap: argparse.ArgumentParser) -> None:

@@ -16,12 +16,16 @@ from typing import Any
 from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.experiments.design import design_study
 
+from .common import HelpFormatter
+
 __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket design``."""
-    ap = argparse.ArgumentParser(prog="flexrocket design", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        formatter_class=HelpFormatter, prog="flexrocket design", description=__doc__.splitlines()[0]
+    )
     ap.add_argument("--out", default="results/design", help="output directory")
     ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
     ap.add_argument("--times", type=int, default=36, help="frozen times over the burn")

@@ -4,8 +4,11 @@ Episode k uses ``seed = S + k`` for every controller, so all controllers meet th
 gusts, dispersions and sensor noise (the draws do not depend on the observation mode).
 
 Controllers (:mod:`agents.controllers.registry`): ``pid`` (sensors), ``lqr``
-(``observation_mode="full_state"``), ``zero`` or the path of a Stable-Baselines3 model
-(``.zip`` or a directory; loaded with ``agents.controllers.sb3.SB3Controller.load``).
+(``observation_mode="full_state"``), ``zero`` or any Stable-Baselines3 model: a ``.zip``
+(``flexrocket train``'s, plain SB3's, the shipped one), a ``flexrocket train`` run directory
+or an rl-zoo3 run folder (loaded with ``agents.controllers.sb3.SB3Controller.load``, which
+runs no code from the files; ``--algo`` when the file cannot tell the algorithm; a
+``vecnormalize.pkl``, a pickle, only with ``--trust-pickle``).
 
 Examples
 --------
@@ -29,6 +32,8 @@ from typing import Any
 from agents.evaluation import ENV_IDS, evaluate, table_text, write_results
 from flexrocket_env.dynamics.params import ConfigError
 
+from .common import HelpFormatter
+
 __all__ = ["build_parser", "main"]
 
 
@@ -36,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket evaluate``."""
     ap = argparse.ArgumentParser(
         prog="flexrocket evaluate",
+        formatter_class=HelpFormatter,
         description="Fly controllers on the same seeded episodes and compare them.",
     )
     ap.add_argument(
@@ -53,13 +59,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--episodes", type=int, default=10, help="episodes per controller")
     ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k")
-    ap.add_argument("--dispersion", default="nominal", choices=("off", "nominal", "dispersed"))
-    ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
+    ap.add_argument(
+        "--dispersion",
+        default="nominal",
+        choices=("off", "nominal", "dispersed"),
+        help="episode dispersions",
+    )
+    ap.add_argument(
+        "--action-mode", default="torque", choices=("torque", "angle"), help="env action mode"
+    )
     ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
     ap.add_argument("--pid-config", default="pid", help="built-in name or YAML path")
     ap.add_argument("--lqr-config", default="lqr", help="built-in name or YAML path")
     ap.add_argument("--out", default=None, help="write summary.csv, summary.md, ... here")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument(
+        "--algo",
+        default=None,
+        help="algorithm of SB3 model paths (a2c, ddpg, ppo, sac, td3) when neither the file "
+        "nor its config tells it",
+    )
+    ap.add_argument(
+        "--trust-pickle",
+        action="store_true",
+        help="allow loading a vecnormalize.pkl beside an SB3 model (a pickle can run code: "
+        "only for files you trust; .npz statistics need no trust)",
+    )
     return ap
 
 
@@ -86,6 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             {"pid": a.pid_config, "lqr": a.lqr_config},
             progress=not a.quiet,
             env_id=a.env,
+            sb3={"algo": a.algo, "trust_pickle": a.trust_pickle},
         )
     except (ConfigError, ValueError) as e:
         print(f"flexrocket evaluate: error: {e}", file=sys.stderr)

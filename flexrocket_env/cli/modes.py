@@ -13,7 +13,7 @@ from flexrocket_env.dynamics.frequencies import effective_hz, free_flight_hz, na
 from flexrocket_env.dynamics.frequencies3d import frequencies3d
 from flexrocket_env.dynamics.params import model_options, to_dict
 
-from .common import add_model_args, split_overrides
+from .common import HelpFormatter, add_model_args, split_overrides
 
 __all__ = ["build_parser", "main"]
 
@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket modes``."""
     ap = argparse.ArgumentParser(
         prog="flexrocket modes",
+        formatter_class=HelpFormatter,
         description="``flexrocket modes``: natural, thrust-softened and free-flight "
         "frequencies at time t.",
     )

@@ -26,6 +26,8 @@ from pathlib import Path
 from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.experiments import montecarlo as mc
 
+from .common import HelpFormatter
+
 __all__ = ["build_parser", "main"]
 
 
@@ -33,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket montecarlo``."""
     ap = argparse.ArgumentParser(
         prog="flexrocket montecarlo",
+        formatter_class=HelpFormatter,
         description="Monte Carlo dispersion campaign: N seeded flights, summary and plots.",
     )
     ap.add_argument("--controller", help="pid, lqr, zero or the path of an SB3 model")
@@ -43,11 +46,15 @@ def build_parser() -> argparse.ArgumentParser:
         default="dispersed",
         help="built-in dispersion definition (configs/dispersions: dispersed) or a YAML path",
     )
-    ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
+    ap.add_argument(
+        "--action-mode", default="torque", choices=("torque", "angle"), help="env action mode"
+    )
     ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
     ap.add_argument("--pid-config", default="pid", help="built-in name or YAML path")
     ap.add_argument("--lqr-config", default="lqr", help="built-in name or YAML path")
-    ap.add_argument("--backend", default="local", choices=("local", "dask"))
+    ap.add_argument(
+        "--backend", default="local", choices=("local", "dask"), help="where the runs fly"
+    )
     ap.add_argument(
         "--scheduler",
         default=None,

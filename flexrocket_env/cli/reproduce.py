@@ -23,6 +23,8 @@ from collections.abc import Sequence
 
 from flexrocket_env.experiments.reproduce import ReproduceError, ReproduceSettings, reproduce
 
+from .common import HelpFormatter
+
 __all__ = ["build_parser", "main"]
 
 
@@ -30,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket reproduce``."""
     ap = argparse.ArgumentParser(
         prog="flexrocket reproduce",
+        formatter_class=HelpFormatter,
         description="Run the paper's rigid, low- and high-flexibility rockets for 70 s with the "
         "gimbal profile of Eqs. 69-70; write CSVs, config.yaml, Figs. 2-9 (PNG) and report.md.",
     )

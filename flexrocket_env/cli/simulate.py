@@ -21,7 +21,7 @@ from flexrocket_env.dynamics.params import model_options, to_dict
 from flexrocket_env.dynamics.simulate import SimulationDiverged, simulate
 from flexrocket_env.dynamics.simulate3d import simulate3d
 
-from .common import add_model_args, split_overrides
+from .common import HelpFormatter, add_model_args, split_overrides
 
 __all__ = ["build_parser", "main"]
 
@@ -30,6 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket simulate``."""
     ap = argparse.ArgumentParser(
         prog="flexrocket simulate",
+        formatter_class=HelpFormatter,
         description="``flexrocket simulate``: one open-loop flight to CSV.",
     )
     add_model_args(ap)
@@ -42,7 +43,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--t-end", type=float, default=70.0, help="end time, s (default 70)")
     ap.add_argument("--dt", type=float, default=None, help="RK4 step, s (default: from modes)")
     ap.add_argument("--output-dt", type=float, default=0.01, help="output spacing, s")
-    ap.add_argument("--integrator", default="rk4", choices=("rk4", "reference"))
+    ap.add_argument(
+        "--integrator",
+        default="rk4",
+        choices=("rk4", "reference"),
+        help="fixed-step JIT RK4, or solve_ivp (reference)",
+    )
     ap.add_argument("--no-aero", action="store_true", help="switch aerodynamics off")
     ap.add_argument("--no-gravity", action="store_true", help="switch gravity off")
     ap.add_argument("--out", required=True, help="output CSV file")

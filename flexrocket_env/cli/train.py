@@ -7,8 +7,13 @@ Examples::
     flexrocket train --resume runs/ppo_torque              # after an interrupt
     flexrocket train --resume runs/ppo_torque --timesteps 4000000   # train longer
 
-Hyperparameters: ``configs/sb3/ALGO.yml`` (``default:`` block and a block per env id), then
-``--config FILE`` (same layout), then ``--hyperparams key=value`` and the flags below.  The
+Hyperparameters: the env id's block of ``configs/sb3/ALGO.yml`` (rl-zoo3's format, which
+``python -m rl_zoo3.train`` reads unchanged) on top of the pipeline settings of
+``configs/sb3/pipeline.yml``, then ``--config FILE`` (zoo format), then ``--hyperparams
+key=value`` and the flags below.  The shipped recipe::
+
+    flexrocket train --algo ppo --env flexrocket/FlexRocketResidual-v0 --out runs/ppo_residual
+  The
 run directory gets the model, VecNormalize stats, checkpoints, eval log, TensorBoard logs and
 ``config.yaml`` (resolved config, command, versions); see :mod:`agents.training`.
 """
@@ -23,8 +28,10 @@ from datetime import datetime
 
 from agents import training
 from agents.controllers.sb3 import ALGOS
-from flexrocket_env import ENV_ID
+from flexrocket_env import ENV_ID, ENV_ID_RESIDUAL
 from flexrocket_env.config import ConfigError
+
+from .common import HelpFormatter
 
 __all__ = ["build_parser", "main"]
 
@@ -33,10 +40,15 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket train``."""
     ap = argparse.ArgumentParser(
         prog="flexrocket train",
+        formatter_class=HelpFormatter,
         description="Train an SB3 controller (PPO, SAC, TD3) for FlexRocket-v0.",
     )
     ap.add_argument("--algo", help=f"algorithm: {', '.join(sorted(ALGOS))} (not with --resume)")
-    ap.add_argument("--env", default=ENV_ID, help=f"env id (default {ENV_ID})")
+    ap.add_argument(
+        "--env",
+        default=ENV_ID,
+        help=f"env id (default {ENV_ID}; the residual recipe: {ENV_ID_RESIDUAL})",
+    )
     ap.add_argument(
         "--env-kwargs",
         nargs="*",
@@ -52,8 +64,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="hyperparameter overrides, e.g. learning_rate=1e-4 policy_kwargs.net_arch=[32,32]",
     )
     ap.add_argument("--config", help="hyperparameter YAML (zoo layout) on top of the package's")
-    ap.add_argument("--timesteps", type=int, help="total env steps (with --resume: new total)")
-    ap.add_argument("--n-envs", type=int, help="parallel training envs")
+    ap.add_argument(
+        "--timesteps",
+        type=int,
+        help="total env steps (default: the config's n_timesteps; with --resume: new total)",
+    )
+    ap.add_argument("--n-envs", type=int, help="parallel training envs (default: the config's)")
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     ap.add_argument("--out", help="run directory (default runs/ALGO_YYYYmmdd-HHMMSS)")
     ap.add_argument("--resume", metavar="RUN", help="continue RUN from its newest checkpoint")
