@@ -178,8 +178,8 @@ def parse_policy_kwargs(text: str | Mapping[str, Any], where: str = "policy_kwar
         if isinstance(node, ast.Dict) and all(k is not None for k in node.keys):
             return {value(k): value(v) for k, v in zip(node.keys, node.values)}
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-            if node.func.id == "dict" and not node.args:
-                return {kw.arg: value(kw.value) for kw in node.keywords if kw.arg}
+            if node.func.id == "dict" and not node.args and all(k.arg for k in node.keywords):
+                return {kw.arg: value(kw.value) for kw in node.keywords}
         if isinstance(node, ast.Attribute):
             return _activation(ast.unparse(node), where)
         raise ConfigError(
