@@ -371,3 +371,42 @@ def test_zoo_train_and_enjoy_with_the_shipped_config(tmp_path, algo, env_id, par
     ev = ["--controller", str(run), "--episodes", "1", "--quiet", "--dispersion", "off"]
     assert evaluate_main(ev) == 2
     assert evaluate_main([*ev, "--trust-pickle"]) == 0
+
+
+@pytest.mark.slow  # about 15 s alone, a minute on a loaded machine (a whole eval episode)
+def test_train_on_the_residual_env_id(tmp_path):
+    """``flexrocket train --env flexrocket/FlexRocketResidual-v0``: the PID inside the env on the
+    native vector env; a run shorter than eval_freq still ends with an evaluation and a
+    best_model.zip (with safe statistics), and the controller flies PID + residual."""
+    from flexrocket_env.cli.train import main as train_main
+
+    out = tmp_path / "r"
+    hp = ["n_steps=64", "batch_size=64", "n_epochs=1", "n_eval_episodes=1"]
+    hp += ["policy_kwargs.net_arch=[8]", "checkpoint_freq=1000000"]
+    argv = ["--algo", "ppo", "--env", ENV_ID_RESIDUAL, "--timesteps", "128", "--n-envs", "2"]
+    argv += ["--out", str(out), "--no-progress-bar", "--hyperparams", *hp]
+    assert train_main(argv) == 0
+    for f in ("model.zip", "vecnormalize.npz", "best_model.zip", "best_vecnormalize.npz"):
+        assert (out / f).is_file(), f
+    ev = np.load(out / "eval" / "evaluations.npz")
+    assert ev["timesteps"].tolist() == [128]  # eval_freq is 100,000 for this id
+    ctrl = SB3Controller.load(out / "best_model.zip")
+    assert ctrl.pid is not None and ctrl.name.endswith("+pid")
+    # the residual env with the run's statistics flies the controller's actions
+    env = gym.make(ENV_ID_RESIDUAL, **_run_env_kwargs(out), obs_stats=str(out / "vecnormalize.npz"))
+    raw = gym.make(ENV_ID, **{k: v for k, v in _run_env_kwargs(out).items() if "residual" not in k})
+    c2 = SB3Controller.load(out)
+    o1, _ = env.reset(seed=2)
+    o2, _ = raw.reset(seed=2)
+    c2.reset()
+    for _ in range(50):
+        a1, _ = c2.model.predict(o1, deterministic=True)
+        o1, r1, *_ = env.step(a1)
+        o2, r2, *_ = raw.step(c2.act(o2[None])[0])
+        assert r1 == r2
+
+
+def _run_env_kwargs(run: Path) -> dict:
+    import yaml
+
+    return yaml.safe_load((run / "config.yaml").read_text())["env_kwargs"]
