@@ -568,16 +568,17 @@ def make_vec_env(
         # the PID inside the env, on the native vector env: FlexRocket-v0 rows behind the
         # training wrapper ResidualPIDVecEnv (the same steps as FlexRocketResidual-v0's)
         from .controllers.residual import ResidualPIDVecEnv
+        from .controllers.residual_env import DEFAULT_FILTER_HZ, DEFAULT_SCALE_DEG
 
         base, own = split_residual_kwargs(kw)
         if own.get("obs_stats") is not None:
             raise ConfigError("env_kwargs.obs_stats: not with vec_env native (training)")
-        hz = own.get("residual_filter_hz", 1.0)
+        hz = own.get("residual_filter_hz", DEFAULT_FILTER_HZ)
         venv = make_vec_env(ENV_ID, n_envs, base, kind, seed)
         return ResidualPIDVecEnv(
             venv,
             base,
-            float(own.get("residual_scale_deg", 1.0)),
+            float(own.get("residual_scale_deg", DEFAULT_SCALE_DEG)),
             None if hz is None else float(hz),
         )
     if kind == "native":

@@ -48,6 +48,7 @@ from .common import Actuator, task_of
 from .pid import PIDConfig, PIDController
 
 __all__ = [
+    "DEFAULT_FILTER_HZ",
     "DEFAULT_SCALE_DEG",
     "OBS_STATS_KEYS",
     "ResidualPIDEnv",
@@ -63,6 +64,8 @@ __all__ = [
 
 #: default ``residual_scale_deg``: nozzle-angle command residual at a = +-1
 DEFAULT_SCALE_DEG = 1.0
+#: default ``residual_filter_hz`` of FlexRocketResidual-v0 (the shipped policy's)
+DEFAULT_FILTER_HZ = 1.0
 #: arrays of an observation-statistics ``.npz`` (VecNormalize's obs_rms and its settings)
 OBS_STATS_KEYS = ("mean", "var", "epsilon", "clip_obs")
 
@@ -188,7 +191,7 @@ class ResidualPIDEnv(gym.Wrapper):
         env: gym.Env,
         env_kwargs: Mapping[str, Any],
         residual_scale_deg: float = DEFAULT_SCALE_DEG,
-        residual_filter_hz: float | None = 1.0,
+        residual_filter_hz: float | None = DEFAULT_FILTER_HZ,
         obs_stats: str | Path | None = None,
     ) -> None:
         super().__init__(env)
@@ -247,7 +250,7 @@ class ResidualPIDEnv(gym.Wrapper):
 
 def make_residual_env(
     residual_scale_deg: float = DEFAULT_SCALE_DEG,
-    residual_filter_hz: float | None = 1.0,
+    residual_filter_hz: float | None = DEFAULT_FILTER_HZ,
     obs_stats: str | Path | None = None,
     **kwargs: Any,
 ) -> ResidualPIDEnv:

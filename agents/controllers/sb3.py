@@ -76,6 +76,7 @@ from flexrocket_env.dynamics.params import ConfigError
 
 from .base import reset_rows
 from .residual_env import (
+    DEFAULT_FILTER_HZ,
     DEFAULT_SCALE_DEG,
     combine,
     load_obs_stats,
@@ -720,7 +721,7 @@ class SB3Controller:
         if kind is None and self.config.get("env_id") == ENV_ID_RESIDUAL:
             kind = "pid"  # the residual env's keywords carry the settings
             scale_deg = float(kw.pop("residual_scale_deg", DEFAULT_SCALE_DEG))
-            hz = kw.pop("residual_filter_hz", 1.0)
+            hz = kw.pop("residual_filter_hz", DEFAULT_FILTER_HZ)
             filter_hz = None if hz is None else float(hz)
             kw.pop("obs_stats", None)
         if kind is not None:
@@ -808,10 +809,9 @@ class SB3Controller:
             raise ValueError(
                 f"env: observation shape {obs_space.shape} differs from the model's {obs_shape}"
             )
-        n_act = 1 if self.pid is not None else self.model.action_space.shape
         if self.pid is not None and act_space.shape != (1,):
             raise ValueError(f"env: action shape {act_space.shape}, the PID residual flies (1,)")
-        if self.pid is None and act_space.shape != n_act:
+        if self.pid is None and act_space.shape != self.model.action_space.shape:
             raise ValueError(
                 f"env: action shape {act_space.shape} differs from the model's "
                 f"{self.model.action_space.shape}"
