@@ -1,11 +1,19 @@
 """Stable-Baselines3 training of ``FlexRocket-v0`` controllers: configs, envs, callbacks, resume.
 
-Hyperparameters (rl-baselines3-zoo style): ``configs/sb3/ALGO.yml`` holds a ``default:`` block
-and blocks keyed by env id; the resolved hyperparameters are ``default`` updated by the env
-id's block, then by ``--config FILE`` (same format), then by the command line.  Every key is
-validated: it is either a keyword of the SB3 algorithm's constructor or one of the pipeline
-keys :data:`PIPELINE_KEYS`; ``policy_kwargs`` keys are checked against the policy class.
-``learning_rate``/``clip_range`` accept ``lin_X`` (linear decay from X to 0, as in the zoo).
+Hyperparameters: ``configs/sb3/ALGO.yml`` is in rl-baselines3-zoo's own format (one complete
+block per env id, ``policy_kwargs`` as the zoo's ``"dict(...)"`` string, ``normalize``,
+``n_envs``, ``n_timesteps``), so ``python -m rl_zoo3.train`` reads it unchanged.  The resolved
+hyperparameters are the pipeline settings of ``configs/sb3/pipeline.yml`` (``default`` updated
+by the env id's block: keys the zoo does not know, such as ``vec_env``, ``eval_freq``,
+``reward_threshold``; the threshold defaults to the env spec's), updated by the env id's block
+of ``ALGO.yml``, then by ``--config FILE`` (zoo format: its block for the env id, else its
+``default``), then by the command line.  Every key is validated: it is either a keyword of the
+SB3 algorithm's constructor or one of the pipeline keys :data:`PIPELINE_KEYS`;
+``policy_kwargs`` strings are parsed with :mod:`ast` against a whitelist (never ``eval``) and
+their keys checked against the policy class.  ``learning_rate``/``clip_range`` accept
+``lin_X`` (linear decay from X to 0, as in the zoo).  ``flexrocket/FlexRocketResidual-v0``
+(the PID inside the env) trains on the native vector env behind
+:class:`agents.controllers.residual.ResidualPIDVecEnv`.
 
 A run directory ``runs/NAME`` holds::
 
