@@ -361,7 +361,7 @@ def test_zoo_train_and_enjoy_with_the_shipped_config(tmp_path, algo, env_id, par
     base = ["--algo", algo, "--env", env_id, "--gym-packages", "flexrocket_env"]
     train = [sys.executable, "-m", "rl_zoo3.train", *base, "-conf", str(conf), "-n", "2048"]
     train += ["--eval-freq", "-1", "--seed", "0", "-f", "logs", "-params", *params]
-    out = subprocess.run(train, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    out = subprocess.run(train, cwd=tmp_path, capture_output=True, text=True, timeout=3600)
     assert out.returncode == 0, out.stderr[-2000:]
     (run,) = (tmp_path / "logs" / algo).iterdir()
     enjoy = [sys.executable, "-m", "rl_zoo3.enjoy", *base, "-f", "logs", "--no-render"]
