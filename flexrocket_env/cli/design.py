@@ -17,12 +17,16 @@ from flexrocket_env import ENV_ID, ENV_ID_3D
 from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.experiments.design import design_study, design_study_3d
 
+from .common import HelpFormatter
+
 __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``flexrocket design``."""
-    ap = argparse.ArgumentParser(prog="flexrocket design", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        formatter_class=HelpFormatter, prog="flexrocket design", description=__doc__.splitlines()[0]
+    )
     ap.add_argument("--out", default="results/design", help="output directory")
     ap.add_argument(
         "--env",
