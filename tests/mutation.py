@@ -1,7 +1,7 @@
 """Mutation testing of the task and agents layers with mutmut (a separately run job, not CI).
 
     python tests/mutation.py --job task      # task.py, task3d.py: episode draws, constants
-    python tests/mutation.py --job agents    # PID (scalar, batch), the shared servo stage
+    python tests/mutation.py --job agents    # PID (planar, 3-D), LQR, the shared servo stage
     python tests/mutation.py --job kernel    # the reward/end rule of the step kernel
     python tests/mutation.py --job task --max-children 2 --list   # also list survivors
 
@@ -22,6 +22,7 @@ minutes per mutant without the JIT); only ``reward_and_end`` is mutated there.
 from __future__ import annotations
 
 import argparse
+import ast
 import os
 import re
 import shutil
@@ -31,33 +32,54 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: job -> (files to mutate, test selection, extra environment, function-name filter)
-JOBS: dict[str, tuple[list[str], list[str], dict[str, str], str | None]] = {
+#: job -> (files to mutate, test selection, extra environment, top-level names to mutate per
+#: file (None: the whole file)).  The selections are restricted to what the task and agents
+#: layers decide (episode draws, task constants, reward weights and limits, controller laws and
+#: schedules); configuration validation (error messages naming a field and its range) is
+#: guarded by the error tests of every layer and left out to keep a job near an hour of CPU.
+JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]] | None]] = {
     "task": (
         ["flexrocket_env/envs/task.py", "flexrocket_env/envs/task3d.py"],
-        ["tests/test_task_spec.py", "tests/test_env.py"],
+        ["tests/test_task_spec.py"],
         {},
-        None,
+        {
+            "flexrocket_env/envs/task.py": [
+                "auto_substeps", "task_constants", "n_uniforms", "parameter_range",
+                "sample_episodes", "_station_shapes", "draw_uniforms", "set_sensor_noise",
+                "draw_structure", "draw_propulsion_aero", "apply_overrides",
+                "scale_propulsion_aero",
+            ],
+            "flexrocket_env/envs/task3d.py": [
+                "task_constants3d", "n_uniforms3d", "sample_episodes3d",
+            ],
+        },
     ),
     "agents": (
-        ["agents/pid.py", "agents/pid_batch.py", "agents/common.py"],
-        ["tests/test_task_spec.py", "tests/test_agents.py"],
+        ["agents/controllers/pid.py", "agents/controllers/pid3d.py",
+         "agents/controllers/common.py", "agents/controllers/lqr.py"],
+        ["tests/test_task_spec.py", "tests/test_agents.py", "tests/test_controllers.py"],
         {},
-        None,
+        {
+            "agents/controllers/pid.py": ["PIDController", "bending_filter"],
+            "agents/controllers/pid3d.py": ["PID3DController"],
+            "agents/controllers/common.py": ["Actuator", "servo_torque", "output_stage"],
+            "agents/controllers/lqr.py": ["LQRController", "design_gain", "design_states"],
+        },
     ),
     "kernel": (
         ["flexrocket_env/envs/_kernels.py"],
         ["tests/test_task_spec.py::test_caps_at_their_boundary",
          "tests/test_task_spec.py::test_nan_quantities_give_a_finite_reward",
-         "tests/test_task_spec.py::test_end_rule_at_every_boundary_and_in_the_documented_order"],
+         "tests/test_task_spec.py::test_end_rule_at_every_boundary_and_in_the_documented_order",
+         "tests/test_task_spec.py::test_reward_ratios_are_capped_at_ten"],
         {"NUMBA_DISABLE_JIT": "1"},
-        "reward_and_end",
+        {"flexrocket_env/envs/_kernels.py": ["reward_and_end", "_capped", "_penalty"]},
     ),
 }  # fmt: skip
 
 
 def prepare(job: str, max_children: int) -> Path:
-    files, tests, _env, func = JOBS[job]
+    files, tests, _env, names = JOBS[job]
     work = ROOT / ".mutation" / job
     if work.exists():
         shutil.rmtree(work)
@@ -89,28 +111,35 @@ def prepare(job: str, max_children: int) -> Path:
         "use_git_change_detection = false\n"
     )
     (work / "pyproject.toml").write_text(py)
-    if func is not None:  # keep the other functions of the file out of this job
-        _pragma_all_but(work / files[0], func)
+    for f, keep in (names or {}).items():  # keep the other definitions out of this job
+        _pragma_all_but(work / f, keep, drop_njit=_env.get("NUMBA_DISABLE_JIT") == "1")
     return work
 
 
-def _pragma_all_but(path: Path, func: str) -> None:
-    """Fence every top-level definition of ``path`` except ``func`` in mutmut's ``# pragma:
-    no mutate start`` / ``end`` so that only ``func`` is mutated, and drop the ``@njit`` of
-    ``func`` (mutmut leaves decorated functions alone; with ``NUMBA_DISABLE_JIT=1`` the
-    decorator does nothing anyway)."""
-    lines = path.read_text().splitlines()
-    k = next(i for i, line in enumerate(lines) if line.startswith(f"def {func}("))
-    while lines[k - 1].startswith("@"):
-        k -= 1
-    j = next(
-        i
-        for i in range(k + 1, len(lines))
-        if lines[i].startswith(("@", "def ", "class ")) and not lines[i].startswith(f"def {func}(")
-    )
-    body = [line for line in lines[k:j] if not line.startswith("@")]  # mutmut skips decorated
-    out = ["# pragma: no mutate start"] + lines[:k] + ["# pragma: no mutate end"]
-    out += body + ["# pragma: no mutate start"] + lines[j:] + ["# pragma: no mutate end"]
+def _pragma_all_but(path: Path, keep: list[str], drop_njit: bool = False) -> None:
+    """Fence every top-level statement of ``path`` except the definitions named in ``keep``
+    in mutmut's ``# pragma: no mutate start`` / ``end`` so that only those are mutated.  With
+    ``drop_njit`` the ``@njit`` decorators of the kept functions are dropped (mutmut leaves
+    decorated functions alone; with ``NUMBA_DISABLE_JIT=1`` the decorator does nothing)."""
+    text = path.read_text()
+    lines = text.splitlines()
+    tree = ast.parse(text)
+    spans = []  # (first line incl. decorators, last line), 0-based, of the kept definitions
+    for node in tree.body:
+        if getattr(node, "name", None) in keep:
+            first = min([node.lineno] + [d.lineno for d in node.decorator_list]) - 1
+            spans.append((first, node.end_lineno - 1, node.lineno - 1))
+    missing = set(keep) - {getattr(n, "name", None) for n in tree.body}
+    assert not missing, f"{path}: no top-level {sorted(missing)}"
+    out, i = [], 0
+    for first, last, defline in spans:
+        out += ["# pragma: no mutate start", *lines[i:first], "# pragma: no mutate end"]
+        deco = lines[first:defline]
+        if drop_njit:
+            deco = [d for d in deco if not d.startswith("@njit")]
+        out += deco + lines[defline : last + 1]
+        i = last + 1
+    out += ["# pragma: no mutate start", *lines[i:], "# pragma: no mutate end"]
     path.write_text("\n".join(out) + "\n")
 
 

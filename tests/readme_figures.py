@@ -1,0 +1,452 @@
+"""The figures README.md quotes, generated from result files by one command, not typed.
+
+    python tests/readme_figures.py                 # run what is not cached, rewrite the blocks
+    python tests/readme_figures.py --check         # exit 1 if a block differs (no rewrite)
+    python tests/readme_figures.py eval-3d design  # only these blocks
+    python tests/readme_figures.py --refresh ...   # rerun the commands even if cached
+    python tests/readme_figures.py --list          # the blocks and the commands they run
+
+A figure block of README.md (or of a ``docs/*.md``) is the text between two marker lines::
+
+    <!-- figures: python tests/readme_figures.py NAME -->
+    ... generated Markdown (a table, a paragraph, a fenced block) ...
+    <!-- /figures -->
+
+so each block carries the command that regenerates it.  ``NAME`` is a key of :data:`BLOCKS`:
+the ``flexrocket`` commands whose result files the block is drawn from (each run once with
+``--out results/readme-figures/NAME/K --quiet`` appended, and reused from there until
+``--refresh``), and the function that renders the block's Markdown from those files.  The
+commands are the ones the prose around the block quotes: :func:`check_commands_quoted`
+(run by ``tests/test_readme.py``) fails if one is not in the document word for word.  The
+comparison is on whitespace-normalised text, so line wrapping is free.
+
+Adding a block: write ``render(dirs, current) -> str`` (``dirs``: one result folder per
+command, ``current``: the block's text now, for blocks that keep their code, see
+:func:`python_output`), add a :class:`Block` to :data:`BLOCKS` (``slow=True`` if its commands
+take more than seconds; the default test run then skips it), and put the two marker lines
+around the figures in the document.  ``tests/test_readme.py::test_figure_block_is_fresh``
+picks it up.
+
+A plain file beside ``tests/mutation.py`` (a development tool that reads and writes the
+checkout's documents), not part of the installed package.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import io
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CACHE = ROOT / "results" / "readme-figures"
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+START = re.compile(r"^<!--\s*figures:\s*python tests/readme_figures\.py\s+([\w-]+)\s*-->\s*$")
+END = re.compile(r"^<!--\s*/figures\s*-->\s*$")
+
+
+@dataclass(frozen=True)
+class Block:
+    """One generated block: the commands it is drawn from and its renderer."""
+
+    name: str
+    render: Callable[[list[Path], str], str]
+    commands: tuple[str, ...] = ()
+    slow: bool = False
+    doc: str = ""
+
+
+@dataclass
+class Region:
+    """Where a block sits in a document (0-based line numbers of its two markers)."""
+
+    path: Path
+    name: str
+    start: int
+    end: int
+    text: str = field(repr=False)
+
+
+def flat(text: str) -> str:
+    return " ".join(text.split())
+
+
+# -- finding the blocks ---------------------------------------------------------------------
+def regions(path: Path) -> list[Region]:
+    """The figure blocks of a Markdown file, in order; an unclosed or nested marker is an
+    error naming the line."""
+    lines = path.read_text().splitlines()
+    out, open_at, name = [], None, ""
+    for i, line in enumerate(lines):
+        if m := START.match(line):
+            if open_at is not None:
+                raise ValueError(f"{path.name}:{i + 1}: figures block inside the one at {open_at}")
+            open_at, name = i + 1, m.group(1)
+        elif END.match(line):
+            if open_at is None:
+                raise ValueError(f"{path.name}:{i + 1}: <!-- /figures --> without a start")
+            out.append(Region(path, name, open_at - 1, i, "\n".join(lines[open_at:i])))
+            open_at = None
+        elif "<!-- figures" in line:
+            raise ValueError(f"{path.name}:{i + 1}: malformed figures marker {line!r}")
+    if open_at is not None:
+        raise ValueError(f"{path.name}:{open_at}: figures block never closed")
+    return out
+
+
+def all_regions() -> list[Region]:
+    return [r for p in DOCS for r in regions(p)]
+
+
+def check_commands_quoted(block: Block, doc_text: str) -> list[str]:
+    """The block's commands that its document does not quote word for word."""
+    text = flat(re.sub(r"`", " ", doc_text))
+    return [c for c in block.commands if flat(c) not in text]
+
+
+# -- running the commands -------------------------------------------------------------------
+def _flexrocket() -> str:
+    exe = Path(sys.executable).parent / "flexrocket"
+    return str(exe) if exe.exists() else "flexrocket"
+
+
+def result_dirs(block: Block, refresh: bool = False, cache: Path = CACHE) -> list[Path]:
+    """One folder per command of ``block``, run now unless a finished run of the same command
+    is there (a ``command.txt`` stamp written last)."""
+    dirs = []
+    for k, command in enumerate(block.commands):
+        d = cache / block.name / str(k)
+        stamp = d / "command.txt"
+        if refresh or not stamp.exists() or stamp.read_text() != command:
+            if d.exists():
+                shutil.rmtree(d)
+            d.parent.mkdir(parents=True, exist_ok=True)
+            argv = shlex.split(command)
+            argv[0] = _flexrocket()
+            print(f"[{block.name}] {command}", file=sys.stderr)
+            subprocess.run([*argv, "--out", str(d), "--quiet"], check=True, cwd=ROOT)
+            stamp.write_text(command)
+        dirs.append(d)
+    return dirs
+
+
+def generate(block: Block, current: str, dirs: list[Path] | None = None) -> str:
+    return block.render(result_dirs(block) if dirs is None else dirs, current).strip("\n")
+
+
+# -- number formats -------------------------------------------------------------------------
+def summary(path: Path) -> list[dict[str, float | str]]:
+    """Rows of an ``evaluate`` ``summary.csv`` (numbers as floats)."""
+    rows = list(csv.DictReader(path.open()))
+    return [
+        {k: (v if k in ("controller", "failures") else float(v)) for k, v in r.items()}
+        for r in rows
+    ]
+
+
+def burnouts(s: dict) -> str:
+    return f"{round(s['success_rate'] * s['episodes'])} / {int(s['episodes'])}"
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+
+
+_REASON = {
+    "bending_moment_limit": "bending-limit",
+    "attitude_limit": "attitude-limit",
+    "qalpha_limit": "q-alpha-limit",
+}
+
+
+def failures(s: dict) -> str:
+    """``99 bending-limit and 1 attitude-limit`` from ``bending_moment_limit:99;...``."""
+    parts = [p.split(":") for p in str(s["failures"]).split(";") if p]
+    parts.sort(key=lambda p: (-int(p[1]), p[0]))
+    words = [f"{n} {_REASON.get(r, r.replace('_', ' '))}" for r, n in parts]
+    return ", ".join(words[:-1]) + (" and " if len(words) > 1 else "") + words[-1]
+
+
+# -- the renderers --------------------------------------------------------------------------
+def render_reproduction(dirs: list[Path], current: str) -> str:
+    """The paragraph after the README images, from ``report.md`` of ``flexrocket reproduce``."""
+    report = (dirs[0] / "report.md").read_text()
+    m = re.search(r"\| 1\.05 and 6\.6 \| ([0-9.]+) and ([0-9.]+) ", report)
+    lost = re.search(r"all options of the physical set \| lost ([0-9.]+) s", report)
+    if not (m and lost):
+        raise ValueError("report.md: no frequency row or no physical-set sensitivity row")
+    f1, f2 = float(m.group(1)), float(m.group(2))
+    return f"""With the default `--model paper`, the differences between rigid and flexible grow
+with flexibility, as the paper says. Most of the difference comes from the paper's weight at
+mid-length, which bends a free body. The initial frequencies follow from the stated EI
+({f1:.3g} and {f2:.3g} Hz), not the stated 1.05 and 6.6 Hz. With `--model physical` (thrust through
+the gimbal) the open-loop profile tumbles the rocket within about {float(lost.group(1)):.0f} s.
+Errata, derivations and decisions are in [docs/paper-notes.md](docs/paper-notes.md)."""
+
+
+_OUT = re.compile(r"^(\s*)# -> .*$")
+
+
+def python_output(dirs: list[Path], current: str) -> str:
+    """A fenced python block whose ``# -> TEXT`` lines are what the ``print`` above each
+    prints: the block's own code is kept and run, and only those lines are rewritten."""
+    lines = current.strip("\n").splitlines()
+    if not (lines and lines[0].startswith("```python") and lines[-1].startswith("```")):
+        raise ValueError("python_output: the block must be one fenced python block")
+    body = lines[1:-1]
+    code, marks = [], 0
+    for line in body:
+        if m := _OUT.match(line):
+            code.append(f"{m.group(1)}print('\\x00{marks}')")
+            marks += 1
+        else:
+            code.append(line)
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        exec(compile("\n".join(code), "<readme block>", "exec"), {"__name__": "__readme__"})
+    printed, last, got = buf.getvalue().splitlines(), None, {}
+    for line in printed:
+        if line.startswith("\x00"):
+            got[int(line[1:])] = last
+        else:
+            last = line
+    out, k = [], 0
+    for line in body:
+        if m := _OUT.match(line):
+            if got.get(k) is None:
+                raise ValueError(f"python_output: nothing printed above '# ->' number {k}")
+            out.append(f"{m.group(1)}# -> {got[k]}")
+            k += 1
+        else:
+            out.append(line)
+    return "\n".join([lines[0], *out, lines[-1]])
+
+
+def render_design(dirs: list[Path], current: str) -> str:
+    """The design-study paragraph: the rigid instability pole over the burn (the linear
+    model at 1 s spacing, 20-50 s) and ``margins.csv`` of ``flexrocket design``."""
+    from flexrocket_env.linear import linear_model, nominal_trajectory
+
+    rows = list(csv.DictReader((dirs[0] / "margins.csv").open()))
+
+    def peaks(ctrl: str, mode: str) -> list[float]:
+        return [
+            float(r["bending_peak_db"])
+            for r in rows
+            if r["controller"] == ctrl and r["action_mode"] == mode and r["loop"] == "bending"
+        ]
+
+    pid = [r for r in rows if r["controller"] == "pid"]
+    if not all(r["meets_targets"] == "True" for r in pid):
+        raise ValueError("margins.csv: the PID misses a target; the paragraph says it meets them")
+    a, t = peaks("lqr", "angle"), peaks("lqr", "torque")
+    p = peaks("pid", "angle") + peaks("pid", "torque")
+    nom = nominal_trajectory(action_mode="angle")
+
+    def pole(t: float) -> float:
+        A = linear_model(t, bending=False, input="theta2_ddot", nominal=nom).A
+        return float(np.linalg.eigvals(A).real.max())
+
+    times = np.arange(20.0, 50.0, 1.0)
+    poles = [pole(x) for x in times]
+    k = int(np.argmax(poles))
+    return f"""**Design study**: `flexrocket design --out results/design` plots the rigid
+aerodynamic instability pole over the burn ({pole(nom.max_q_time):.2f} 1/s at max-q, peaking at
+{poles[k]:.2f} 1/s near {times[k]:.0f} s), the bending-frequency and damping
+migration, the pole-zero map of the rate gyro at several stations (the mode-1 zero lies below
+its pole at 0.2 L and above it at 0.5 L), Nichols and Bode plots of the PID loop, and writes
+`margins.csv` / `margins.md` (gain and phase margins with `control.stability_margins`, loop
+broken at the nozzle command, discrete at the control rate). The PID meets 6 dB (both gain
+margins: the vehicle is open-loop unstable) and 30 deg with mode 1 gain-stabilised
+(<= {max(p):.1f} dB) at every frozen time in both modes; the LQR meets the gain and phase
+targets but, feeding back mode 1, phase-stabilises it (loop gain near the mode {max(a):.1f} to
+{min(a):.1f} dB in angle mode, +{min(t):.1f} to +{max(t):.1f} dB in torque mode; column
+`bending_peak_db` of `margins.csv`): an active-damping design, not a gain-stabilised one."""
+
+
+EVAL_PLANAR = (
+    "flexrocket evaluate --controller agents/pretrained/flexrocket_v0_torque.zip pid lqr zero "
+    "--episodes 100 --dispersion dispersed --action-mode torque"
+)
+PLANAR_NAMES = ["residual PPO + PID (shipped)", "PID", "LQR (full state)", "zero"]
+
+
+def render_eval_planar(dirs: list[Path], current: str) -> str:
+    """The shipped-policy table and the ratios quoted below it (limit 150 kN m)."""
+    rows = summary(dirs[0] / "summary.csv")
+    if len(rows) != len(PLANAR_NAMES):
+        raise ValueError(f"summary.csv: {len(rows)} controllers, expected {len(PLANAR_NAMES)}")
+    lim = 150.0
+    best = min(r["pitch_rms_deg"] for r in rows if r["success_rate"] > 0)
+    body = []
+    for name, s in zip(PLANAR_NAMES, rows, strict=True):
+        rms = f"{s['pitch_rms_deg']:.3f} deg"
+        mean = f"{s['mean_bending_frac'] * lim:.1f} kN m ({s['mean_bending_frac']:.3f}"
+        mean += " of limit)" if not body else ")"
+        body.append(
+            [
+                name,
+                burnouts(s),
+                f"{s['mean_return']:.0f}",
+                f"**{rms}**" if s["pitch_rms_deg"] == best else rms,
+                mean,
+                f"{s['max_bending_frac'] * lim:.1f} kN m",
+            ]
+        )
+    header = ["controller", "burnout", "mean return", "pitch RMS", "mean peak root moment"]
+    header += ["max peak root moment"]
+    sb3, pid, lqr, _ = rows
+    above = 100 * (sb3["mean_bending_frac"] / pid["mean_bending_frac"] - 1)
+    worst = 100 * (sb3["max_bending_frac"] / pid["max_bending_frac"] - 1)
+    table = _table(header, body)
+    return f"""{table}
+
+(pitch RMS: per-episode RMS of the true pitch error, mean over the episodes; peak root
+moment: per-episode max |M_root|, mean and max over the episodes; limit 150 kN m.) The
+residual policy matches the PID's success rate and **beats it on pitch tracking:
+{pid["pitch_rms_deg"] / sb3["pitch_rms_deg"]:.1f}x lower pitch RMS** (and the LQR's by
+{lqr["pitch_rms_deg"] / sb3["pitch_rms_deg"]:.1f}x), with the highest mean return. It does
+**not** beat it on bending: tighter tracking through the winds and gusts loads the structure,
+and its mean peak root moment is {above:.1f} % above the PID's (the worst episode is within
+{worst:.1f} %)."""
+
+
+EVAL_3D = (
+    "flexrocket evaluate --env flexrocket/FlexRocket3D-v0 --controller {} --episodes 100 "
+    "--seed 10000 --dispersion dispersed"
+)
+
+
+def render_eval_3d(dirs: list[Path], current: str) -> str:
+    """The 3-D table: torque rows (PID, zero) and the angle row, and the zero's failures."""
+    pid_t, zero_t = summary(dirs[0] / "summary.csv")
+    (pid_a,) = summary(dirs[1] / "summary.csv")
+    body = []
+    for name, mode, s in (("PID", "torque", pid_t), ("PID", "angle", pid_a)):
+        body.append([name, mode, burnouts(s)] + _cells3d(s))
+    body.append(["zero", "torque", burnouts(zero_t)] + _cells3d(zero_t))
+    header = ["controller", "mode", "burnout", "pitch RMS", "pitch + yaw RMS", "max q alpha"]
+    header += ["peak root moment / limit (max, mean)", "max gimbal", "mean return"]
+    return f"{_table(header, body)}\n\n(zero: {failures(zero_t)} failures.)"
+
+
+def _cells3d(s: dict) -> list[str]:
+    ok = s["success_rate"] > 0  # tracking figures of a controller that never burns out: '-'
+    return [
+        f"{s['pitch_rms_deg']:.3f} deg" if ok else "-",
+        f"{s['attitude_rms_deg']:.3f} deg" if ok else "-",
+        f"{s['max_qalpha_Pa_rad']:.0f} Pa rad" if ok else "-",
+        f"{s['max_bending_frac']:.3f}, {s['mean_bending_frac']:.3f}",
+        f"{s['max_gimbal_deg']:.2f} deg",
+        f"{s['mean_return']:.0f}",
+    ]
+
+
+BLOCKS: dict[str, Block] = {
+    b.name: b
+    for b in [
+        Block(
+            "reproduction",
+            render_reproduction,
+            ("flexrocket reproduce",),
+            doc="frequencies and the tumble time, from report.md",
+        ),
+        Block("linear-poles", python_output, doc="the linear model's elastic poles at max-q"),
+        Block(
+            "design",
+            render_design,
+            ("flexrocket design",),
+            slow=True,
+            doc="rigid instability pole, margins.csv bending peaks",
+        ),
+        Block(
+            "eval-planar",
+            render_eval_planar,
+            (EVAL_PLANAR,),
+            slow=True,
+            doc="shipped policy, PID, LQR, zero on 100 dispersed episodes",
+        ),
+        Block(
+            "eval-3d",
+            render_eval_3d,
+            (EVAL_3D.format("pid zero"), EVAL_3D.format("pid") + " --action-mode angle"),
+            slow=True,
+            doc="the 3-D PID and zero on 100 dispersed episodes",
+        ),
+    ]
+}
+
+
+# -- the command ----------------------------------------------------------------------------
+def rewrite(path: Path, new: dict[int, str]) -> None:
+    """Replace the bodies of the regions starting at the given marker lines."""
+    lines = path.read_text().splitlines()
+    spans = {r.start: r for r in regions(path)}
+    out, i = [], 0
+    for start in sorted(new):
+        r = spans[start]
+        out += lines[i : r.start + 1] + new[start].splitlines()
+        i = r.end
+    out += lines[i:]
+    path.write_text("\n".join(out) + "\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("names", nargs="*", help=f"blocks to regenerate (default all: {list(BLOCKS)})")
+    ap.add_argument("--check", action="store_true", help="compare only; exit 1 on a difference")
+    ap.add_argument("--refresh", action="store_true", help="rerun the commands even if cached")
+    ap.add_argument("--fast", action="store_true", help="only the blocks that are not slow")
+    ap.add_argument("--list", action="store_true", help="list the blocks and their commands")
+    a = ap.parse_args(argv)
+    unknown = sorted(set(a.names) - set(BLOCKS))
+    if unknown:
+        ap.error(f"unknown block {unknown[0]!r}; choose from {sorted(BLOCKS)}")
+    found = all_regions()
+    for r in found:
+        if r.name not in BLOCKS:
+            print(f"{r.path.name}:{r.start + 1}: unknown block {r.name!r}", file=sys.stderr)
+            return 2
+    if a.list:
+        for b in BLOCKS.values():
+            where = [f"{r.path.name}:{r.start + 1}" for r in found if r.name == b.name]
+            print(f"{b.name}{' (slow)' if b.slow else ''}: {b.doc}; in {', '.join(where) or '-'}")
+            for c in b.commands:
+                print(f"    {c}")
+        return 0
+    todo = [r for r in found if (not a.names or r.name in a.names)]
+    todo = [r for r in todo if not (a.fast and BLOCKS[r.name].slow)]
+    changed: dict[Path, dict[int, str]] = {}
+    status = 0
+    for r in todo:
+        b = BLOCKS[r.name]
+        dirs = result_dirs(b, refresh=a.refresh)
+        fresh = generate(b, r.text, dirs)
+        same = flat(fresh) == flat(r.text)
+        print(f"{r.path.name}:{r.start + 1}: {r.name}: {'unchanged' if same else 'DIFFERS'}")
+        if not same:
+            status = 1
+            changed.setdefault(r.path, {})[r.start] = fresh
+    if not a.check:
+        for path, new in changed.items():
+            rewrite(path, new)
+            print(f"rewrote {len(new)} block(s) of {path.name}")
+        return 0
+    return status
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT))
+    raise SystemExit(main())
