@@ -1,7 +1,7 @@
 """Mutation testing of the task and agents layers with mutmut (a separately run job, not CI).
 
     python tests/mutation.py --job task      # task.py, task3d.py: episode draws, constants
-    python tests/mutation.py --job agents    # PID (planar, 3-D), LQR, the shared servo stage
+    python tests/mutation.py --job agents    # the PID law and schedule, the shared servo stage
     python tests/mutation.py --job kernel    # the reward/end rule of the step kernel
     python tests/mutation.py --job task --max-children 2 --list   # also list survivors
 
@@ -55,15 +55,20 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
         },
     ),
     "agents": (
-        ["agents/controllers/pid.py", "agents/controllers/pid3d.py",
-         "agents/controllers/common.py", "agents/controllers/lqr.py"],
-        ["tests/test_task_spec.py", "tests/test_agents.py", "tests/test_controllers.py"],
+        ["agents/controllers/pid.py", "agents/controllers/common.py"],
+        ["tests/test_agents.py::test_pid_act_and_reset",
+         "tests/test_agents.py::test_pid_integrator_clamps_and_resets",
+         "tests/test_agents.py::test_pid_anti_windup_under_saturation",
+         "tests/test_agents.py::test_pid_gains_are_scheduled",
+         "tests/test_agents.py::test_bending_filter_attenuates_mode_two",
+         "tests/test_agents.py::test_pid_flies_a_dispersed_episode",
+         "tests/test_task_spec.py::test_pid_gain_schedule_at_and_between_breakpoints",
+         "tests/test_task_spec.py::test_batch_pid_equals_scalar_pids_with_filters_and_partial_resets",
+         "tests/test_task_spec.py::test_pid_load_relief_gain_and_schedule_ends"],
         {},
         {
             "agents/controllers/pid.py": ["PIDController", "bending_filter"],
-            "agents/controllers/pid3d.py": ["PID3DController"],
-            "agents/controllers/common.py": ["Actuator", "servo_torque", "output_stage"],
-            "agents/controllers/lqr.py": ["LQRController", "design_gain", "design_states"],
+            "agents/controllers/common.py": ["servo_torque", "output_stage"],
         },
     ),
     "kernel": (

@@ -65,26 +65,26 @@ def test_resolved_vs_interpolated_modes_trajectory_and_cost() -> None:
     assert e["interpolate(9)"]["tip_defl_m"] < e["interpolate(3)"]["tip_defl_m"]
     assert e["interpolate(5)"]["theta1_rad"] < 1e-3
     assert e["frozen(1)"]["f1_nat_hz"] > e["interpolate(3)"]["f1_nat_hz"]
-    assert rows[1][1]["wall_s"] < ref.meta["wall_s"]
+    # the cost: the interpolated run solves the eigenproblem only for its table rows, the
+    # re-solved one at every stage time (wall-clock figures: ``flexrocket bench``, which
+    # prints the cost ratio of a modal update; a timed assertion would fail under load)
+    assert rows[1][1]["n_eigensolves"] == 5 and rows[3][1]["n_eigensolves"] <= 2
+    assert ref.meta["n_eigensolves"] >= ref.meta["n_rhs"] // 4 > 100
 
 
-def test_cost_of_one_modal_update() -> None:
-    """Wall time of one modal-data evaluation at a new time (eigh + sums vs sums only)."""
-    import time
-
+def test_modal_update_counts() -> None:
+    """One modal-data evaluation at a new time: re-solving runs one eigen-solve per new
+    time, interpolating and freezing none after their tables (the wall-clock cost of each is
+    a benchmark: ``flexrocket bench`` prints it and the ratio)."""
     from flexrocket_env.dynamics.modal3d import modal_source
 
     v = load_vehicle3d("tank_aft_heavy_3d")
-    out = {}
+    ts = np.linspace(0.0, 60.0, 21)
+    solves = {}
     for method in ("resolve", "interpolate", "frozen"):
         src = modal_source(v, PAPER, method=method)
-        ts = np.linspace(0.0, 60.0, 201)
-        t0 = time.perf_counter()
+        before = src.n_solves
         for t in ts:
             src.flat(float(t))
-        out[method] = (time.perf_counter() - t0) / ts.size
-    print(
-        "\nmodal update cost (24 elements, 2 + 2 modes): "
-        + ", ".join(f"{k} {1e3 * c:.3f} ms" for k, c in out.items())
-    )
-    assert out["interpolate"] < out["resolve"]
+        solves[method] = src.n_solves - before
+    assert solves == {"resolve": ts.size, "interpolate": 0, "frozen": 0}, solves

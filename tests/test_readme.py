@@ -16,7 +16,7 @@ What is collected (:func:`collect`):
   help-checked) or ``<!-- readme-test: slow: REASON -->`` (run only with ``-m slow``).
 
 Relative paths in the examples are those of a checkout (``agents/pretrained/...``): the
-temporary directory gets a link to ``agents/pretrained`` and an empty ``docs/images``.
+temporary directory gets a link to ``agents/pretrained`` and a copy of ``docs/images``.
 
 Figures the README quotes are checked against the files their command writes
 (:data:`FIGURES`), and the committed README images against a fresh ``flexrocket reproduce``.
@@ -236,6 +236,8 @@ def _workdir(tmp_path: Path) -> Path:
     (tmp_path / "agents").mkdir()
     (tmp_path / "agents" / "pretrained").symlink_to(ROOT / "agents" / "pretrained")
     (tmp_path / "docs" / "images").mkdir(parents=True)
+    for f in (ROOT / "docs" / "images").iterdir():  # refreshed by reproduce --images
+        (tmp_path / "docs" / "images" / f.name).write_bytes(f.read_bytes())
     return tmp_path
 
 
@@ -375,10 +377,45 @@ _README_FLAT = " ".join(README.split())
 
 @pytest.fixture(scope="module")
 def paper_run(tmp_path_factory) -> Path:
-    """``flexrocket reproduce --out results/paper`` as the README gives it."""
+    """``flexrocket reproduce --out results/paper --force --images docs/images``, the README's
+    refresh command, in a work folder whose ``docs/images`` holds the committed copies."""
     work = _workdir(tmp_path_factory.mktemp("paper"))
-    run_shell("flexrocket reproduce --out results/paper --quiet", work)
+    run_shell("flexrocket reproduce --out results/paper --force --images docs/images --quiet", work)
     return work / "results" / "paper"
+
+
+def test_images_option_refreshes_the_copies(paper_run):
+    """Every figure copy of the work folder's docs/images is now the run's (PNG and JSON)."""
+    images = paper_run.parents[1] / "docs" / "images"
+    names = sorted(p.name for p in images.iterdir())
+    assert names == sorted(p.name for p in (ROOT / "docs" / "images").iterdir())
+    for name in names:
+        assert (images / name).read_bytes() == (paper_run / name).read_bytes(), name
+
+
+@pytest.mark.parametrize(
+    "make, argv, match",
+    [
+        (None, ["--images", "nowhere", "--force"], "--images: nowhere is not a directory"),
+        ("empty", ["--images", "{d}", "--force"], "holds none of the figures"),
+        ("fig", ["--images", "{d}"], "would overwrite .*fig5_pitch.png and others; add --force"),
+    ],
+)
+def test_images_option_is_checked_before_work(tmp_path, capsys, make, argv, match):
+    from flexrocket_env.cli.reproduce import main
+
+    d = tmp_path / "images"
+    if make:
+        d.mkdir()
+    if make == "fig":
+        (d / "fig5_pitch.png").write_bytes(b"old")
+    out = tmp_path / "out"
+    assert main(["--out", str(out), *[a.format(d=d) for a in argv]]) == 2
+    err = capsys.readouterr().err
+    assert re.search(match, err) and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()  # nothing was run or written
+    if make == "fig":
+        assert (d / "fig5_pitch.png").read_bytes() == b"old"
 
 
 def _flat(text: str) -> str:
@@ -391,15 +428,63 @@ def _png(path: Path) -> np.ndarray:
     return np.asarray(image.imread(path), dtype=np.float64)
 
 
-@pytest.mark.parametrize("name", ["fig5_pitch.png", "fig7_freq_high.png"])
+_IMAGES = sorted(p.name for p in (ROOT / "docs" / "images").glob("fig*.png"))
+
+
+def _same_data(a, b, where: str = "") -> list[str]:
+    """Differences between two figure-data sidecars: numbers to 1e-6 relative (plus 1e-9 of
+    the value's scale), strings and counts exactly."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f"{where}: keys {sorted(set(a) ^ set(b))}"]
+        return [d for k in a if k != "matplotlib" for d in _same_data(a[k], b[k], f"{where}.{k}")]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{where}: {len(a)} != {len(b)} entries"]
+        if a and all(isinstance(v, float | int) or v is None for v in a + b):
+            x = np.array(a, dtype=float)
+            y = np.array(b, dtype=float)
+            scale = np.nanmax(np.abs(np.concatenate([x, y]))) if np.isfinite(x).any() else 0.0
+            ok = np.isclose(x, y, rtol=1e-6, atol=1e-9 * scale + 1e-300, equal_nan=True)
+            bad = np.flatnonzero(~ok)
+            return [f"{where}[{bad[0]}]: {x[bad[0]]} != {y[bad[0]]}"] if bad.size else []
+        return [d for k, (u, v) in enumerate(zip(a, b)) for d in _same_data(u, v, f"{where}[{k}]")]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def test_same_data_sees_a_moved_marker():
+    a = {"axes": [{"lines": [{"label": "burnout", "x": [70.0, 70.0], "n": 2}]}]}
+    b = {"axes": [{"lines": [{"label": "burnout", "x": [70.0, 69.99], "n": 2}]}]}
+    assert _same_data(a, a) == []
+    assert _same_data(a, b) == [".axes[0].lines[0].x[1]: 70.0 != 69.99"]
+
+
+@pytest.mark.parametrize("name", _IMAGES)
 def test_readme_images_match_a_fresh_run(paper_run, name):
-    """docs/images/ holds copies of ``flexrocket reproduce``'s figures (refresh: see README)."""
+    """docs/images/ holds copies of ``flexrocket reproduce``'s figures, refreshed by
+    ``flexrocket reproduce --out results/paper --force --images docs/images``.
+
+    The check that does not depend on the plotting library is on the data each figure draws:
+    the sidecar ``figN_*.json`` (every line's samples, extremes and count, the labels, limits
+    and texts, read back from the matplotlib figure) equals a fresh run's.  PNG bytes are not
+    stable across matplotlib or FreeType versions (text rasterisation, anti-aliasing), so the
+    pixels are compared too only when the sidecar was written by the same matplotlib as this
+    run's: then Agg output is deterministic and at most 1e-5 of the pixels may differ."""
+    import json
+
+    import matplotlib
+
     assert f"docs/images/{name}" in README
-    committed, fresh = _png(ROOT / "docs" / "images" / name), _png(paper_run / name)
-    assert committed.shape == fresh.shape, f"{name}: {committed.shape} != {fresh.shape}"
-    # Agg output is deterministic for the same data and matplotlib (a fresh run is byte-equal);
-    # allow a few pixels of anti-aliasing noise. The stale fig7 (burnout marker) had 125.
-    diff = np.abs(committed - fresh).max(axis=-1)
+    side = name.replace(".png", ".json")
+    committed = json.loads((ROOT / "docs" / "images" / side).read_text())
+    fresh = json.loads((paper_run / side).read_text())
+    bad = _same_data(committed, fresh)
+    assert not bad, f"{name}: stale (refresh with --images docs/images): " + "; ".join(bad[:5])
+    if committed["matplotlib"] != matplotlib.__version__:
+        pytest.skip(f"pixels: sidecar from matplotlib {committed['matplotlib']}")
+    img, new = _png(ROOT / "docs" / "images" / name), _png(paper_run / name)
+    assert img.shape == new.shape, f"{name}: {img.shape} != {new.shape}"
+    diff = np.abs(img - new).max(axis=-1)
     assert np.mean(diff > 0.05) <= 1e-5, f"{name}: {np.mean(diff > 0.05):.2%} of pixels differ"
 
 

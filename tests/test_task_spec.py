@@ -347,6 +347,9 @@ def test_end_rule_at_every_boundary_and_in_the_documented_order():
     assert reason(height=up(-1.0, -np.inf)) == "ground_impact"
     assert reason(t=tb) == "burnout" and reason(t=tb + 0.02) == "burnout"
     assert reason(t=tb - 1e-6) == ""
+    # the documented tolerance of the burnout test, t >= t_burn - 1e-9, at its boundary (the
+    # env's clock is a sum of 0.02 s steps, so it lands within rounding of t_burn)
+    assert reason(t=tb - 1e-9) == "burnout" and reason(t=up(tb - 1e-9, -np.inf)) == ""
     big = dict(mroot=2 * ml, qalpha=2 * qa, err=2 * el, height=-5.0, t=tb)
     order = ["bending_moment_limit", "aero_load_limit", "attitude_error_limit"]
     order += ["ground_impact", "burnout"]
@@ -727,6 +730,88 @@ def test_env_step_is_substeps_rk4_steps_of_the_dynamics():
             assert np.max(np.abs(y - run(n, a32))) > 1e-9
     assert abs(y[ix.TH2D]) == pytest.approx(rl, rel=1e-15)  # saturated
     assert _true_state(env)["t"] == pytest.approx(s0["t"] + task.dt, abs=1e-12)
+
+
+def test_3d_env_step_is_substeps_rk4_steps_of_the_dynamics():
+    """One torque-mode control step of FlexRocket3D-v0 equals ``substeps`` classical RK4
+    steps of ``dynamics.kernel3d.rhs3d`` written out here, with the modal data interpolated
+    (numpy, per entry, in the burn time) from a table sampled from ``dynamics.modal3d`` at
+    each stage time, both torques held, the quaternion renormalised and the rate limit and
+    stop applied after each step; and it differs from 3 or 5 steps."""
+    from agents.controllers import PID3DController
+    from flexrocket_env.config import load_vehicle3d
+    from flexrocket_env.dynamics import layout3d as lx
+    from flexrocket_env.dynamics.kernel3d import rhs3d
+    from flexrocket_env.dynamics.modal3d import modal_source
+    from flexrocket_env.dynamics.modal_table3d import modal_table
+    from flexrocket_env.dynamics.params import model_options
+
+    env = gym.make(ENV3, dispersion="off")
+    task = env.unwrapped.task
+    core = env.unwrapped.core
+    v = load_vehicle3d(task.vehicle)
+    opts = model_options(task.model)
+    p = lx.pack3d(v, opts)
+    np.testing.assert_array_equal(core.P[0], p)  # dispersion off: the nominal vehicle
+    tab = modal_table(
+        modal_source(v, opts),
+        33,  # the docstring's 33 sample times over the burn
+        station_m=task.sensor_station * v.beam.length_m,
+        damping_add=task.structural_damping,
+    )
+    tb = v.propulsion.burn_time_s
+
+    def md(t: float) -> np.ndarray:
+        s = min(max(t, 0.0), tb)
+        return np.array([np.interp(s, tab.times, tab.flat[:, k]) for k in range(tab.flat.shape[1])])
+
+    obs, _ = env.reset(seed=0)
+    ctrl = PID3DController.from_env(env)
+    ctrl.reset()
+    for _ in range(400):  # 8 s: both axes in use, modes excited
+        obs, _, te, _, _ = env.step(ctrl.act(obs[None])[0] + np.float32([0.0, 0.2]))
+        assert not te
+    y0, t0 = core.Y[0].copy(), float(core.T[0])
+    lim, rl = math.radians(task.theta2_limit_deg), math.radians(task.rate_limit_degps)
+    nq = slice(lx.QUAT, lx.QUAT + 4)
+
+    def f(t: float, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        dy, tau = np.empty_like(y), np.empty(2)
+        rhs3d(t, y, p, md(t), lx.MODE_TORQUE, u, np.zeros(3), dy, tau)
+        return dy
+
+    def run(nsub: int, a: np.ndarray) -> np.ndarray:
+        y, h = y0.copy(), task.dt / nsub
+        u = np.array([a[1], a[0]]) * task.torque_limit_Nm  # kernel order: yaw, pitch
+        for j in range(nsub):
+            t = t0 + j * h
+            k1 = f(t, y, u)
+            k2 = f(t + h / 2, y + h / 2 * k1, u)
+            k3 = f(t + h / 2, y + h / 2 * k2, u)
+            k4 = f(t + h, y + h * k3, u)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            y[nq] /= np.linalg.norm(y[nq])
+            for g, gd in ((lx.GYAW, lx.GYAWD), (lx.GPITCH, lx.GPITCHD)):
+                y[gd] = min(max(y[gd], -rl), rl)
+                if abs(y[g]) > lim:
+                    y[g] = math.copysign(lim, y[g])
+                    if y[gd] * y[g] > 0:
+                        y[gd] = 0.0
+        return y
+
+    from flexrocket_env.records import TASK
+
+    assert int(core.C[TASK.index("substeps")]) == 4
+    for a in (np.float32([0.3, -0.2]), np.float32([1.0, -1.0])):  # full torque: rate limit
+        core.Y[0], core.T[0] = y0, t0
+        env.step(a)
+        y = core.Y[0].copy()
+        want = run(4, a.astype(float))
+        np.testing.assert_allclose(y, want, rtol=1e-12, atol=1e-12 * np.abs(y0).max())
+        for n in (3, 5):
+            assert np.max(np.abs(y - run(n, a.astype(float)))) > 1e-9
+    assert abs(y[lx.GPITCHD]) == pytest.approx(rl, rel=1e-15)  # saturated
+    assert float(core.T[0]) == pytest.approx(t0 + task.dt, abs=1e-12)
 
 
 # -- gain schedules ------------------------------------------------------------------------

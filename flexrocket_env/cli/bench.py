@@ -20,6 +20,7 @@ from flexrocket_env.experiments.bench import (
     cartpole_vector,
     dynamics_timings,
     kernel_us,
+    modal_update_ms,
     native_vector,
     single_rate,
     vector_rate,
@@ -69,6 +70,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("order-n kernel, one state-derivative evaluation (JIT loop, mu = 2 / 4 modes)")
         for name, us in kernel_us(2000 if a.quick else 200_000):
             print(f"  {name:8s} {us:8.2f} us")
+        ms = modal_update_ms(21 if a.quick else 201)
+        print("3-D modal data at a new time (tank_aft_heavy_3d, 24 elements, 2 + 2 modes)")
+        print("  " + ", ".join(f"{k} {v:.3f} ms" for k, v in ms.items()))
+        print(f"  re-solved / interpolated = {ms['resolve'] / ms['interpolate']:.1f}")
         print(f"dynamics: paper model, paper gimbal, {'2 s (quick)' if a.quick else '70 s'} flight")
         for name, integ, wall, x in dynamics_timings(a.quick):
             print(f"  {name:18s} {integ:9s} wall {wall:8.3f} s  {x:9.1f} x real time")

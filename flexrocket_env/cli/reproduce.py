@@ -12,6 +12,7 @@ From a shell::
     flexrocket reproduce --out results/physical --model physical
     flexrocket reproduce --out results/stated --freq paper_stated --alpha-unit rad --force
     flexrocket reproduce --out results/paper --force --closed-loop
+    flexrocket reproduce --out results/paper --force --images docs/images
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import sys
 from collections.abc import Sequence
 
 from flexrocket_env.experiments.reproduce import ReproduceError, ReproduceSettings, reproduce
+from flexrocket_env.experiments.reproduce.figures import figures_to_refresh, refresh_figures
 
 __all__ = ["build_parser", "main"]
 
@@ -67,6 +69,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     ap.add_argument(
+        "--images",
+        metavar="DIR",
+        default=None,
+        help="after the run, refresh the copies of Figs. 2-9 that DIR holds (PNG and data "
+        "sidecar), e.g. docs/images; needs --force",
+    )
+    ap.add_argument(
         "--closed-loop",
         action="store_true",
         help="also fly the three rockets (physical model) with the PID autopilot along the "
@@ -80,6 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)
     try:
+        images = figures_to_refresh(a.images, a.force) if a.images is not None else []
         settings = ReproduceSettings(
             model=a.model,
             freq=a.freq,
@@ -102,6 +112,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     for key, t in lost.items():
         print(f"  {key}: control lost at {t:.2f} s (see report.md)")
+    if images:
+        copied = refresh_figures(result.out_dir, a.images, images)
+        print(f"refreshed {len(copied)} files in {a.images}: {', '.join(images)}")
     if a.closed_loop:
         try:
             # imported here, not above: it flies the PID of ``agents`` (python-control, the

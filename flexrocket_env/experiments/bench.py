@@ -171,6 +171,24 @@ def kernel_us(calls: int) -> list[tuple[str, float]]:
     return out
 
 
+def modal_update_ms(updates: int) -> dict[str, float]:
+    """Milliseconds per 3-D modal-data evaluation at a new flight time for ``tank_aft_heavy_3d``
+    (24 elements, 2 + 2 modes): re-solved (eigen-solve and modal sums), interpolated in the
+    burned mass from the table, frozen; ``updates`` times spread over 0-60 s."""
+    v = load_vehicle3d("tank_aft_heavy_3d")
+    opts = model_options("paper")
+    ts = np.linspace(0.0, 60.0, updates)
+    out = {}
+    for method in ("resolve", "interpolate", "frozen"):
+        src = modal_source(v, opts, method=method)
+        src.flat(0.5)  # table build, caches
+        t0 = time.perf_counter()
+        for t in ts:
+            src.flat(float(t))
+        out[method] = (time.perf_counter() - t0) / ts.size * 1e3
+    return out
+
+
 def native_vector(env_id: str) -> Callable[[int], Any]:
     """``n -> gymnasium.make_vec(env_id, num_envs=n)`` with the env's native vector env."""
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import textwrap
 from collections.abc import Callable, Sequence
@@ -11,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from flexrocket_env import units
+from flexrocket_env.atomic import write_atomic
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.simulate import paper_gimbal
 
@@ -199,13 +201,77 @@ def _three_model_figure(
     return fig
 
 
+#: points kept per drawn line in a figure's data sidecar (evenly spaced indices, last included)
+SIDECAR_POINTS = 400
+
+
+def figure_data(fig: Any, points: int = SIDECAR_POINTS) -> dict[str, Any]:
+    """What a figure draws, read back from the matplotlib objects: per axes its labels, limits
+    and text, per line its label, style, number of points, the extremes of x and y and up to
+    ``points`` samples.  Written beside each PNG (``figN_*.json``): a comparison of two runs
+    on these numbers does not depend on the matplotlib version, fonts or anti-aliasing, which
+    the PNG bytes do.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``{"matplotlib": version, "size_in": [w, h], "axes": [...]}``.
+    """
+    import matplotlib
+
+    def num(v: Any) -> float | None:
+        v = float(v)
+        return v if math.isfinite(v) else None
+
+    def arr(a: Any) -> list[float | None]:
+        return [num(v) for v in np.asarray(a, dtype=float).ravel()]
+
+    axes = []
+    for ax in fig.get_axes():
+        lines = []
+        for ln in ax.get_lines():
+            x = np.asarray(ln.get_xdata(), dtype=float).ravel()
+            y = np.asarray(ln.get_ydata(), dtype=float).ravel()
+            keep = np.unique(np.linspace(0, max(len(x) - 1, 0), min(points, len(x))).astype(int))
+            ext = [float(np.nanmin(v)) if np.isfinite(v).any() else None for v in (x, y)]
+            ext += [float(np.nanmax(v)) if np.isfinite(v).any() else None for v in (x, y)]
+            lines.append(
+                {
+                    "label": ln.get_label(),
+                    "style": [ln.get_linestyle(), str(ln.get_marker()), str(ln.get_color())],
+                    "n": len(x),
+                    "min_max_xy": ext,
+                    "x": arr(x[keep]),
+                    "y": arr(y[keep]),
+                }
+            )
+        axes.append(
+            {
+                "title": ax.get_title(),
+                "xlabel": ax.get_xlabel(),
+                "ylabel": ax.get_ylabel(),
+                "xlim": arr(ax.get_xlim()),
+                "ylim": arr(ax.get_ylim()),
+                "texts": [t.get_text() for t in ax.texts],
+                "lines": lines,
+            }
+        )
+    return {
+        "matplotlib": matplotlib.__version__,
+        "suptitle": fig.get_suptitle(),
+        "size_in": arr(fig.get_size_inches()),
+        "axes": axes,
+    }
+
+
 def make_figures(
     runs: dict[str, CaseRun],
     out_dir: Path,
     settings: ReproduceSettings,
     tick: Callable[[str], None] | None = None,
 ) -> list[Path]:
-    """Write Figs. 2-9 as PNG files into ``out_dir``.
+    """Write Figs. 2-9 as PNG files into ``out_dir``, each with its data sidecar
+    (:func:`figure_data`, ``figN_*.json``).
 
     When a case lost control (``physical`` model), each figure that shows it gets a second
     panel zoomed on the first seconds.
@@ -336,7 +402,40 @@ def make_figures(
     for number in sorted(figs):
         path = out_dir / FIGURES[number][0]
         figs[number].savefig(path)
-        paths.append(path)
+        side = path.with_suffix(".json")
+        write_atomic(side, json.dumps(figure_data(figs[number]), indent=1) + "\n")
+        paths += [path, side]
         if tick:
             tick(f"figure {number}")
     return paths
+
+
+def figures_to_refresh(images_dir: str | Path, force: bool) -> list[str]:
+    """The figure files a folder of copies holds (``docs/images/``), checked before any work.
+
+    Raises
+    ------
+    ReproduceError
+        The folder does not exist, holds none of Figs. 2-9, or ``force`` is not given (its
+        copies would be overwritten).
+    """
+    d = Path(images_dir)
+    if not d.is_dir():
+        raise ReproduceError(f"--images: {d} is not a directory")
+    names = [FIGURES[k][0] for k in sorted(FIGURES) if (d / FIGURES[k][0]).exists()]
+    if not names:
+        allowed = ", ".join(FIGURES[k][0] for k in sorted(FIGURES))
+        raise ReproduceError(f"--images: {d} holds none of the figures ({allowed}) to refresh")
+    if not force:
+        raise ReproduceError(f"--images: would overwrite {d / names[0]} and others; add --force")
+    return names
+
+
+def refresh_figures(out_dir: Path, images_dir: str | Path, names: Sequence[str]) -> list[Path]:
+    """Copy the named figures of a finished run and their data sidecars into ``images_dir``
+    (each file written atomically)."""
+    written = []
+    for name in names:
+        for src in (out_dir / name, (out_dir / name).with_suffix(".json")):
+            written.append(write_atomic(Path(images_dir) / src.name, src.read_bytes()))
+    return written
