@@ -98,7 +98,7 @@ def regions(path: Path) -> list[Region]:
                 raise ValueError(f"{path.name}:{i + 1}: <!-- /figures --> without a start")
             out.append(Region(path, name, open_at - 1, i, "\n".join(lines[open_at:i])))
             open_at = None
-        elif "<!-- figures" in line:
+        elif line.startswith("<!-- figures"):
             raise ValueError(f"{path.name}:{i + 1}: malformed figures marker {line!r}")
     if open_at is not None:
         raise ValueError(f"{path.name}:{open_at}: figures block never closed")

@@ -40,6 +40,13 @@ def check_output(out: str) -> None:
     # kernel timings and flights: positive, and the real-time factor is 2 s / wall
     us = re.findall(r"^\s+(planar|3-D)\s+([\d.]+) us", out, flags=re.M)
     assert [u[0] for u in us] == ["planar", "3-D"] and all(float(u[1]) > 0 for u in us)
+    # 3-D modal update: three positive costs and their printed ratio (each cost to 1e-3 ms)
+    ms = dict(re.findall(r"(resolve|interpolate|frozen) ([\d.]+) ms", out))
+    assert sorted(ms) == ["frozen", "interpolate", "resolve"] and float(ms["resolve"]) > 0
+    q = float(re.search(r"re-solved / interpolated = ([\d.]+)", out).group(1))
+    r, i = float(ms["resolve"]), float(ms["interpolate"])
+    if i >= 0.01:  # else the printed interpolation cost is too coarse for the quotient
+        assert (r - 5e-4) / (i + 5e-4) - 0.05 <= q <= (r + 5e-4) / (i - 5e-4) + 0.05, (r, i, q)
     flights = re.findall(r"^\s+(\S+)\s+(rk4|reference)\s+wall\s+([\d.]+) s\s+([\d.]+) x", out, re.M)
     names = [(f[0], f[1]) for f in flights]
     assert names == [
