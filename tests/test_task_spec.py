@@ -690,6 +690,101 @@ def test_3d_sensors_against_the_true_state():
     assert abs(phi[1]) > 1e-4 and abs(w[1]) > 1e-4  # the yaw channel was exercised
 
 
+def test_3d_sensors_with_elastic_terms_against_an_independent_calculation():
+    """All 17 sensors entries of FlexRocket3D-v0 in flight, the rocket bent in both planes,
+    from the true state by an independent calculation: attitude errors from scipy's rotation
+    vector; the elastic parts from the modal table's station shapes and slopes interpolated
+    here (numpy) at the burn time, modal accelerations from ``dynamics.kernel3d.rhs3d``;
+    the specific force at the deflected station r = (x_s, d1, d2) in body axes as
+    a_O + alpha x r + w x (w x r) + 2 w x r_dot + r_ddot - g (with the Coriolis term the
+    kernel leaves out: 2 w_x d_dot, under 1e-5 m/s^2 here since roll stays free and slow);
+    dynamic pressure from Eq. (73)'s density; no noise at dispersion 'off'."""
+    from flexrocket_env.config import load_vehicle3d
+    from flexrocket_env.dynamics import layout3d as lx
+    from flexrocket_env.dynamics.kernel3d import rhs3d
+    from flexrocket_env.dynamics.modal3d import modal_source
+    from flexrocket_env.dynamics.modal_table3d import modal_table
+    from flexrocket_env.dynamics.params import model_options
+
+    env = gym.make(ENV3, dispersion="off")
+    task, core = env.unwrapped.task, env.unwrapped.core
+    v = load_vehicle3d(task.vehicle)
+    opts = model_options(task.model)
+    xs = task.sensor_station * v.beam.length_m
+    tab = modal_table(modal_source(v, opts), 33, station_m=xs, damping_add=task.structural_damping)
+    tb = v.propulsion.burn_time_s
+    obs, _ = env.reset(seed=0)
+    ctrl = _pid(env)
+    worst, elastic = np.zeros(17), np.zeros(6)
+    for k in range(900):
+        a = ctrl.act(obs[None])[0] + np.float32([0.0, 0.3 * math.sin(0.05 * k)])
+        obs, _, te, _, info = env.step(a)
+        assert not te
+        if k % 150 != 149:
+            continue
+        y, t = core.Y[0].copy(), float(core.T[0])
+        mu = (y.size - lx.NQ0) // 2
+        q, qd = y[lx.NQ0 : lx.NQ0 + mu], y[lx.NQ0 + mu :]
+        sb = min(max(t, 0.0), tb)
+
+        def at(arr: np.ndarray, sb: float = sb) -> np.ndarray:
+            flat = arr.reshape(arr.shape[0], -1)
+            return np.array([np.interp(sb, tab.times, flat[:, c]) for c in range(flat.shape[1])])
+
+        md = at(tab.flat)
+        phi, slope = at(tab.station_phi).reshape(3, mu), at(tab.station_slope).reshape(3, mu)
+        dy, tq = np.empty_like(y), np.empty(2)
+        u = np.array([a[1], a[0]], dtype=float) * task.torque_limit_Nm
+        rhs3d(t, y, core.P[0], md, lx.MODE_TORQUE, u, np.zeros(3), dy, tq)
+        qdd = dy[lx.NQ0 + mu :]
+        qv = y[lx.QUAT : lx.QUAT + 4]  # scalar first
+        Cm = Rotation.from_quat([qv[1], qv[2], qv[3], qv[0]]).as_matrix()
+        ref = _pitch_reference(t, task, tb)
+        rv = Rotation.from_matrix(Rotation.from_euler("z", ref).as_matrix().T @ Cm).as_rotvec()
+        w, vel = y[lx.OMG : lx.OMG + 3], y[lx.VEL : lx.VEL + 3]
+        att_p, gyro_p = ref + rv[2] + slope[1] @ q, w[2] + slope[1] @ qd
+        att_y, gyro_y = rv[1] - slope[2] @ q, w[1] - slope[2] @ qd
+        r = np.array([xs, phi[1] @ q, phi[2] @ q])
+        rd = np.array([0.0, phi[1] @ qd, phi[2] @ qd])
+        rdd = np.array([0.0, phi[1] @ qdd, phi[2] @ qdd])
+        acc = dy[lx.VEL : lx.VEL + 3] + np.cross(w, vel)
+        acc += np.cross(dy[lx.OMG : lx.OMG + 3], r) + np.cross(w, np.cross(w, r)) + rdd
+        coriolis = 2 * np.cross(w, rd)
+        f = acc + coriolis - Cm.T @ np.array([0.0, -v.gravity_mps2, 0.0])
+        assert np.abs(coriolis[1:]).max() < 1e-5
+        rho = v.atmosphere.rho0_kgpm3 * math.exp(-v.atmosphere.decay_per_m * y[lx.POS + 1])
+        lim, rl = math.radians(task.theta2_limit_deg), math.radians(task.rate_limit_degps)
+        exp = np.array(
+            [
+                att_p / (math.pi / 2),
+                gyro_p / 0.1,
+                f[1] / G0,
+                y[lx.POS + 1] / 5e4,
+                np.linalg.norm(vel) / 2e3,
+                0.5 * rho * vel @ vel / 6e4,
+                y[lx.GPITCH] / lim,
+                y[lx.GPITCHD] / rl,
+                ref / (math.pi / 2),
+                (ref - att_p) / 0.1,
+                (tb - t) / tb,
+                att_y / 0.1,
+                gyro_y / 0.1,
+                f[2] / G0,
+                y[lx.GYAW] / lim,
+                y[lx.GYAWD] / rl,
+                w[0] / 0.1,
+            ]
+        )
+        # float32 observation; 2e-6 absolute covers the omitted Coriolis term (< 1e-5 / G0)
+        np.testing.assert_allclose(obs, np.clip(exp, -10, 10), rtol=2e-7, atol=2e-6, err_msg=k)
+        worst = np.maximum(worst, np.abs(exp))
+        el = np.abs([slope[1] @ q, slope[2] @ q, slope[1] @ qd, slope[2] @ qd, r[1], r[2]])
+        elastic = np.maximum(elastic, el)
+    # every entry and every elastic term was away from 0 somewhere (else a bug could hide)
+    assert (worst[[0, 1, 2, 5, 9, 11, 12, 13]] > 1e-3).all(), worst
+    assert (elastic > 1e-5).all(), elastic  # bent in both planes
+
+
 # -- one step against the integrator -------------------------------------------------------
 def test_env_step_is_substeps_rk4_steps_of_the_dynamics():
     """One torque-mode control step equals ``substeps`` RK4 steps of the dynamics with the
