@@ -57,6 +57,9 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
     "agents": (
         ["agents/controllers/pid.py", "agents/controllers/common.py"],
         ["tests/test_agents.py::test_pid_act_and_reset",
+         "tests/test_agents.py::test_bad_config_is_a_clear_error",
+         "tests/test_agents.py::test_pid_rejects_bad_dt",
+         "tests/test_controllers.py",
          "tests/test_agents.py::test_pid_integrator_clamps_and_resets",
          "tests/test_agents.py::test_pid_anti_windup_under_saturation",
          "tests/test_agents.py::test_pid_gains_are_scheduled",
@@ -64,7 +67,8 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
          "tests/test_agents.py::test_pid_flies_a_dispersed_episode",
          "tests/test_task_spec.py::test_pid_gain_schedule_at_and_between_breakpoints",
          "tests/test_task_spec.py::test_batch_pid_equals_scalar_pids_with_filters_and_partial_resets",
-         "tests/test_task_spec.py::test_pid_load_relief_gain_and_schedule_ends"],
+         "tests/test_task_spec.py::test_pid_load_relief_gain_and_schedule_ends",
+         "tests/test_task_spec.py::test_servo_torque_and_output_stage_follow_the_documented_law"],
         {},
         {
             "agents/controllers/pid.py": ["PIDController", "bending_filter"],

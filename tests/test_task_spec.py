@@ -1271,3 +1271,35 @@ def test_3d_draws():
     assert (c["NG"] == 2e-3).all() and (c["NA"] == 2e-3).all() and (c["NF"] == 0.1).all()
     r = np.corrcoef(np.array([v for k, v in c.items() if k not in ("NG", "NA", "NF", "WSIG")]))
     assert np.abs(r[~np.eye(len(r), dtype=bool)]).max() < 4.5 / math.sqrt(N_DRAWS)
+
+
+# -- the controllers' output stage -----------------------------------------------------------
+def test_servo_torque_and_output_stage_follow_the_documented_law():
+    """README: tau = J2 wn^2 (cmd - theta2) - 2 zeta J2 wn theta2_dot, as a scaled action
+    clipped to [-1, 1] (torque mode); cmd / limit in angle mode.  Non-default wn, zeta, J2
+    and limits, values inside and beyond the clip, both signs, arrays."""
+    from dataclasses import replace
+
+    from agents.controllers.common import Actuator, output_stage, servo_torque
+    from flexrocket_env.envs.task import make_task
+
+    act = replace(
+        Actuator.from_task(make_task(action_mode="torque")),
+        nozzle_inertia_kgm2=37.0,
+        torque_limit_Nm=1500.0,
+        theta2_limit_rad=0.09,
+    )
+    wn, zeta = 31.0, 0.55
+    cmd = np.array([0.01, -0.02, 0.05, -0.05, 0.0, 0.003])
+    th2 = np.array([0.004, 0.01, -0.04, 0.04, 0.0, -0.001])
+    th2d = np.array([0.02, -0.1, 0.3, -0.3, 0.05, 0.0])
+    tau = 37.0 * 31.0**2 * (cmd - th2) - 2 * 0.55 * 37.0 * 31.0 * th2d
+    want = np.clip(tau / 1500.0, -1.0, 1.0)
+    assert (np.abs(tau / 1500.0) > 1).any() and (np.abs(tau / 1500.0) < 1).any()
+    np.testing.assert_allclose(servo_torque(cmd, th2, th2d, act, wn, zeta), want, rtol=1e-14)
+    np.testing.assert_allclose(output_stage(cmd, th2, th2d, act, wn, zeta), want, rtol=1e-14)
+    angle = replace(act, action_mode="angle")
+    np.testing.assert_allclose(output_stage(cmd, th2, th2d, angle, wn, zeta), cmd / 0.09)
+    # exactly at the clip: the limit itself
+    at = 1500.0 / (37.0 * 31.0**2)
+    assert servo_torque(at, 0.0, 0.0, act, wn, zeta) == pytest.approx(1.0, rel=1e-15)
