@@ -166,8 +166,8 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
 
 _REASON = {
     "bending_moment_limit": "bending-limit",
-    "attitude_limit": "attitude-limit",
-    "qalpha_limit": "q-alpha-limit",
+    "attitude_error_limit": "attitude-limit",
+    "aero_load_limit": "q-alpha-limit",
 }
 
 
