@@ -68,7 +68,9 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
          "tests/test_task_spec.py::test_pid_gain_schedule_at_and_between_breakpoints",
          "tests/test_task_spec.py::test_batch_pid_equals_scalar_pids_with_filters_and_partial_resets",
          "tests/test_task_spec.py::test_pid_load_relief_gain_and_schedule_ends",
-         "tests/test_task_spec.py::test_servo_torque_and_output_stage_follow_the_documented_law"],
+         "tests/test_task_spec.py::test_servo_torque_and_output_stage_follow_the_documented_law",
+         "tests/test_task_spec.py::test_pid_bending_filter_per_action_mode",
+         "tests/test_task_spec.py::test_pid_integrates_when_not_saturated_and_holds_only_into_saturation"],
         {},
         {
             "agents/controllers/pid.py": ["PIDController", "bending_filter"],

@@ -1303,3 +1303,53 @@ def test_servo_torque_and_output_stage_follow_the_documented_law():
     # exactly at the clip: the limit itself
     at = 1500.0 / (37.0 * 31.0**2)
     assert servo_torque(at, 0.0, 0.0, act, wn, zeta) == pytest.approx(1.0, rel=1e-15)
+
+
+def test_pid_bending_filter_per_action_mode():
+    """configs/baselines/pid.yaml: the angle mode filters at filter_hz / filter_zeta, the
+    torque mode at torque_mode_filter_hz / _zeta (2nd-order low-pass, |H(j wn)| = 1 / (2
+    zeta), Tustin at 50 Hz prewarped at the corner); a notch's depth is |H| at its centre."""
+    from agents.controllers import PIDConfig
+    from agents.controllers.pid import bending_filter
+
+    def gain(tf, hz: float, dt: float = 0.02) -> float:
+        return float(abs(tf(np.exp(2j * math.pi * hz * dt))))
+
+    cfg = PIDConfig.load()
+    raw = _yaml("pid.yaml")
+    fa, fz = raw["filter_hz"], raw["filter_zeta"]
+    ta, tz = raw["torque_mode_filter_hz"], raw["torque_mode_filter_zeta"]
+    assert (fa, fz) != (ta, tz)
+    angle, torque = bending_filter(cfg, 0.02, "angle"), bending_filter(cfg, 0.02, "torque")
+    assert gain(angle, fa) == pytest.approx(1 / (2 * fz), rel=1e-6)
+    assert gain(torque, ta) == pytest.approx(1 / (2 * tz), rel=1e-6)
+    assert gain(angle, 0.0) == pytest.approx(1.0) and gain(torque, 0.0) == pytest.approx(1.0)
+    notch = PIDConfig.load(filter_type="notch", notch_depth=0.25)
+    assert gain(bending_filter(notch, 0.02, "angle"), fa) == pytest.approx(0.25, rel=1e-6)
+
+
+def test_pid_integrates_when_not_saturated_and_holds_only_into_saturation():
+    """Conditional integration: unsaturated, xi moves by ki e dt each step, either sign of
+    e; saturated, it holds when integrating further into the stop."""
+    from agents.controllers import PIDConfig, PIDController
+    from agents.controllers.common import Actuator
+    from flexrocket_env.envs.task import make_task
+
+    cfg = PIDConfig.load(filter_attitude=False, integrator_limit_deg=30.0)
+    c = PIDController(cfg, Actuator.from_task(make_task(action_mode="angle")), 0.02)
+    s = 0.4
+    ki = float(np.interp(s, cfg.schedule_burn_fraction, cfg.ki))
+    assert ki > 0
+    for e in (0.002, -0.002):  # well inside the 6 deg stop
+        c.reset()
+        xi0 = c.xi[0]
+        c.command(_sensor_obs(s, e=e)[None])
+        assert c.xi[0] - xi0 == pytest.approx(ki * e * 0.02, rel=1e-6)
+    # saturated positive (e < 0 gives a positive command): winding on is held ...
+    c.reset()
+    c.xi[:] = -0.02  # integrator state pushing the command up
+    cmd = c.command(_sensor_obs(s, e=-0.5)[None])
+    assert cmd[0] == pytest.approx(math.radians(6.0)) and c.xi[0] == -0.02
+    # ... and an error of the other sign (off the stop) integrates again
+    c.command(_sensor_obs(s, e=0.001)[None])
+    assert c.xi[0] == pytest.approx(-0.02 + ki * 0.001 * 0.02, rel=1e-9)
