@@ -6,6 +6,7 @@ recomputed here from the CSV columns, never read back from ``report.md``.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -60,10 +61,13 @@ def test_all_outputs_written_and_nothing_partial_left(out: Path) -> None:
     names = {p.name for p in out.iterdir()}
     expected = {f"{k}.csv" for k in KEYS} | {"config.yaml", "report.md"}
     expected |= {name for name, _ in rp.FIGURES.values()}
+    expected |= {name.replace(".png", ".json") for name, _ in rp.FIGURES.values()}  # sidecars
     assert names == expected  # no staging directory or temporary file left behind
     for name, _ in rp.FIGURES.values():
         head = (out / name).read_bytes()[:8]
         assert head == b"\x89PNG\r\n\x1a\n", name
+        side = json.loads((out / name.replace(".png", ".json")).read_text())
+        assert any(ax["lines"] for ax in side["axes"]), name  # the data it draws
 
 
 def test_csv_schema_and_config(out: Path, csvs: dict[str, dict[str, np.ndarray]]) -> None:
