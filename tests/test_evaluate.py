@@ -77,6 +77,7 @@ def test_bad_controller_is_a_clear_error(capsys):
 
 def test_sb3_path_without_module_is_a_clear_error(monkeypatch, capsys, tmp_path):
     monkeypatch.setitem(sys.modules, "agents.controllers.sb3", None)  # import raises ImportError
+    (tmp_path / "model.zip").touch()  # the path must exist (a missing one: test_hostile_cli)
     rc = evaluate.main(["--controller", str(tmp_path / "model.zip"), "--episodes", "1", "--quiet"])
     assert rc == 2
     assert "agents/controllers/sb3.py" in capsys.readouterr().err

@@ -595,7 +595,9 @@ def test_planar_full_state_observation():
     env = gym.make(ENV, observation_mode="full_state", dispersion="nominal")
     obs, _ = env.reset(seed=2)
     for _ in range(300):
-        obs, _, _, _, info = env.step(np.array([0.05], np.float32))
+        obs, _, te, _, info = env.step(np.array([0.05], np.float32))
+        if te:  # stepping on after the end raises ResetNeeded
+            break
     s = _true_state(env)
     task = env.unwrapped.task
     mu = s["mu"]

@@ -40,13 +40,17 @@ USAGE = (
     "  design     autopilot design study: linear models, margins, plots\n"
     "  train      train an RL controller (Stable-Baselines3 PPO/SAC/TD3)\n"
     "  montecarlo Monte Carlo dispersion campaigns (local or on a Dask cluster)\n\n"
-    "flexrocket SUBCOMMAND --help for its options"
+    "flexrocket SUBCOMMAND --help for its options; --debug (or FLEXROCKET_DEBUG=1) prints\n"
+    "the traceback of an unexpected error, which is otherwise one line and exit status 1;\n"
+    "a bad option is one line naming it and exit status 2"
 )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flexrocket`` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["--debug"]:  # ``flexrocket --debug CMD ...`` = ``flexrocket CMD --debug ...``
+        argv = [*argv[1:2], "--debug", *argv[2:]]
     if not argv or argv[0] in ("-h", "--help"):
         print(USAGE)
         return 0 if argv else 2

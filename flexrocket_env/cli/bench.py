@@ -8,9 +8,7 @@ vector envs autoreset).
 
 from __future__ import annotations
 
-import argparse
 import sys
-from collections.abc import Sequence
 
 from flexrocket_env import ENV_ID, ENV_ID_3D
 from flexrocket_env.experiments.bench import (
@@ -25,24 +23,35 @@ from flexrocket_env.experiments.bench import (
     vector_rate,
 )
 
-__all__ = ["build_parser", "main"]
+from .args import Parser, command, integer
+
+__all__ = ["MAX_STEPS", "build_parser", "main"]
+
+#: the largest ``--steps`` (the random actions are drawn beforehand: 8 bytes a step)
+MAX_STEPS = 10_000_000
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket bench``."""
-    ap = argparse.ArgumentParser(prog="flexrocket bench", description=__doc__)
+    ap = Parser(prog="flexrocket bench", description=__doc__)
     ap.add_argument(
         "--quick", action="store_true", help="few steps, N in (1, 64), 2 s flights (for tests)"
     )
-    ap.add_argument("--steps", type=int, default=None, help="single-env steps (default 20000)")
+    ap.add_argument(
+        "--steps",
+        type=integer(1, MAX_STEPS),
+        default=None,
+        help="single-env steps (default 20000, --quick 500)",
+    )
     ap.add_argument("--no-dynamics", action="store_true", help="skip the flight timings")
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the benchmark and print a table; returns 0."""
+@command("bench")
+def main(argv: list[str]) -> int:
+    """Run the benchmark and print a table; returns 0 (2 on a bad argument)."""
     a = build_parser().parse_args(argv)
-    steps = a.steps or (500 if a.quick else 20000)
+    steps = a.steps if a.steps is not None else (500 if a.quick else 20000)
     sizes = QUICK_N if a.quick else FULL_N
     fr = single_rate(ENV_ID, steps)
     cp = cartpole_rate(steps)

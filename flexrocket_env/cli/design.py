@@ -1,49 +1,55 @@
 """``flexrocket design``: the autopilot design study over the burn (linear models, margins).
 
 A thin wrapper around :func:`flexrocket_env.experiments.design.design_study`; see there for
-the files it writes into ``--out``.
+the files it writes into ``--out`` (a non-empty ``--out`` is refused without ``--force``).
 """
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.experiments.design import design_study
 
-__all__ = ["build_parser", "main"]
+from .args import Parser, check_output_dir, command, integer, one_line
+
+__all__ = ["MAX_TIMES", "build_parser", "main"]
+
+#: the most frozen times of one study (each is a linearisation and a margin computation)
+MAX_TIMES = 1000
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket design``."""
-    ap = argparse.ArgumentParser(prog="flexrocket design", description=__doc__.splitlines()[0])
+    ap = Parser(prog="flexrocket design", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="results/design", help="output directory")
+    ap.add_argument("--force", action="store_true", help="replace files in a non-empty --out")
     ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
-    ap.add_argument("--times", type=int, default=36, help="frozen times over the burn")
+    ap.add_argument(
+        "--times",
+        type=integer(2, MAX_TIMES),
+        default=36,
+        help="frozen times over the burn (default %(default)s)",
+    )
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@command("design")
+def main(argv: list[str]) -> int:
     """Entry point; returns 0, or 2 on a bad argument."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    a = build_parser().parse_args(args)
+    a = build_parser().parse_args(argv)
+    out = check_output_dir("--out", a.out, a.force)
     kw: dict[str, Any] = {}
     if a.vehicle:
         kw["vehicle"] = a.vehicle
-    if a.times < 2:
-        print("flexrocket design: error: --times: must be >= 2", file=sys.stderr)
-        return 2
     try:
-        paths = design_study(Path(a.out), kw, a.times)
-    except (ConfigError, ValueError) as e:
-        print(f"flexrocket design: error: {e}", file=sys.stderr)
+        paths = design_study(out, kw, a.times)
+    except ValueError as e:
+        print(f"flexrocket design: error: {one_line(e)}", file=sys.stderr)
         return 2
-    print(f"wrote {len(paths)} files to {a.out} ({shlex.join(['flexrocket', 'design', *args])})")
+    print(f"wrote {len(paths)} files to {a.out} ({shlex.join(['flexrocket', 'design', *argv])})")
     print((Path(a.out) / "margins.md").read_text())
     return 0
 

@@ -22,19 +22,34 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from agents.controllers.registry import REGISTRY
 from agents.evaluation import ENV_IDS, evaluate, table_text, write_results
-from flexrocket_env.dynamics.params import ConfigError
 
-__all__ = ["build_parser", "main"]
+from .args import Parser, check_output_dir, command, integer, one_line
+
+__all__ = ["MAX_EPISODES", "MAX_SEED", "build_parser", "controller_name", "main"]
+
+#: the most episodes per controller, and the largest seed (episode k uses seed S + k)
+MAX_EPISODES = 1_000_000
+MAX_SEED = 2**63 - 1 - MAX_EPISODES
 
 
-def build_parser() -> argparse.ArgumentParser:
+def controller_name(text: str) -> str:
+    """A ``type=`` converter: a registered controller name or an existing SB3 model path."""
+    if text in REGISTRY or Path(text).exists():
+        return text
+    raise argparse.ArgumentTypeError(
+        f"must be {', '.join(REGISTRY)} or the path of an existing SB3 model (.zip or a "
+        f"directory), got {text!r} (no such file)"
+    )
+
+
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket evaluate``."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="flexrocket evaluate",
         description="Fly controllers on the same seeded episodes and compare them.",
     )
@@ -42,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller",
         action="extend",
         nargs="+",
+        type=controller_name,
         required=True,
         help="pid, lqr, zero or the path of an SB3 model (.zip or directory); repeatable",
     )
@@ -51,28 +67,28 @@ def build_parser() -> argparse.ArgumentParser:
         choices=ENV_IDS,
         help="the env (FlexRocket3D-v0: pid on both axes, zero or an SB3 model)",
     )
-    ap.add_argument("--episodes", type=int, default=10, help="episodes per controller")
-    ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k")
+    ap.add_argument(
+        "--episodes", type=integer(1, MAX_EPISODES), default=10, help="episodes per controller"
+    )
+    ap.add_argument(
+        "--seed", type=integer(0, MAX_SEED), default=0, help="episode k uses seed S + k"
+    )
     ap.add_argument("--dispersion", default="nominal", choices=("off", "nominal", "dispersed"))
     ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
     ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
     ap.add_argument("--pid-config", default="pid", help="built-in name or YAML path")
     ap.add_argument("--lqr-config", default="lqr", help="built-in name or YAML path")
     ap.add_argument("--out", default=None, help="write summary.csv, summary.md, ... here")
+    ap.add_argument("--force", action="store_true", help="replace files in a non-empty --out")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@command("evaluate")
+def main(args: list[str]) -> int:
     """Entry point; returns 0, or 2 on a bad argument."""
-    args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)
-    if a.episodes < 1:
-        print("flexrocket evaluate: error: --episodes: must be >= 1", file=sys.stderr)
-        return 2
-    if a.seed < 0:
-        print(f"flexrocket evaluate: error: --seed: must be >= 0, got {a.seed}", file=sys.stderr)
-        return 2
+    out = None if a.out is None else check_output_dir("--out", a.out, a.force)
     env_kwargs: dict[str, Any] = {"dispersion": a.dispersion, "action_mode": a.action_mode}
     if a.vehicle:
         env_kwargs["vehicle"] = a.vehicle
@@ -87,12 +103,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             progress=not a.quiet,
             env_id=a.env,
         )
-    except (ConfigError, ValueError) as e:
-        print(f"flexrocket evaluate: error: {e}", file=sys.stderr)
+    except (ValueError, FileNotFoundError) as e:  # a model folder without a model
+        print(f"flexrocket evaluate: error: {one_line(e)}", file=sys.stderr)
         return 2
     rows = [s.row() for s in summaries]
     print(table_text(rows))
-    if a.out:
+    if out is not None:
         meta = {
             "command": shlex.join(["flexrocket", "evaluate", *args]),
             "episodes": a.episodes,
@@ -100,7 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "env_id": a.env,
             "env_kwargs": env_kwargs,
         }
-        paths = write_results(Path(a.out), summaries, meta)
+        paths = write_results(out, summaries, meta)
         print(f"wrote {len(paths)} files to {a.out}")
     return 0
 

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
-from collections.abc import Sequence
 
 from flexrocket_env.config import ConfigError, is_3d_vehicle, load_vehicle, load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
@@ -13,32 +11,32 @@ from flexrocket_env.dynamics.frequencies import effective_hz, free_flight_hz, na
 from flexrocket_env.dynamics.frequencies3d import frequencies3d
 from flexrocket_env.dynamics.params import model_options, to_dict
 
+from .args import Parser, command, one_line, real
 from .common import add_model_args, split_overrides
 
 __all__ = ["build_parser", "main"]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket modes``."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="flexrocket modes",
         description="``flexrocket modes``: natural, thrust-softened and free-flight "
         "frequencies at time t.",
     )
     add_model_args(ap)
-    ap.add_argument("--t", type=float, default=0.0, help="flight time, s (default 0)")
+    ap.add_argument("--t", type=real(0, unit="s"), default=0.0, help="flight time, s (default 0)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@command("modes")
+def main(argv: list[str]) -> int:
     """Entry point; returns 0, or 2 on a bad argument."""
     a = build_parser().parse_args(argv)
     try:
         veh_ov, model_ov = split_overrides(a.overrides)
         opts = model_options(a.model, **model_ov)
-        if a.t < 0:
-            raise ConfigError(f"--t: must be >= 0 s, got {a.t}")
         if is_3d_vehicle(a.vehicle):
             vehicle = load_vehicle3d(a.vehicle, veh_ov)
             freqs = frequencies3d(vehicle, opts, a.t)
@@ -53,7 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             }
             source = vehicle.body.frequency_source
     except (ConfigError, ValueError) as e:
-        print(f"flexrocket modes: error: {e}", file=sys.stderr)
+        print(f"flexrocket modes: error: {one_line(e)}", file=sys.stderr)
         return 2
     out = {
         "t_s": a.t,

@@ -17,27 +17,35 @@ Examples
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 
 from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.experiments import montecarlo as mc
 
-__all__ = ["build_parser", "main"]
+from .args import Parser, UsageError, command, integer, one_line, real
+from .evaluate import MAX_SEED, controller_name
+
+__all__ = ["MAX_RUNS", "build_parser", "main"]
+
+#: the most runs of one campaign
+MAX_RUNS = 10_000_000
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket montecarlo``."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="flexrocket montecarlo",
         description="Monte Carlo dispersion campaign: N seeded flights, summary and plots.",
     )
-    ap.add_argument("--controller", help="pid, lqr, zero or the path of an SB3 model")
-    ap.add_argument("--runs", type=int, help="number of runs N")
-    ap.add_argument("--seed", type=int, default=0, help="campaign seed S (default 0)")
+    ap.add_argument(
+        "--controller", type=controller_name, help="pid, lqr, zero or the path of an SB3 model"
+    )
+    ap.add_argument("--runs", type=integer(1, MAX_RUNS), help="number of runs N")
+    ap.add_argument(
+        "--seed", type=integer(0, MAX_SEED), default=0, help="campaign seed S (default 0)"
+    )
     ap.add_argument(
         "--dispersion",
         default="dispersed",
@@ -55,27 +63,50 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--workers",
-        type=int,
+        type=integer(1, 1024),
         default=None,
         help="processes / LocalCluster workers (default: CPU count; ignored with --scheduler)",
     )
-    ap.add_argument("--connect-timeout", type=float, default=10.0, help="scheduler timeout (s)")
-    ap.add_argument("--batch-size", type=int, default=100, help="runs per batch (default 100)")
-    ap.add_argument("--trace-every", type=int, default=25, help="steps between trace samples")
+    ap.add_argument(
+        "--connect-timeout",
+        type=real(0, 3600, lo_open=True, unit="s"),
+        default=10.0,
+        help="scheduler timeout (s)",
+    )
+    ap.add_argument(
+        "--batch-size",
+        type=integer(1, 100_000),
+        default=100,
+        help="runs per batch (default 100)",
+    )
+    ap.add_argument(
+        "--trace-every",
+        type=integer(1, 100_000),
+        default=25,
+        help="steps between trace samples",
+    )
     ap.add_argument("--out", default="runs/montecarlo", help="results folder")
     ap.add_argument("--resume", action="store_true", help="finish the campaign in --out")
-    ap.add_argument("--confidence", type=float, default=0.95, help="of the Wilson interval")
+    ap.add_argument(
+        "--confidence",
+        type=real(0, 1, lo_open=True, hi_open=True),
+        default=0.95,
+        help="of the Wilson interval, in (0, 1) (default 0.95)",
+    )
     ap.add_argument("--no-plots", action="store_true", help="summary without plots")
     ap.add_argument("--replay", nargs=2, metavar=("DIR", "RUN_ID"), help="fly one run of DIR alone")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@command("montecarlo")
+def main(args: list[str]) -> int:
     """Entry point; returns 0, 1 when the campaign cannot run, 2 on a bad argument."""
-    args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)
     err = "flexrocket montecarlo: error:"
+    out = Path(a.out)
+    if not a.replay and out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: is not a folder; it must be a folder or absent")
     try:
         if a.replay:
             if not a.replay[1].isdigit():
@@ -123,10 +154,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         s = mc.summarize(a.out, a.confidence, plots=not a.no_plots)
     except ConfigError as e:
-        print(f"{err} {e}", file=sys.stderr)
+        print(f"{err} {one_line(e)}", file=sys.stderr)
         return 2
     except mc.MonteCarloError as e:
-        print(f"{err} {e}", file=sys.stderr)
+        print(f"{err} {one_line(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         done = len(mc.done_batches(Path(a.out))) if not a.replay else 0

@@ -16,19 +16,22 @@ From a shell::
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
-from collections.abc import Sequence
 
 from flexrocket_env.experiments.reproduce import ReproduceError, ReproduceSettings, reproduce
 
-__all__ = ["build_parser", "main"]
+from .args import Parser, command, one_line, real
+
+__all__ = ["MAX_T_END_S", "build_parser", "main"]
+
+#: the longest ``--t-end`` (s): three flights and the sensitivity runs keep every output row
+MAX_T_END_S = 1000.0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket reproduce``."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="flexrocket reproduce",
         description="Run the paper's rigid, low- and high-flexibility rockets for 70 s with the "
         "gimbal profile of Eqs. 69-70; write CSVs, config.yaml, Figs. 2-9 (PNG) and report.md.",
@@ -55,13 +58,18 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("deg", "rad"),
         help="unit of alpha in the aerodynamic coefficients (default: the vehicle files, deg)",
     )
-    ap.add_argument("--t-end", type=float, default=70.0, help="flight time, s (default 70)")
+    ap.add_argument(
+        "--t-end",
+        type=real(0, MAX_T_END_S, lo_open=True, unit="s"),
+        default=70.0,
+        help=f"flight time, s, at most {MAX_T_END_S:g} (default 70)",
+    )
     ap.add_argument(
         "--no-sensitivity", action="store_true", help="skip the sensitivity study of the report"
     )
     ap.add_argument(
         "--sensitivity-output-dt",
-        type=float,
+        type=real(0, 10, lo_open=True, unit="s"),
         default=0.5,
         help="output spacing of the sensitivity runs, s (default %(default)s)",
     )
@@ -75,9 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@command("reproduce")
+def main(args: list[str]) -> int:
     """Entry point; returns the exit status (0 success, 2 bad input or output directory)."""
-    args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)
     try:
         settings = ReproduceSettings(
@@ -93,7 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             a.out, settings, force=a.force, command=shlex.join(["flexrocket", "reproduce", *args])
         )
     except ReproduceError as err:
-        print(f"flexrocket reproduce: error: {err}", file=sys.stderr)
+        print(f"flexrocket reproduce: error: {one_line(err)}", file=sys.stderr)
         return 2
     lost = {k: r.loss_of_control_s for k, r in result.runs.items() if r.loss_of_control_s}
     print(

@@ -15,23 +15,28 @@ run directory gets the model, VecNormalize stats, checkpoints, eval log, TensorB
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
-from collections.abc import Sequence
 from datetime import datetime
+from pathlib import Path
 
 from agents import training
 from agents.controllers.sb3 import ALGOS
 from flexrocket_env import ENV_ID
 from flexrocket_env.config import ConfigError
 
-__all__ = ["build_parser", "main"]
+from .args import Parser, UsageError, command, existing_dir, existing_file, integer, one_line
+
+__all__ = ["MAX_N_ENVS", "MAX_TIMESTEPS", "build_parser", "main"]
+
+#: the largest ``--timesteps`` and ``--n-envs``
+MAX_TIMESTEPS = 10**11
+MAX_N_ENVS = 1024
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket train``."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="flexrocket train",
         description="Train an SB3 controller (PPO, SAC, TD3) for FlexRocket-v0.",
     )
@@ -51,12 +56,25 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="hyperparameter overrides, e.g. learning_rate=1e-4 policy_kwargs.net_arch=[32,32]",
     )
-    ap.add_argument("--config", help="hyperparameter YAML (zoo layout) on top of the package's")
-    ap.add_argument("--timesteps", type=int, help="total env steps (with --resume: new total)")
-    ap.add_argument("--n-envs", type=int, help="parallel training envs")
-    ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    ap.add_argument(
+        "--config",
+        type=existing_file,
+        help="hyperparameter YAML (zoo layout) on top of the package's",
+    )
+    ap.add_argument(
+        "--timesteps",
+        type=integer(1, MAX_TIMESTEPS),
+        help="total env steps (with --resume: new total)",
+    )
+    ap.add_argument("--n-envs", type=integer(1, MAX_N_ENVS), help="parallel training envs")
+    ap.add_argument("--seed", type=integer(0, 2**32 - 1), default=0, help="random seed (default 0)")
     ap.add_argument("--out", help="run directory (default runs/ALGO_YYYYmmdd-HHMMSS)")
-    ap.add_argument("--resume", metavar="RUN", help="continue RUN from its newest checkpoint")
+    ap.add_argument(
+        "--resume",
+        metavar="RUN",
+        type=existing_dir,
+        help="continue RUN from its newest checkpoint",
+    )
     ap.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     ap.add_argument(
         "--measure-throughput",
@@ -66,11 +84,13 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@command("train")
+def main(argv: list[str]) -> int:
     """Entry point of ``flexrocket train`` / ``flexrocket-train``."""
-    argv = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(argv)
-    command = shlex.join(["flexrocket", "train", *argv])
+    if a.out is not None and Path(a.out).exists() and not Path(a.out).is_dir():
+        raise UsageError(f"--out {a.out}: is not a folder; it must be a run folder or absent")
+    cmd = shlex.join(["flexrocket", "train", *argv])
     if a.measure_throughput:
         rates = training.measure_throughput(a.n_envs or 8)
         for k, v in rates.items():
@@ -93,9 +113,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     f"(only --timesteps)"
                 )
             result = training.resume(
-                a.resume,
+                str(a.resume),
                 timesteps=a.timesteps,
-                command=command,
+                command=cmd,
                 progress_bar=not a.no_progress_bar,
             )
         else:
@@ -104,18 +124,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             cfg = training.resolve_config(
                 a.algo.lower(),
                 env_id=a.env,
-                config=a.config,
+                config=None if a.config is None else str(a.config),
                 env_kwargs=a.env_kwargs,
                 hyperparams=a.hyperparams,
                 timesteps=a.timesteps,
                 n_envs=a.n_envs,
                 seed=a.seed,
-                command=command,
+                command=cmd,
             )
             out = a.out or f"runs/{a.algo.lower()}_{datetime.now():%Y%m%d-%H%M%S}"
             result = training.train(cfg, out, progress_bar=not a.no_progress_bar)
     except (ConfigError, FileNotFoundError) as e:
-        print(f"flexrocket train: error: {e}", file=sys.stderr)
+        print(f"flexrocket train: error: {one_line(e)}", file=sys.stderr)
         return 2
     print(training.summary(result))
     return 130 if result.interrupted else 0

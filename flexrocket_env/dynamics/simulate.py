@@ -323,6 +323,7 @@ def simulate(
     cuts_l = sorted(cuts)
     t_burn = vehicle.propulsion.burn_time_s
     ts, ys, taus, us = [], [], [], []
+    h_used = 0.0  # the largest step taken (a segment's step is cut to fit its output samples)
     for a, b in zip(cuts_l[:-1], cuts_l[1:]):
         # A segment that ends at burnout must see the thrust's left limit at its end: the
         # kernel's thrust is off for t >= t_burn, so RK4's last stage (at t = b) would take the
@@ -341,6 +342,7 @@ def simulate(
         if integrator == "rk4":
             m = max(1, math.ceil((b - a) / n_out / h - 1e-9))
             hs = (b - a) / (n_out * m)
+            h_used = max(h_used, hs)
             tk = a + hs * np.arange(n_out * m)
             ust = np.column_stack([ufun(tk), ufun(tk + 0.5 * hs), ufun(tk + hs)]).astype(float)
             Ys = np.empty((n_out * m + 1, y.size))
@@ -372,6 +374,7 @@ def simulate(
         "gimbal": gimbal.name,
         "integrator": integrator,
         "dt_s": h if integrator == "rk4" else None,
+        "dt_max_used_s": h_used if integrator == "rk4" else None,
         "frequency_source": vehicle.body.frequency_source,
         "n_modes": mu,
         "alpha_unit": vehicle.aero.alpha_unit,

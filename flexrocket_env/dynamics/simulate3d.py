@@ -361,6 +361,7 @@ def simulate3d(
         cuts.add(vehicle3d.propulsion.burn_time_s)
     cl = sorted(cuts)
     ts, ys, taus = [], [], []
+    h_used = 0.0  # the largest step taken (a segment's step is cut to fit its output samples)
     d = np.empty(y.size)
     tq = np.empty(2)
     wall = time.perf_counter()
@@ -379,6 +380,7 @@ def simulate3d(
         if integrator == "rk4":
             m = max(1, math.ceil((b - a) / n_out / dt - 1e-9))
             hs = (b - a) / (n_out * m)
+            h_used = max(h_used, hs)
             Yseg = np.empty((n_out + 1, y.size))
             Tseg = np.empty((n_out + 1, 2))
             Yseg[0] = y
@@ -430,6 +432,7 @@ def simulate3d(
         "gimbal": gimbal.name,
         "integrator": integrator,
         "dt_s": dt if integrator == "rk4" else None,
+        "dt_max_used_s": h_used if integrator == "rk4" else None,
         "modes": src.method,
         "n_modes": mu,
         "t_end_s": t_end,

@@ -137,7 +137,9 @@ class FlexRocket3DEnv(FlexRocketEnv):
     no renderer yet; `render()` warns and returns None).
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; `step` before `reset` or after the end raises
+      `gymnasium.error.ResetNeeded`, as in `FlexRocket-v0` (episodes between a `reset` and
+      their end unchanged).
 
     ## Example
     >>> import gymnasium as gym

@@ -12,6 +12,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from numpy.typing import NDArray
 
 from ..dynamics import layout as ix
@@ -165,6 +166,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     72 s at 50 Hz, after burnout at the default rate; pass `max_episode_steps` to
     `gymnasium.make` when you change `control_hz`).
 
+    An episode must be started with `reset`: `step` before the first `reset`, or after a step
+    that returned `terminated=True`, raises `gymnasium.error.ResetNeeded` (the env never flies
+    on past its end).  Gymnasium's `OrderEnforcing` wrapper, which `gymnasium.make` applies,
+    checks only the first case and only when the env is made by `gymnasium.make`; the check
+    here holds for the bare class too.  Truncation belongs to the `TimeLimit` wrapper outside
+    the env, which Gymnasium lets step on past the limit; reset after `truncated` as after
+    `terminated`.  The native vector envs (`gymnasium.make_vec`) keep autoreset.
+
     ## Arguments
     Every keyword is validated; a bad value raises `ValueError` naming the keyword and the
     allowed range.  `render_mode` (`None`, `"rgb_array"`, `"human"`) and the fields of
@@ -186,7 +195,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Version History
     * v0: initial version; `reset(options={"dispersion": ...})` added (episodes without it
-      unchanged).
+      unchanged); `step` before `reset` or after the end raises `ResetNeeded` (episodes
+      between a `reset` and their end unchanged).
 
     ## Example
     >>> import gymnasium as gym
@@ -225,6 +235,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._history_index = [self.core.info_record.index(n) for n in RENDER_HISTORY]
         self._info_names = self.core.info_record.names  # looked up once: step is hot
         self._renderer: Any = None
+        #: why ``step`` must wait for ``reset`` (None while an episode runs)
+        self._reset_needed: str | None = "step() called before reset()"
 
     @property
     def dt(self) -> float:
@@ -248,11 +260,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         c.reset_rows([0], [self.np_random], None if ov is None else [ov])
         self._history.clear()
         self._record()
+        self._reset_needed = None
         return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self._info_names)
 
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._reset_needed is not None:
+            raise ResetNeeded(f"{self._reset_needed}; call env.reset() to start an episode")
         m = self._n_actions
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (m,):
@@ -266,6 +281,10 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         c = self.core
         c.step(self._a)
         code = int(c.code[0])
+        if code != _END_NONE:
+            self._reset_needed = (
+                f"step() called after the episode ended ({END_REASONS[code]}, terminated=True)"
+            )
         self._record()
         if self.render_mode == "human":
             self.render()
