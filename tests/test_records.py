@@ -139,7 +139,9 @@ def test_the_kernels_scale_observations_by_the_declared_scales(env_id: str) -> N
     obs, info = env.reset(seed=0)
     a = np.full(env.action_space.shape, 0.2, dtype=np.float32)
     for _ in range(30):
-        obs, _, _, _, info = env.step(a)
+        obs, _, te, _, info = env.step(a)
+        if te:  # stepping on after the end raises ResetNeeded
+            break
     core = env.unwrapped.core
     u = core.obs_record.unscale(obs, core.mu, core.constants)
     tol = dict(rel=1e-6, abs=1e-6)
@@ -156,7 +158,9 @@ def test_the_kernels_scale_observations_by_the_declared_scales(env_id: str) -> N
     env = gym.make(env_id, dispersion="off", observation_mode="full_state")
     obs, info = env.reset(seed=0)
     for _ in range(30):
-        obs, _, _, _, info = env.step(a)
+        obs, _, te, _, info = env.step(a)
+        if te:  # stepping on after the end raises ResetNeeded
+            break
     core = env.unwrapped.core
     u = core.obs_record.unscale(obs, core.mu, core.constants)
     y = core.model.model.state.unpack(core.Y[0], core.mu)

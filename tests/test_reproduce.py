@@ -258,10 +258,9 @@ def test_refuses_unwritable_out(tmp_path: Path, capsys: pytest.CaptureFixture) -
 
 
 def test_bad_model_value_is_a_usage_error(capsys: pytest.CaptureFixture) -> None:
-    with pytest.raises(SystemExit) as exc:
-        cli.main(["reproduce", "--model", "nonsense"])
-    assert exc.value.code == 2
-    assert "invalid choice" in capsys.readouterr().err
+    assert cli.main(["reproduce", "--model", "nonsense"]) == 2  # one line, no usage block
+    err = capsys.readouterr().err
+    assert "invalid choice" in err and "--model" in err and len(err.strip().splitlines()) == 1
     with pytest.raises(rp.ReproduceError, match="model"):
         rp.ReproduceSettings(model="nonsense")
     with pytest.raises(rp.ReproduceError, match="t_end"):

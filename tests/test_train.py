@@ -242,7 +242,7 @@ def test_resume_sac_restores_replay_buffer(tmp_path, monkeypatch):
         (["--algo", "ppo", "--hyperparams", "vec_env=ray"], ["vec_env", "native", "subproc"]),
         (["--algo", "sac", "--env-kwargs", "action_mod=torque"], ["action_mod", "allowed"]),
         (["--algo", "ppo", "--env-kwargs", "control_hz=0"], ["control_hz"]),
-        (["--algo", "ppo", "--n-envs", "0"], ["n_envs"]),
+        (["--algo", "ppo", "--n-envs", "0"], ["--n-envs", "[1, 1024]"]),
         ([], ["--algo"]),
     ],
 )

@@ -3,11 +3,35 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
-from flexrocket_env.config import DEFAULT_VEHICLE, parse_overrides
+from flexrocket_env.config import DEFAULT_VEHICLE, builtin_config_dir, parse_overrides
 
-__all__ = ["add_model_args", "split_overrides"]
+__all__ = ["add_model_args", "config_ref", "split_overrides"]
+
+
+def config_ref(kind: str) -> Callable[[str], str]:
+    """A ``type=`` converter: a built-in config of ``configs/KIND`` by name, or the path of an
+    existing YAML file (a name ending in ``.yaml``/``.yml`` or containing ``/`` is a path, as
+    :func:`flexrocket_env.config.read_config` reads it)."""
+
+    def convert(text: str) -> str:
+        if text.endswith((".yaml", ".yml")) or "/" in text:
+            if Path(text).is_file():
+                return text
+            raise argparse.ArgumentTypeError(f"must be an existing YAML file, got {text!r}")
+        files = builtin_config_dir(kind).iterdir()
+        names = sorted(p.name[:-5] for p in files if p.name.endswith(".yaml"))
+        if text in names:
+            return text
+        raise argparse.ArgumentTypeError(
+            f"must be a built-in name ({', '.join(names)}) or a YAML file path, got {text!r}"
+        )
+
+    convert.__name__ = "config_ref"
+    return convert
 
 
 def add_model_args(ap: argparse.ArgumentParser) -> None:
@@ -15,6 +39,7 @@ def add_model_args(ap: argparse.ArgumentParser) -> None:
     ap.add_argument(
         "--vehicle",
         default=DEFAULT_VEHICLE,
+        type=config_ref("vehicles"),
         help=f"built-in vehicle name or YAML path (default {DEFAULT_VEHICLE})",
     )
     ap.add_argument(

@@ -14,6 +14,7 @@ from typing import Any
 from flexrocket_env.experiments.design import design_study
 
 from .args import Parser, check_output_dir, command, integer, one_line
+from .common import config_ref
 
 __all__ = ["MAX_TIMES", "build_parser", "main"]
 
@@ -26,7 +27,12 @@ def build_parser() -> Parser:
     ap = Parser(prog="flexrocket design", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="results/design", help="output directory")
     ap.add_argument("--force", action="store_true", help="replace files in a non-empty --out")
-    ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
+    ap.add_argument(
+        "--vehicle",
+        type=config_ref("vehicles"),
+        default=None,
+        help="env vehicle (default: the env's)",
+    )
     ap.add_argument(
         "--times",
         type=integer(2, MAX_TIMES),

@@ -29,6 +29,7 @@ from agents.controllers.registry import REGISTRY
 from agents.evaluation import ENV_IDS, evaluate, table_text, write_results
 
 from .args import Parser, check_output_dir, command, integer, one_line
+from .common import config_ref
 
 __all__ = ["MAX_EPISODES", "MAX_SEED", "build_parser", "controller_name", "main"]
 
@@ -75,9 +76,24 @@ def build_parser() -> Parser:
     )
     ap.add_argument("--dispersion", default="nominal", choices=("off", "nominal", "dispersed"))
     ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
-    ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
-    ap.add_argument("--pid-config", default="pid", help="built-in name or YAML path")
-    ap.add_argument("--lqr-config", default="lqr", help="built-in name or YAML path")
+    ap.add_argument(
+        "--vehicle",
+        type=config_ref("vehicles"),
+        default=None,
+        help="env vehicle (default: the env's)",
+    )
+    ap.add_argument(
+        "--pid-config",
+        type=config_ref("baselines"),
+        default="pid",
+        help="built-in name or YAML path",
+    )
+    ap.add_argument(
+        "--lqr-config",
+        type=config_ref("baselines"),
+        default="lqr",
+        help="built-in name or YAML path",
+    )
     ap.add_argument("--out", default=None, help="write summary.csv, summary.md, ... here")
     ap.add_argument("--force", action="store_true", help="replace files in a non-empty --out")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")

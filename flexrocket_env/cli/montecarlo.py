@@ -25,6 +25,7 @@ from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.experiments import montecarlo as mc
 
 from .args import Parser, UsageError, command, integer, one_line, real
+from .common import config_ref
 from .evaluate import MAX_SEED, controller_name
 
 __all__ = ["MAX_RUNS", "build_parser", "main"]
@@ -52,9 +53,24 @@ def build_parser() -> Parser:
         help="built-in dispersion definition (configs/dispersions: dispersed) or a YAML path",
     )
     ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
-    ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
-    ap.add_argument("--pid-config", default="pid", help="built-in name or YAML path")
-    ap.add_argument("--lqr-config", default="lqr", help="built-in name or YAML path")
+    ap.add_argument(
+        "--vehicle",
+        type=config_ref("vehicles"),
+        default=None,
+        help="env vehicle (default: the env's)",
+    )
+    ap.add_argument(
+        "--pid-config",
+        type=config_ref("baselines"),
+        default="pid",
+        help="built-in name or YAML path",
+    )
+    ap.add_argument(
+        "--lqr-config",
+        type=config_ref("baselines"),
+        default="lqr",
+        help="built-in name or YAML path",
+    )
     ap.add_argument("--backend", default="local", choices=("local", "dask"))
     ap.add_argument(
         "--scheduler",
