@@ -367,3 +367,12 @@ def test_wrapped_env_and_vector_env(tmp_path) -> None:
         *_, te, tr, _ = venv.step(np.ones((2, 1), np.float32))
         ends += int(te.sum())
     assert ends >= 4
+
+
+def test_wilson_interval_refuses_a_confidence_outside_0_1() -> None:
+    from flexrocket_env.experiments.montecarlo.statistics import wilson_interval
+
+    assert wilson_interval(5, 10, 0.95)[0] < 0.5 < wilson_interval(5, 10, 0.95)[1]
+    for bad in (0.0, 1.0, 2.0, -0.5, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=r"confidence: must be a finite number in \(0, 1\)"):
+            wilson_interval(5, 10, bad)

@@ -36,6 +36,8 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
     """Wilson score interval of a binomial proportion k / n."""
     if n <= 0:
         raise ValueError("n: must be >= 1")
+    if not 0.0 < confidence < 1.0:  # also NaN: the summary never holds a NaN interval
+        raise ValueError(f"confidence: must be a finite number in (0, 1), got {confidence!r}")
     z = NormalDist().inv_cdf(0.5 + confidence / 2.0)
     p = k / n
     den = 1.0 + z * z / n
