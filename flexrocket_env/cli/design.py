@@ -11,7 +11,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from flexrocket_env.experiments.design import design_study
+from flexrocket_env import ENV_ID, ENV_ID_3D
+from flexrocket_env.experiments.design import design_study, design_study_3d
 
 from .args import Parser, check_output_dir, command, integer, one_line
 from .common import config_ref
@@ -27,6 +28,12 @@ def build_parser() -> Parser:
     ap = Parser(prog="flexrocket design", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="results/design", help="output directory")
     ap.add_argument("--force", action="store_true", help="replace files in a non-empty --out")
+    ap.add_argument(
+        "--env",
+        default=ENV_ID,
+        choices=(ENV_ID, ENV_ID_3D),
+        help="the env (FlexRocket3D-v0: 3-D poles, per-axis and MIMO margins)",
+    )
     ap.add_argument(
         "--vehicle",
         type=config_ref("vehicles"),
@@ -51,12 +58,14 @@ def main(argv: list[str]) -> int:
     if a.vehicle:
         kw["vehicle"] = a.vehicle
     try:
-        paths = design_study(out, kw, a.times)
+        study = design_study_3d if a.env == ENV_ID_3D else design_study
+        paths = study(out, kw, a.times)
     except ValueError as e:
         print(f"flexrocket design: error: {one_line(e)}", file=sys.stderr)
         return 2
     print(f"wrote {len(paths)} files to {a.out} ({shlex.join(['flexrocket', 'design', *argv])})")
-    print((Path(a.out) / "margins.md").read_text())
+    table = "margins_3d.md" if a.env == ENV_ID_3D else "margins.md"
+    print((Path(a.out) / table).read_text())
     return 0
 
 

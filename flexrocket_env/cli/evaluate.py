@@ -66,7 +66,7 @@ def build_parser() -> Parser:
         "--env",
         default=ENV_IDS[0],
         choices=ENV_IDS,
-        help="the env (FlexRocket3D-v0: pid on both axes, zero or an SB3 model)",
+        help="the env (FlexRocket3D-v0: pid or lqr on both axes, zero or an SB3 model)",
     )
     ap.add_argument(
         "--episodes", type=integer(1, MAX_EPISODES), default=10, help="episodes per controller"

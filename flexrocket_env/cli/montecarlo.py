@@ -13,6 +13,11 @@ Examples
     flexrocket montecarlo --controller pid --runs 10000 --out results/mc --resume
     flexrocket montecarlo --controller lqr --runs 2000 --backend dask --scheduler tcp://host:8786
     flexrocket montecarlo --replay results/mc 42
+
+``--out`` has one writer at a time (``.lock``) and one campaign (``manifest.json``: config
+hash, per part rows and sha256); ``--resume``, ``--replay`` and the summary check the parts
+against it.  Exit status: 0, 1 when the campaign cannot run or the store (or a replay) does
+not match, 2 on a bad argument, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -112,6 +117,11 @@ def build_parser() -> Parser:
     ap.add_argument("--no-plots", action="store_true", help="summary without plots")
     ap.add_argument("--replay", nargs=2, metavar=("DIR", "RUN_ID"), help="fly one run of DIR alone")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument(
+        "--force",
+        action="store_true",
+        help="discard the results in --out (another campaign's, or this one's) and fly anew",
+    )
     return ap
 
 
@@ -138,6 +148,13 @@ def main(args: list[str]) -> int:
                 f"{r['matches']}"
             )
             print("wrote " + ", ".join(str(p) for p in r["paths"]))
+            if r["matches"] is False:
+                print(
+                    f"{err} run {a.replay[1]}: the replay differs from the stored row "
+                    f"({', '.join(r['differs'])})",
+                    file=sys.stderr,
+                )
+                return 1
             return 0
         if not a.controller or a.runs is None:
             print(
@@ -164,6 +181,7 @@ def main(args: list[str]) -> int:
             workers=a.workers,
             scheduler=a.scheduler,
             resume=a.resume,
+            force=a.force,
             progress=not a.quiet,
             command=shlex.join(["flexrocket", "montecarlo", *args]),
             connect_timeout=a.connect_timeout,
