@@ -22,44 +22,61 @@ not match, 2 on a bad argument, 130 when interrupted.
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 
 from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.experiments import montecarlo as mc
 
-from .common import HelpFormatter
+from .args import Parser, UsageError, command, integer, one_line, real
+from .common import config_ref
+from .evaluate import MAX_SEED, controller_name
 
-__all__ = ["build_parser", "main"]
+__all__ = ["MAX_RUNS", "build_parser", "main"]
+
+#: the most runs of one campaign
+MAX_RUNS = 10_000_000
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket montecarlo``."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="flexrocket montecarlo",
-        formatter_class=HelpFormatter,
         description="Monte Carlo dispersion campaign: N seeded flights, summary and plots.",
     )
-    ap.add_argument("--controller", help="pid, lqr, zero or the path of an SB3 model")
-    ap.add_argument("--runs", type=int, help="number of runs N")
-    ap.add_argument("--seed", type=int, default=0, help="campaign seed S (default 0)")
+    ap.add_argument(
+        "--controller", type=controller_name, help="pid, lqr, zero or the path of an SB3 model"
+    )
+    ap.add_argument("--runs", type=integer(1, MAX_RUNS), help="number of runs N")
+    ap.add_argument(
+        "--seed", type=integer(0, MAX_SEED), default=0, help="campaign seed S (default 0)"
+    )
     ap.add_argument(
         "--dispersion",
         default="dispersed",
         help="built-in dispersion definition (configs/dispersions: dispersed) or a YAML path",
     )
+    ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
     ap.add_argument(
-        "--action-mode", default="torque", choices=("torque", "angle"), help="env action mode"
+        "--vehicle",
+        type=config_ref("vehicles"),
+        default=None,
+        help="env vehicle (default: the env's)",
     )
-    ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
-    ap.add_argument("--pid-config", default="pid", help="built-in name or YAML path")
-    ap.add_argument("--lqr-config", default="lqr", help="built-in name or YAML path")
     ap.add_argument(
-        "--backend", default="local", choices=("local", "dask"), help="where the runs fly"
+        "--pid-config",
+        type=config_ref("baselines"),
+        default="pid",
+        help="built-in name or YAML path",
     )
+    ap.add_argument(
+        "--lqr-config",
+        type=config_ref("baselines"),
+        default="lqr",
+        help="built-in name or YAML path",
+    )
+    ap.add_argument("--backend", default="local", choices=("local", "dask"))
     ap.add_argument(
         "--scheduler",
         default=None,
@@ -67,16 +84,36 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--workers",
-        type=int,
+        type=integer(1, 1024),
         default=None,
         help="processes / LocalCluster workers (default: CPU count; ignored with --scheduler)",
     )
-    ap.add_argument("--connect-timeout", type=float, default=10.0, help="scheduler timeout (s)")
-    ap.add_argument("--batch-size", type=int, default=100, help="runs per batch (default 100)")
-    ap.add_argument("--trace-every", type=int, default=25, help="steps between trace samples")
+    ap.add_argument(
+        "--connect-timeout",
+        type=real(0, 3600, lo_open=True, unit="s"),
+        default=10.0,
+        help="scheduler timeout (s)",
+    )
+    ap.add_argument(
+        "--batch-size",
+        type=integer(1, 100_000),
+        default=100,
+        help="runs per batch (default 100)",
+    )
+    ap.add_argument(
+        "--trace-every",
+        type=integer(1, 100_000),
+        default=25,
+        help="steps between trace samples",
+    )
     ap.add_argument("--out", default="runs/montecarlo", help="results folder")
     ap.add_argument("--resume", action="store_true", help="finish the campaign in --out")
-    ap.add_argument("--confidence", type=float, default=0.95, help="of the Wilson interval")
+    ap.add_argument(
+        "--confidence",
+        type=real(0, 1, lo_open=True, hi_open=True),
+        default=0.95,
+        help="of the Wilson interval, in (0, 1) (default 0.95)",
+    )
     ap.add_argument("--no-plots", action="store_true", help="summary without plots")
     ap.add_argument("--replay", nargs=2, metavar=("DIR", "RUN_ID"), help="fly one run of DIR alone")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -88,11 +125,14 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@command("montecarlo")
+def main(args: list[str]) -> int:
     """Entry point; returns 0, 1 when the campaign cannot run, 2 on a bad argument."""
-    args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)
     err = "flexrocket montecarlo: error:"
+    out = Path(a.out)
+    if not a.replay and out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: is not a folder; it must be a folder or absent")
     try:
         if a.replay:
             if not a.replay[1].isdigit():
@@ -148,10 +188,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         s = mc.summarize(a.out, a.confidence, plots=not a.no_plots)
     except ConfigError as e:
-        print(f"{err} {e}", file=sys.stderr)
+        print(f"{err} {one_line(e)}", file=sys.stderr)
         return 2
     except mc.MonteCarloError as e:
-        print(f"{err} {e}", file=sys.stderr)
+        print(f"{err} {one_line(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         done = len(mc.done_batches(Path(a.out))) if not a.replay else 0

@@ -139,7 +139,9 @@ class FlexRocket3DEnv(FlexRocketEnv):
 
     ## Version History
     * v0: initial version; the `numeric_info` keyword added (default False: info unchanged);
-      an unknown keyword is also a `TypeError` (same message).
+      an unknown keyword is also a `TypeError` (same message); `step` before `reset` or after
+      the end raises `gymnasium.error.ResetNeeded`, as in `FlexRocket-v0` (episodes between a
+      `reset` and their end unchanged).
 
     ## Example
     >>> import gymnasium as gym
