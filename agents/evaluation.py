@@ -123,6 +123,7 @@ def episode_results(
     batch-first ``ctrl`` (:func:`agents.rollout.rollout`); metrics from ``info`` (true pitch
     error, loads, gimbal); ``record``: the time history of :data:`TRACE_COLUMNS`."""
     task = env.unwrapped.task
+    v1 = "bending_load_frac" in env.unwrapped.core.info_record.names
     n = getattr(env, "num_envs", 1)
     metrics = EpisodeMetrics(n)
     trace = InfoTrace(TRACE_COLUMNS) if record else None
@@ -138,7 +139,10 @@ def episode_results(
             t_end_s=float(ep.t_end_s[i]),
             pitch_rms_deg=float(pitch[i]),
             max_qalpha_Pa_rad=float(metrics.max_qalpha_Pa_rad[i]),
-            max_bending_frac=float(metrics.max_root_moment_Nm[i]) / task.bending_limit_Nm,
+            # v1: the station loads' bending_load_frac; v0: |M_root| / bending_limit_Nm
+            max_bending_frac=float(metrics.max_bending_load_frac[i])
+            if v1
+            else float(metrics.max_root_moment_Nm[i]) / task.bending_limit_Nm,
             max_gimbal_deg=float(gim[i]),
             max_gimbal_rate_degps=float(rate[i]),
             ret=float(ep.returns[i]),

@@ -172,6 +172,8 @@ class EpisodeMetrics:
     def __init__(self, n: int) -> None:
         self.err2, self.att2 = np.zeros(n), np.zeros(n)
         self.max_qalpha_Pa_rad, self.max_root_moment_Nm = np.zeros(n), np.zeros(n)
+        #: peak bending_load_frac (the v1 envs' station loads; stays 0 on v0)
+        self.max_bending_load_frac = np.zeros(n)
         self.max_theta2_rad, self.max_theta2_rate_radps = np.zeros(n), np.zeros(n)
         self.steps = np.zeros(n, dtype=np.int64)
 
@@ -195,6 +197,9 @@ class EpisodeMetrics:
         ):
             v = np.asarray(info[key], dtype=np.float64)
             peak[a] = np.maximum(peak[a], np.abs(v[a]))
+        if "bending_load_frac" in info:
+            v = np.asarray(info["bending_load_frac"], dtype=np.float64)
+            self.max_bending_load_frac[a] = np.maximum(self.max_bending_load_frac[a], v[a])
 
     def end(self, ended: NDArray[np.bool_], info: Info) -> None:
         """Nothing at the end."""

@@ -10,10 +10,12 @@ and control and runs a simulation).
 
 from __future__ import annotations
 
-__all__ = ["ENV_ID", "ENV_ID_3D"]
+__all__ = ["ENV_ID", "ENV_ID_3D", "ENV_ID_V1"]
 
 ENV_ID = "flexrocket/FlexRocket-v0"
 ENV_ID_3D = "flexrocket/FlexRocket3D-v0"
+#: the planar env with the station loads as the bending limit (issue 13)
+ENV_ID_V1 = "flexrocket/FlexRocket-v1"
 
 
 def _register() -> None:
@@ -22,6 +24,7 @@ def _register() -> None:
     envs = (
         (ENV_ID, "flex_rocket_v0:FlexRocketEnv", "vector:FlexRocketVectorEnv"),
         (ENV_ID_3D, "flex_rocket3d_v0:FlexRocket3DEnv", "vector3d:FlexRocket3DVectorEnv"),
+        (ENV_ID_V1, "flex_rocket_v1:FlexRocketV1Env", "vector:FlexRocketV1VectorEnv"),
     )
     for env_id, single, vector in envs:
         if env_id not in registry:

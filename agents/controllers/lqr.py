@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.params import ConfigError, check_fields, config_field
+from flexrocket_env.envs.task import AscentTask
 from flexrocket_env.linear import model_states
 
 from .base import reset_rows
@@ -240,7 +241,14 @@ class LQRController:
         # every task field shapes the nominal flight (pitch program, actuator limits, ...);
         # the nominal is always dispersion-off, in angle mode, from the true state
         skip = ("dispersion", "action_mode", "observation_mode")
-        kw = {f.name: getattr(task, f.name) for f in fields(task) if f.name not in skip}
+        # the v0 task's fields (a FlexRocket-v1 task adds load and sensor options that do not
+        # shape the nominal flight)
+        v0 = {f.name for f in fields(AscentTask)}
+        kw = {
+            f.name: getattr(task, f.name)
+            for f in fields(task)
+            if f.name not in skip and f.name in v0
+        }
         return cls(config or LQRConfig.load(), Actuator.from_task(task), task.dt, n, **kw)
 
     def reset(self, mask: NDArray[np.bool_] | None = None) -> None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flexrocket_env import ENV_ID, ENV_ID_3D
+from flexrocket_env import ENV_ID, ENV_ID_3D, ENV_ID_V1
 from flexrocket_env.dynamics.params import ConfigError, to_dict
 
 from .base import Controller, ZeroController
@@ -25,7 +25,7 @@ from .pid3d import PID3DController
 
 __all__ = ["ENV_IDS", "REGISTRY", "ControllerEntry", "make_controller", "register", "label"]
 
-ENV_IDS = (ENV_ID, ENV_ID_3D)
+ENV_IDS = (ENV_ID, ENV_ID_3D, ENV_ID_V1)
 
 #: build(env_kwargs, configs, env_id, n) -> (controller, resolved config for the reports)
 Builder = Callable[[dict[str, Any], Mapping[str, str], str, int], tuple[Controller, dict]]
@@ -77,7 +77,7 @@ register(
         "lqr",
         _lqr,
         "full_state",
-        (ENV_ID,),
+        (ENV_ID, ENV_ID_V1),
         "the LQR baseline is designed on the planar model; for "
         f"{ENV_ID_3D} use pid, zero or an SB3 model",
     )

@@ -53,7 +53,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--episodes", type=int, default=10, help="episodes per controller")
     ap.add_argument("--seed", type=int, default=0, help="episode k uses seed S + k")
-    ap.add_argument("--dispersion", default="nominal", choices=("off", "nominal", "dispersed"))
+    ap.add_argument(
+        "--dispersion",
+        default="nominal",
+        choices=("off", "nominal", "dispersed", "severe"),
+        help="dispersion level (severe: FlexRocket-v1 only)",
+    )
     ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
     ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
     ap.add_argument("--pid-config", default="pid", help="built-in name or YAML path")

@@ -14,6 +14,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar, TypeVar
 
+import numpy as np
+
 __all__ = [
     "ConfigError",
     "Body",
@@ -21,6 +23,7 @@ __all__ = [
     "Propulsion",
     "Aero",
     "Atmosphere",
+    "Structure",
     "Vehicle",
     "ModelOptions",
     "VehicleCommon",
@@ -86,6 +89,8 @@ def check_fields(obj: Any, prefix: str) -> None:
             if not isinstance(v, bool):
                 raise ConfigError(f"{name}: must be true or false, got {v!r}")
             continue
+        if v is None and f.default is None:
+            continue  # an optional section not given
         values = v if isinstance(v, tuple) else (v,)
         for x in values:
             if isinstance(x, bool) or dataclasses.is_dataclass(x):
@@ -229,6 +234,50 @@ class Atmosphere:
         check_fields(self, "atmosphere.")
 
 
+@dataclass(frozen=True)
+class Structure:
+    """The structure's load envelope: the allowable bending moment along the body.
+
+    ``allowable_moment_Nm``: (x / L, M_allow in N m) pairs, stations strictly increasing from
+    0 (the gimbal point) to 1 (the nose), moments > 0; M_allow(x) is their linear
+    interpolation.  The paper gives EI, not the section: the built-in vehicles' values are
+    derived in docs/paper-notes.md ("Load envelope").
+    """
+
+    allowable_moment_Nm: tuple[tuple[float, float], ...] = config_field(
+        ((0.0, 1.0e6), (1.0, 1.0e6)),
+        unit="N m",
+        doc="(x/L, allowable bending moment) pairs, x/L from 0 to 1 increasing",
+    )
+
+    def __post_init__(self) -> None:
+        name = "structure.allowable_moment_Nm"
+        rows = as_tuple(self.allowable_moment_Nm)
+        pairs = []
+        for r in rows:
+            if (
+                not isinstance(r, (list, tuple))
+                or len(r) != 2
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in r)
+                or not all(math.isfinite(float(v)) for v in r)
+            ):
+                raise ConfigError(f"{name}: every entry must be a pair [x/L, moment], got {r!r}")
+            pairs.append((float(r[0]), float(r[1])))
+        if len(pairs) < 2:
+            raise ConfigError(f"{name}: needs at least 2 pairs (x/L = 0 and 1), got {len(pairs)}")
+        xs = [x for x, _ in pairs]
+        if xs[0] != 0.0 or xs[-1] != 1.0 or any(b <= a for a, b in zip(xs, xs[1:])):
+            raise ConfigError(f"{name}: stations x/L must increase strictly from 0 to 1, got {xs}")
+        if any(m <= 0.0 for _, m in pairs):
+            raise ConfigError(f"{name}: moments must be > 0 N m, got {[m for _, m in pairs]}")
+        object.__setattr__(self, "allowable_moment_Nm", tuple(pairs))
+
+    def allowable(self, x_over_L: Any) -> Any:
+        """M_allow (N m) at stations ``x_over_L`` in [0, 1] (linear interpolation)."""
+        xs, ms = zip(*self.allowable_moment_Nm)
+        return np.interp(x_over_L, xs, ms)
+
+
 class VehicleCommon:
     """What the planar and the 3-D vehicle share beyond their common sections (nozzle,
     propulsion, aerodynamics, atmosphere): the derived propulsion quantities.
@@ -263,6 +312,7 @@ class Vehicle(VehicleCommon):
         "propulsion": Propulsion,
         "aero": Aero,
         "atmosphere": Atmosphere,
+        "structure": Structure,
     }
 
     name: str
@@ -276,6 +326,8 @@ class Vehicle(VehicleCommon):
         9.80665, lo=0.0, lo_open=True, unit="m/s^2", doc="Isp reference gravity"
     )
     description: str = ""
+    #: the load envelope (None: none given; the v1 envs need one)
+    structure: Structure | None = None
 
     def __post_init__(self) -> None:
         check_fields(self, "")
@@ -424,6 +476,8 @@ def from_dict(cls: type[T], data: Mapping[str, Any], prefix: str = "") -> T:
             continue
         v = data[name]
         sub = getattr(cls, "SECTIONS", {}).get(name)
+        if sub is not None and v is None and f.default is None:
+            continue  # an optional section written out as null
         kwargs[name] = from_dict(sub, v, f"{prefix}{name}.") if sub else v
     try:
         return cls(**kwargs)

@@ -29,12 +29,32 @@ from ..dynamics._jit import njit, prange
 from ..dynamics.integrators import rk4_step
 from ..dynamics.kernel import rhs
 from ..dynamics.loads import air_data
-from ..records import END_REASONS, ENDS, EPISODE, FULL_STATE, INFO, REWARDS, SENSORS, TASK
+from ..dynamics.section_loads import max_load, station_moments
+from ..records import (
+    END_REASONS,
+    ENDS,
+    EPISODE,
+    FULL_STATE,
+    INFO,
+    INFO_V1,
+    REWARDS,
+    SENSORS,
+    TASK,
+)
 
-__all__ = ["Batch", "END_REASONS", "INFO_NAMES", "REWARD_NAMES", "N_OBS_SENSORS", "n_obs_full"]
+__all__ = [
+    "Batch",
+    "Stations",
+    "END_REASONS",
+    "INFO_NAMES",
+    "REWARD_NAMES",
+    "N_OBS_SENSORS",
+    "n_obs_full",
+]
 
 # generated indices (records): C[T.dt_s], D[E.wind_peak_mps], info[IN.time_s], terms[R...]
 T, E, IN, R, END = TASK.at, EPISODE.at, INFO.at, REWARDS.at, ENDS.at
+IN1 = INFO_V1.at  # the v1 row: the v0 row, then the station loads
 EB = EPISODE.blocks
 OS, OS_SCALE = SENSORS.at, SENSORS.scale  # sensors observation: index, numeric scale
 OF, OF_SCALE, OFB = FULL_STATE.at, FULL_STATE.scale, FULL_STATE.blocks
@@ -58,6 +78,13 @@ def n_obs_full(mu: int) -> int:
 Batch = namedtuple(  # noqa: PYI024
     "Batch", ("Y", "T", "P", "D", "seeds", "steps", "obs", "info", "terms", "reward", "code")
 )
+
+
+#: the station-load tables of a planar core (after the Batch in the step kernels): ``STAB``
+#: (K, :func:`~flexrocket_env.dynamics.section_loads.station_columns`) per-station integrals
+#: (:func:`~flexrocket_env.dynamics.section_loads.station_table`), ``ALLOW`` (K,) allowable
+#: moments (N m).  K = 0 (v0): no station loads.
+Stations = namedtuple("Stations", ("STAB", "ALLOW"))  # noqa: PYI024
 
 
 # -- counter-based Gaussian noise (reproducible, independent of the batch layout) ---------
@@ -142,8 +169,10 @@ def _measure(
     tau: float,
     wind: float,
     dy: np.ndarray,
+    loads: np.ndarray,
 ) -> None:
-    """Observation and diagnostics of rocket ``r`` at its current state; ``dy`` is scratch."""
+    """Observation and diagnostics of rocket ``r`` at its current state; ``dy`` is scratch;
+    ``loads`` (3,): the step's station-load maxima (:func:`max_load`; v1 info only)."""
     y, p, d, obs, info = b.Y[r], b.P[r], b.D[r], b.obs[r], b.info[r]
     t = b.T[r]
     mu = int(p[ix.MU])
@@ -183,6 +212,21 @@ def _measure(
         + p[ix.G] * math.cos(th1)
         + d[E.accel_noise_mps2] * _gauss(s, k, 2)
     )
+    if C[T.accel_deformed_axis] != 0.0:
+        # v1: along the deformed local lateral axis (-sin, cos)(slope) at the station, the
+        # axial specific force a_O1 - alpha d - w^2 x_s - 2 w d_dot - g_x1 (Eq. 10) tilts in
+        aO1 = dy[ix.U1] - w * y[ix.U2]
+        defl_rate = 0.0
+        for i in range(mu):
+            defl_rate += d[oP + i] * y[qd0 + i]
+        fx = (
+            aO1
+            - dy[ix.W] * defl
+            - w * w * d[E.sensor_station_m]
+            - 2.0 * w * defl_rate
+            + p[ix.G] * math.sin(th1)
+        )
+        fy = math.cos(slope) * fy - math.sin(slope) * fx
     speed = math.sqrt(y[ix.U1] * y[ix.U1] + y[ix.U2] * y[ix.U2])
     clip = C[T.clip]
     if C[T.full_state] == 0.0:
@@ -239,6 +283,10 @@ def _measure(
     info[IN.wind_mps] = wind
     info[IN.tip_deflection_m] = tip
     info[IN.downrange_m] = y[ix.X]
+    if info.shape[0] > IN1.bending_load_frac:  # the v1 row
+        info[IN1.bending_moment_max_Nm] = loads[0]
+        info[IN1.bending_moment_station_m] = loads[1]
+        info[IN1.bending_load_frac] = loads[2]
 
 
 @njit
@@ -268,7 +316,7 @@ def reward_and_end(
     ok: bool,
     err: float,
     qalpha: float,
-    mroot: float,
+    bend: float,
     effort2: float,
     height: float,
     t: float,
@@ -277,7 +325,9 @@ def reward_and_end(
 ) -> tuple[int, float]:
     """Reward terms (into ``tm``), end code and reward of one step (planar and 3-D env).
 
-    ``err``: attitude error (rad); ``qalpha`` (Pa rad); ``mroot``: root bending moment (N m);
+    ``err``: attitude error (rad); ``qalpha`` (Pa rad); ``bend``: the bending load ratio
+    (v0: |root moment| / ``bending_limit_Nm``; v1: ``bending_load_frac`` /
+    ``bending_load_limit``);
     ``effort2``: sum over the gimbal axes of (tau / torque limit)^2; ``height`` (m) and ``t``
     (s) after the step; ``ok``: False if the step diverged.  The load and bending ratios are
     capped at 10 (the effort at 100) and a NaN error earns no tracking reward, so the reward
@@ -286,7 +336,7 @@ def reward_and_end(
     c = END.none
     if not ok:
         c = END.diverged
-    elif abs(mroot) > C[T.bending_limit_Nm]:
+    elif bend > 1.0:
         c = END.bending
     elif qalpha > C[T.qalpha_limit_Pa_rad]:
         c = END.load
@@ -300,7 +350,7 @@ def reward_and_end(
     e = err / C[T.tracking_scale_rad]
     tm[R.reward_tracking] = C[T.w_tracking] * math.exp(-e * e) if e == e else 0.0
     tm[R.reward_load] = _penalty(C[T.w_load], qalpha / C[T.qalpha_limit_Pa_rad], 10.0)
-    tm[R.reward_bending] = _penalty(C[T.w_bending], abs(mroot) / C[T.bending_limit_Nm], 10.0)
+    tm[R.reward_bending] = _penalty(C[T.w_bending], bend, 10.0)
     tm[R.reward_effort] = -C[T.w_effort] * _capped(effort2, 100.0)
     tm[R.reward_success] = C[T.w_success] if c == END.success else 0.0
     total = 0.0
@@ -310,7 +360,16 @@ def reward_and_end(
 
 
 @njit
-def _step_one(r: int, action: np.ndarray, b: Batch, C: np.ndarray) -> None:
+def bending_ratio(mroot: float, loads: np.ndarray, C: np.ndarray) -> float:
+    """The bending load ratio of the limit and the reward: v0 |M_root| / limit, v1
+    bending_load_frac / bending_load_limit."""
+    if C[T.station_loads] != 0.0:
+        return loads[2] / C[T.bending_load_limit]
+    return abs(mroot) / C[T.bending_limit_Nm]
+
+
+@njit
+def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray) -> None:
     y, p, d, Tm = b.Y[r], b.P[r], b.D[r], b.T
     n = y.shape[0]
     mu = int(p[ix.MU])
@@ -331,8 +390,14 @@ def _step_one(r: int, action: np.ndarray, b: Batch, C: np.ndarray) -> None:
     rl = C[T.rate_limit_radps]
     acc = 0.0
     ok = True
+    nst = st.STAB.shape[0]
+    M = np.empty(nst)
+    loads = np.zeros(3)  # max |M| (N m), its station (m), max |M| / M_allow
     for s in range(nsub):
         acc += rk4_step(t0 + s * h, y, p, mode, u, u, u, wind, h, ynew, k)
+        if nst:  # station loads at the substep's start, k[0] = rhs there (the step's input)
+            station_moments(t0 + s * h, y, k[0], p, wind, st.STAB, math.nan, M)
+            max_load(M, st.ALLOW, st.STAB, loads)
         if not _finite_row(ynew):
             ok = False
             break
@@ -356,14 +421,14 @@ def _step_one(r: int, action: np.ndarray, b: Batch, C: np.ndarray) -> None:
     else:
         Tm[r] = t0 + C[T.dt_s]
     b.steps[r] += 1
-    _measure(r, b, C, u, tau, wind, ynew)
+    _measure(r, b, C, u, tau, wind, ynew, loads)
     inf = b.info[r]
     x = abs(tau) / C[T.torque_limit_Nm]
     b.code[r], b.reward[r] = reward_and_end(
         ok,
         inf[IN.pitch_error_rad],
         inf[IN.qalpha_Pa_rad],
-        inf[IN.root_moment_Nm],
+        bending_ratio(inf[IN.root_moment_Nm], loads, C),
         x * x,
         y[ix.Y],
         Tm[r],
@@ -375,19 +440,21 @@ def _step_one(r: int, action: np.ndarray, b: Batch, C: np.ndarray) -> None:
 # numba's dispatcher types a namedtuple argument in Python (a few us per call), so the entry
 # points take the Batch fields positionally (splat by the core) and bundle them again inside
 @njit
-def step_serial(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, C):  # noqa: ANN001
+def step_serial(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB, ALLOW, C):  # noqa: ANN001, E501
     """One control step of every rocket, one thread (small batches, the single env)."""
     b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    st = Stations(STAB, ALLOW)
     for r in range(Y.shape[0]):
-        _step_one(r, action, b, C)
+        _step_one(r, action, b, st, C)
 
 
 @njit(parallel=True)
-def step_parallel(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, C):  # noqa: ANN001
+def step_parallel(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB, ALLOW, C):  # noqa: ANN001, E501
     """One control step of every rocket, numba threads over the rows."""
     b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    st = Stations(STAB, ALLOW)
     for r in prange(Y.shape[0]):
-        _step_one(r, action, b, C)
+        _step_one(r, action, b, st, C)
 
 
 @njit
@@ -395,7 +462,15 @@ def observe_rows(rows, Y, T, P, D, seeds, steps, obs, info, terms, reward, code,
     """Observation and diagnostics of the given rows at their current state (after reset)."""
     b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     dy = np.empty(Y.shape[1])
+    loads = np.zeros(3)  # no step yet: the station-load maxima start at 0
     for j in range(rows.shape[0]):
         r = rows[j]
         wind = wind_speed(Y[r, ix.Y], T[r], D[r])
-        _measure(r, b, C, 0.0, 0.0, wind, dy)
+        _measure(r, b, C, 0.0, 0.0, wind, dy, loads)
+
+
+@njit
+def observe_rows_st(rows, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB, ALLOW, C):  # noqa: ANN001, E501
+    """:func:`observe_rows` with the core's argument list (the station tables are not used:
+    the step's load maxima start at 0)."""
+    observe_rows(rows, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, C)

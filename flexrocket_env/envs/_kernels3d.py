@@ -421,7 +421,7 @@ def _step_one3(r: int, action: np.ndarray, b: K.Batch, tabs: Tables, C: np.ndarr
         ok,
         inf[IN.attitude_error_rad],
         inf[IN.qalpha_Pa_rad],
-        inf[IN.root_moment_Nm],
+        inf[IN.root_moment_Nm] / C[T.bending_limit_Nm],
         (tau[0] * tau[0] + tau[1] * tau[1]) / tmax2,
         y[lx.POS + 1],
         Tm[r],

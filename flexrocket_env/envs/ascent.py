@@ -21,6 +21,7 @@ from ..dynamics.basis import planar_basis
 from ..dynamics.modal3d import modal_source
 from ..dynamics.modal_table3d import ModalTable, modal_table
 from ..dynamics.params import model_options
+from ..dynamics.section_loads import N_STATIONS, station_columns
 from ..models import PLANAR, SPATIAL, Model
 from ..records import (
     EPISODE,
@@ -29,16 +30,24 @@ from ..records import (
     FULL_STATE_3D,
     INFO,
     INFO_3D,
+    INFO_V1,
     SENSORS,
     SENSORS_3D,
     Record,
 )
 from . import _kernels as K
 from . import _kernels3d as K3
-from .task import make_task, sample_episodes, task_constants
+from .task import make_task, make_task_v1, sample_episodes, task_constants
 from .task3d import make_task3d, sample_episodes3d, task_constants3d
 
-__all__ = ["AscentModel", "Prepared", "PLANAR_ASCENT", "SPATIAL_ASCENT", "TABLE_ROWS"]
+__all__ = [
+    "AscentModel",
+    "Prepared",
+    "PLANAR_ASCENT",
+    "PLANAR_ASCENT_V1",
+    "SPATIAL_ASCENT",
+    "TABLE_ROWS",
+]
 
 #: rows of the 3-D modal table over the burn (interpolation error: tests/test_env3d.py)
 TABLE_ROWS = 33
@@ -100,7 +109,16 @@ def _prepare_planar(task: Any) -> Prepared:
         basis=basis,
     )
     mu = PLANAR.n_modes(vehicle)
-    return Prepared(vehicle, p0, mu, task_constants(task, p0), (), basis)
+    # v0: no station loads (an empty station table)
+    st = K.Stations(np.zeros((0, station_columns(mu))), np.zeros(0))
+    return Prepared(vehicle, p0, mu, task_constants(task, p0), (st,), basis)
+
+
+def _prepare_planar_v1(task: Any) -> Prepared:
+    prep = _prepare_planar(task)
+    stab, allow = PLANAR.load_stations(prep.vehicle, prep.modes, N_STATIONS)
+    st = K.Stations(np.ascontiguousarray(stab), np.ascontiguousarray(allow))
+    return Prepared(prep.vehicle, prep.p0, prep.mu, prep.C, (st,), prep.modes)
 
 
 def _sample_planar(
@@ -120,7 +138,23 @@ PLANAR_ASCENT = AscentModel(
     full_state=FULL_STATE,
     step_serial=K.step_serial,
     step_parallel=K.step_parallel,
-    observe_rows=K.observe_rows,
+    observe_rows=K.observe_rows_st,
+    render_modes=("rgb_array", "human"),
+)
+
+#: ``FlexRocket-v1``: the planar ascent with station loads and the v1 task
+PLANAR_ASCENT_V1 = AscentModel(
+    model=PLANAR,
+    make_task=make_task_v1,
+    prepare=_prepare_planar_v1,
+    sample=_sample_planar,
+    episode=EPISODE,
+    info=INFO_V1,
+    sensors=SENSORS,
+    full_state=FULL_STATE,
+    step_serial=K.step_serial,
+    step_parallel=K.step_parallel,
+    observe_rows=K.observe_rows_st,
     render_modes=("rgb_array", "human"),
 )
 

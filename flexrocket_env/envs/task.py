@@ -48,7 +48,9 @@ from ..records import EPISODE, REWARDS, TASK
 
 __all__ = [
     "AscentTask",
+    "AscentTaskV1",
     "make_task",
+    "make_task_v1",
     "sample_episodes",
     "DISPERSION_LEVELS",
     "EPISODE_PARAMETERS",
@@ -58,6 +60,8 @@ __all__ = [
 ]
 
 DISPERSION_LEVELS = ("off", "nominal", "dispersed")
+#: the v1 envs add the ``severe`` design-wind level
+DISPERSION_LEVELS_V1 = (*DISPERSION_LEVELS, "severe")
 
 
 @dataclass(frozen=True)
@@ -142,15 +146,47 @@ class AscentTask:
         return 1.0 / self.control_hz
 
 
+@dataclass(frozen=True)
+class AscentTaskV1(AscentTask):
+    """The keyword arguments of ``FlexRocket-v1``: those of v0 without ``bending_limit_Nm``
+    (the v1 bending limit is the vehicle's load envelope), plus the v1 fields below."""
+
+    dispersion: str = config_field("nominal", choices=DISPERSION_LEVELS_V1)
+    bending_load_limit: float = config_field(
+        1.0,
+        lo=0.0,
+        lo_open=True,
+        hi=10.0,
+        doc="end the episode when bending_load_frac (max |M(x)| / M_allow(x)) exceeds this",
+    )
+    accelerometer_axis: str = config_field(
+        "deformed",
+        choices=("deformed", "undeformed"),
+        doc="lateral accelerometer along the deformed local body axis at its station (v1) "
+        "or along the undeformed axis y1 (v0)",
+    )
+
+
+#: v0 keywords that v1 does not take
+V1_REMOVED = ("bending_limit_Nm",)
+
+
 def make_task(**kwargs: Any) -> AscentTask:
     """Build an :class:`AscentTask`; an unknown keyword is an error naming the allowed ones."""
     return build_task(AscentTask, "FlexRocket-v0", kwargs)
 
 
-def build_task(cls: type[AscentTask], env_name: str, kwargs: dict[str, Any]) -> Any:
-    """``cls(**kwargs)`` for the env ``env_name``; an unknown keyword is an error naming the
-    allowed ones (:func:`make_task`, :func:`.task3d.make_task3d`)."""
-    names = [f.name for f in fields(cls)]
+def make_task_v1(**kwargs: Any) -> AscentTaskV1:
+    """Build an :class:`AscentTaskV1` (``FlexRocket-v1``)."""
+    return build_task(AscentTaskV1, "FlexRocket-v1", kwargs, V1_REMOVED)
+
+
+def build_task(
+    cls: type[AscentTask], env_name: str, kwargs: dict[str, Any], removed: tuple[str, ...] = ()
+) -> Any:
+    """``cls(**kwargs)`` for the env ``env_name``; an unknown keyword (or one of ``removed``)
+    is an error naming the allowed ones (:func:`make_task`, :func:`.task3d.make_task3d`)."""
+    names = [f.name for f in fields(cls) if f.name not in removed]
     unknown = sorted(set(kwargs) - set(names))
     if unknown:
         raise ConfigError(
@@ -179,6 +215,7 @@ def task_constants(task: AscentTask, p0: NDArray[np.float64]) -> NDArray[np.floa
         )
     nsub = task.substeps or auto_substeps(p0, task.dt)
     return TASK.pack(
+        **v1_constants(task),
         dt_s=task.dt,
         substep_s=task.dt / nsub,
         substeps=nsub,
@@ -205,6 +242,17 @@ def task_constants(task: AscentTask, p0: NDArray[np.float64]) -> NDArray[np.floa
         # the weight of every declared reward term is the task field it names
         **{f.weight: getattr(task, f.weight) for f in REWARDS.fields if f.weight},
     )
+
+
+def v1_constants(task: AscentTask) -> dict[str, float]:
+    """The v1 task constants (none for a v0 task: their zeros are v0's behaviour)."""
+    if not isinstance(task, AscentTaskV1):
+        return {}
+    return {
+        "station_loads": 1.0,
+        "bending_load_limit": task.bending_load_limit,
+        "accel_deformed_axis": 1.0 if task.accelerometer_axis == "deformed" else 0.0,
+    }
 
 
 def n_uniforms(task: AscentTask, mu: int) -> int:

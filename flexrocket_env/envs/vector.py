@@ -34,10 +34,10 @@ from ..dynamics import layout as ix
 from ..records import END_REASONS, REWARDS
 from ..records.info import RENDER_HISTORY
 from . import _kernels as K
-from .ascent import PLANAR_ASCENT, AscentModel
+from .ascent import PLANAR_ASCENT, PLANAR_ASCENT_V1, AscentModel
 from .core import AscentCore
 
-__all__ = ["FlexRocketVectorEnv"]
+__all__ = ["FlexRocketVectorEnv", "FlexRocketV1VectorEnv"]
 
 
 class FlexRocketVectorEnv(VectorEnv):
@@ -272,3 +272,10 @@ class FlexRocketVectorEnv(VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+class FlexRocketV1VectorEnv(FlexRocketVectorEnv):
+    """``num_envs`` rockets of :class:`~flexrocket_env.envs.flex_rocket_v1.FlexRocketV1Env`
+    (``FlexRocket-v1``), same seeding, autoreset and info conventions."""
+
+    _model = PLANAR_ASCENT_V1

@@ -70,6 +70,49 @@ class Model(Protocol):
         which subclass this protocol."""
         return substeps_for(self.free_flight_hz_max(vehicle, options, p), dt)
 
+    def load_stations(
+        self, vehicle: Any, basis: Any, n_stations: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The station-load tables of ``vehicle``: (per-station integrals of the step kernel's
+        force summation, allowable moments M_allow(x) in N m) at ``n_stations`` equally spaced
+        stations from O to the nose; the vehicle's ``structure`` section gives M_allow."""
+        ...
+
+    def loads(
+        self,
+        t: float,
+        y: NDArray[np.float64],
+        p: NDArray[np.float64],
+        u: NDArray[np.float64],
+        wind: NDArray[np.float64],
+        stations: NDArray[np.float64],
+        *,
+        mode: int,
+        modal: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """Bending moments (N m) at the stations of ``stations`` (the first table of
+        :meth:`load_stations`) for one state, by force summation with the accelerations of
+        the right-hand side (3-D: the resultant of the two planes)."""
+        ...
+
+    def sensors(
+        self,
+        t: float,
+        y: NDArray[np.float64],
+        p: NDArray[np.float64],
+        u: NDArray[np.float64],
+        wind: NDArray[np.float64],
+        station_m: float,
+        basis: Any,
+        *,
+        mode: int,
+        deformed_axis: bool = True,
+    ) -> dict[str, float]:
+        """Noise-free IMU readings at ``station_m`` for one state: attitude and rate of the
+        local section (rad, rad/s), the lateral specific force (m/s^2) along the deformed
+        local axis (or y1 with ``deformed_axis=False``) and the axial one."""
+        ...
+
     def rhs(
         self,
         t: float,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -11,7 +12,8 @@ from ..config import load_vehicle
 from ..dynamics import layout as ix
 from ..dynamics.frequencies import free_flight_hz
 from ..dynamics.kernel import rhs
-from ..dynamics.params import ModelOptions, Vehicle
+from ..dynamics.params import ConfigError, ModelOptions, Vehicle
+from ..dynamics.section_loads import station_moments, station_table
 from ..records import PARAMS, STATE
 from .base import Model
 
@@ -44,6 +46,73 @@ class PlanarModel(Model):
     def free_flight_hz_max(self, vehicle: Vehicle, options: ModelOptions, p: NDArray) -> float:
         f = free_flight_hz(p, float(p[ix.TBURN]))
         return float(f.max()) if f.size else 0.0
+
+    def load_stations(
+        self, vehicle: Vehicle, basis: Any, n_stations: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if vehicle.structure is None:
+            raise ConfigError(
+                f"structure.allowable_moment_Nm: vehicle {vehicle.name!r} has no load envelope "
+                "(a 'structure' section); the v1 envs need one (see configs/vehicles/"
+                "paper_high_flex.yaml)"
+            )
+        L = vehicle.body.length_m
+        x = np.linspace(0.0, L, int(n_stations))
+        tab = station_table(basis if vehicle.body.n_modes else None, L, x)
+        return tab, np.asarray(vehicle.structure.allowable(x / L), dtype=np.float64)
+
+    def loads(
+        self,
+        t: float,
+        y: NDArray[np.float64],
+        p: NDArray[np.float64],
+        u: NDArray[np.float64],
+        wind: NDArray[np.float64],
+        stations: NDArray[np.float64],
+        *,
+        mode: int,
+        modal: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        w = float(np.ravel(wind)[0])
+        dy = self.rhs(t, y, p, u, wind, mode=mode)
+        out = np.empty(stations.shape[0])
+        station_moments(t, np.asarray(y, dtype=np.float64), dy, p, w, stations, math.nan, out)
+        return out
+
+    def sensors(
+        self,
+        t: float,
+        y: NDArray[np.float64],
+        p: NDArray[np.float64],
+        u: NDArray[np.float64],
+        wind: NDArray[np.float64],
+        station_m: float,
+        basis: Any,
+        *,
+        mode: int,
+        deformed_axis: bool = True,
+    ) -> dict[str, float]:
+        y = np.asarray(y, dtype=np.float64)
+        mu = int(p[ix.MU])
+        dy = self.rhs(t, y, p, u, wind, mode=mode)
+        q0, qd0 = ix.NQ0, ix.NQ0 + mu
+        phi = basis.phi(station_m) if mu else np.zeros(0)
+        slp = basis.phi(station_m, deriv=1) if mu else np.zeros(0)
+        q, qd, qdd = y[q0:qd0], y[qd0 : qd0 + mu], dy[qd0 : qd0 + mu]
+        d, dd, ddd = float(phi @ q), float(phi @ qd), float(phi @ qdd)
+        sl, sld = float(slp @ q), float(slp @ qd)
+        w, th1, g = y[ix.W], y[ix.TH1], float(p[ix.G])
+        # Eq. (10) at the station, minus gravity: specific force in frame 1
+        ax = dy[ix.U1] - w * y[ix.U2] - dy[ix.W] * d - w * w * station_m - 2.0 * w * dd
+        ay = dy[ix.U2] + w * y[ix.U1] + dy[ix.W] * station_m - w * w * d + ddd
+        fx, fy = ax + g * math.sin(th1), ay + g * math.cos(th1)
+        c, s = (math.cos(sl), math.sin(sl)) if deformed_axis else (1.0, 0.0)
+        return {
+            "attitude_rad": th1 + sl,
+            "rate_radps": w + sld,
+            "lateral_specific_force_mps2": c * fy - s * fx,
+            "axial_specific_force_mps2": c * fx + s * fy,
+        }
 
     def rhs(
         self,

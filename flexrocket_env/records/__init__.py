@@ -7,7 +7,7 @@ One table per record (:mod:`.fields`): states and kernel parameters (:mod:`.stat
 
 from .episode import EPISODE, EPISODE_3D
 from .fields import Field, Record, RecordView, block_start
-from .info import INFO, INFO_3D
+from .info import INFO, INFO_3D, INFO_3D_V1, INFO_V1
 from .obs import FULL_STATE, FULL_STATE_3D, SENSORS, SENSORS_3D
 from .params import MODAL_3D, PARAMS, PARAMS_3D
 from .rewards import END_REASONS, ENDS, REWARDS
@@ -18,6 +18,7 @@ __all__ = [
     "Field", "Record", "RecordView", "block_start",
     "STATE", "STATE_3D", "PARAMS", "PARAMS_3D", "MODAL_3D",
     "TASK", "TASK_3D", "EPISODE", "EPISODE_3D",
-    "INFO", "INFO_3D", "SENSORS", "SENSORS_3D", "FULL_STATE", "FULL_STATE_3D",
+    "INFO", "INFO_3D", "INFO_V1", "INFO_3D_V1",
+    "SENSORS", "SENSORS_3D", "FULL_STATE", "FULL_STATE_3D",
     "REWARDS", "ENDS", "END_REASONS",
 ]  # fmt: skip

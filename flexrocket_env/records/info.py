@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from .fields import Field, Record
 
-__all__ = ["INFO", "INFO_3D", "RENDER_HISTORY"]
+__all__ = ["INFO", "INFO_3D", "INFO_V1", "INFO_3D_V1", "LOADS_INFO", "RENDER_HISTORY"]
 
 INFO = Record(
     "info",
@@ -51,6 +51,26 @@ INFO_3D = INFO.extend(
         Field("crossrange_m", unit="m", doc="crossrange position of O"),
     ),
 )
+
+#: the station-load entries of the v1 envs (after the v0 row: a v0 name keeps its slot)
+LOADS_INFO = (
+    Field(
+        "bending_moment_max_Nm",
+        unit="N m",
+        doc="largest |M(x)| over the stations and the RK4 substeps of the step (force "
+        "summation; 3-D: resultant of the two planes)",
+    ),
+    Field("bending_moment_station_m", unit="m", doc="station of bending_moment_max_Nm from O"),
+    Field(
+        "bending_load_frac",
+        doc="largest |M(x)| / M_allow(x) over the stations and substeps (the v1 limit is 1)",
+    ),
+)
+
+#: ``FlexRocket-v1`` info row: the v0 row, then the station loads
+INFO_V1 = INFO.extend("info_v1", LOADS_INFO)
+#: ``FlexRocket3D-v1`` info row: the 3-D v0 row, then the station loads
+INFO_3D_V1 = INFO_3D.extend("info_3d_v1", LOADS_INFO)
 
 #: the info fields the renderer plots over time, in its column order
 RENDER_HISTORY = ("time_s", "theta1_rad", "pitch_ref_rad", "qalpha_Pa_rad", "root_moment_Nm")

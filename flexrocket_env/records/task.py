@@ -35,6 +35,10 @@ TASK = Record(
         Field("tracking_scale_rad", unit="rad", doc="tracking reward scale"),
         Field("full_state", doc="flag: full_state observation (else sensors)"),
         Field("clip", doc="observation clip"),
+        # v1 (0 in v0): what the bending limit measures and the fidelity options
+        Field("station_loads", doc="flag: bending limit and reward on bending_load_frac (v1)"),
+        Field("bending_load_limit", doc="v1: end when bending_load_frac exceeds this"),
+        Field("accel_deformed_axis", doc="flag: accelerometer along the deformed local axis"),
     )
     + tuple(Field(f.weight, doc=f"weight of {f.name}") for f in REWARDS.fields if f.weight),
 )

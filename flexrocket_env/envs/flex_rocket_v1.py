@@ -1,0 +1,83 @@
+r"""``flexrocket/FlexRocket-v1``: the planar ascent with the structure's true loads as the limit.
+
+The v0 env (:mod:`.flex_rocket_v0`) with the station loads of the step kernel
+(:func:`flexrocket_env.dynamics.section_loads.station_moments`) as the bending limit, reward
+term and termination, the vehicle's load envelope (``structure.allowable_moment_Nm``), the
+accelerometer along the deformed body axis and the ``severe`` design-wind level.  Same
+spaces, actions, observations and reward terms as v0; the native vector env is
+:class:`.vector.FlexRocketV1VectorEnv`.
+"""
+
+from __future__ import annotations
+
+from .ascent import PLANAR_ASCENT_V1
+from .flex_rocket_v0 import FlexRocketEnv
+
+__all__ = ["FlexRocketV1Env"]
+
+
+class FlexRocketV1Env(FlexRocketEnv):
+    r"""
+    ## Description
+    `FlexRocket-v0` (read its docstring first: vehicle, actuator, pitch program, spaces) with
+    the bending limit on the structure's loads.  At every RK4 substep of a control step the
+    step kernel sums the loads forward of each of 41 equally spaced stations x_k = k L / 40
+    (force summation, the mode-acceleration method: distributed d'Alembert and gravity loads,
+    the aerodynamic force at the centre of pressure, thrust, jet damping; Eq. 10 for the
+    particle accelerations), M(x_k), and the step's load is the maximum over the stations and
+    substeps of |M(x)| / M_allow(x), `bending_load_frac`.  M_allow(x) is the vehicle's load
+    envelope, `structure.allowable_moment_Nm` in the vehicle YAML ((x/L, M_allow) pairs,
+    linearly interpolated; the built-in values are derived in docs/paper-notes.md, "Load
+    envelope").  Unlike the modal root moment EI w''(0) of v0, which with two modes is a
+    truncation artefact, the station moment converges in the modes (< 2 % from 2 to 8 modes)
+    and at the gimbal point equals the gimbal torque.
+
+    ## Rewards
+    As v0, with *reward_bending* = -`w_bending` (`bending_load_frac` /
+    `bending_load_limit`)^2 (ratio capped at 10).
+
+    ## Episode End
+    As v0, with `"bending_moment_limit"` when `bending_load_frac` > `bending_load_limit` (1:
+    the allowable moment is reached somewhere along the body).
+
+    ## Info
+    The v0 entries (including `root_moment_Nm`, kept for comparison), then
+    `bending_moment_max_Nm` (largest |M(x)| over the stations and substeps of the step, N m),
+    `bending_moment_station_m` (its station from the gimbal point, m), `bending_load_frac`
+    (the maximum of |M(x)| / M_allow(x)); all three are 0 after `reset` (no step yet).
+
+    ## Arguments
+    Those of v0 except `bending_limit_Nm` (an error in v1: the limit is the vehicle's load
+    envelope), plus `bending_load_limit` (1, in (0, 10]), `accelerometer_axis`
+    (`"deformed"` (default) or `"undeformed"`), and `dispersion="severe"`
+    (:mod:`flexrocket_env.envs.task`).  A vehicle without a `structure` section raises
+    `ValueError` naming `structure.allowable_moment_Nm`.
+
+    ## Version History
+    Differences from `FlexRocket-v0`:
+
+    * bending limit, *reward_bending* and the `"bending_moment_limit"` end use
+      `bending_load_frac` (station moments by force summation against the load envelope)
+      instead of |M_root| / `bending_limit_Nm`; `bending_limit_Nm` is not a keyword;
+      new keyword `bending_load_limit`;
+    * `info` adds `bending_moment_max_Nm`, `bending_moment_station_m`, `bending_load_frac`;
+    * the lateral accelerometer (observation 2) measures the specific force along the
+      deformed local body axis at its station (tilted by the elastic slope
+      sum phi_i'(x_s) q_i): the axial specific force times the slope enters; v0's reading along
+      y1 is `accelerometer_axis="undeformed"`;
+    * the vehicle YAML needs a `structure` section (the built-in vehicles have one);
+    * new dispersion level `severe` (a design wind profile).
+
+    * v1: initial version.
+
+    ## Example
+    >>> import gymnasium as gym
+    >>> import flexrocket_env
+    >>> env = gym.make("flexrocket/FlexRocket-v1", dispersion="off")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs, reward, terminated, truncated, info = env.step(obs[:1] * 0)
+    >>> bool(0.0 < info["bending_load_frac"] < 1.0)
+    True
+    """
+
+    _model = PLANAR_ASCENT_V1
