@@ -130,11 +130,12 @@ def _reward_kernel(env: Any, **q: float) -> tuple[int, dict[str, float], float]:
     from flexrocket_env.records import END_REASONS, REWARDS
 
     tm = np.zeros(len(REWARDS))
+    C = env.unwrapped.core.C
     code, r = K.reward_and_end(
         q.get("ok", True),
         q["err"],
         q["qalpha"],
-        q["mroot"],
+        K.bending_ratio(q["mroot"], np.zeros(3), C),  # the v0 ratio |M_root| / limit
         q["effort2"],
         q.get("height", 100.0),
         q.get("t", 10.0),
