@@ -49,7 +49,7 @@ __all__ = [
 ]
 
 #: stations of the env's load evaluation: x_k = k L / (N_STATIONS - 1), k = 0 .. N - 1
-#: (the maximum over them is converged to 0.1 %: docs/paper-notes.md, "Station loads")
+#: (the maximum over them is within 0.3 % of 641 stations: docs/paper-notes.md, "Station loads")
 N_STATIONS = 41
 
 
