@@ -190,7 +190,7 @@ def test_load_envelope_is_validated() -> None:
         with pytest.raises(ConfigError, match=f"structure.allowable_moment_Nm: .*{msg}"):
             Structure(table)
     # the built-in vehicles carry their envelope (docs/paper-notes.md, "Load envelope")
-    assert load_vehicle("paper_high_flex").structure.allowable(0.3) == pytest.approx(74612.0)
+    assert load_vehicle("paper_high_flex").structure.allowable(0.3) == pytest.approx(104457.0)
     with pytest.raises(ConfigError, match="structure.allowable_moment_Nm"):
         load_vehicle("paper_high_flex", {"structure.allowable_moment_Nm": [[0, 1], [0.9, 1]]})
 

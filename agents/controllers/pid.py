@@ -199,7 +199,7 @@ class PIDController:
         kp = np.interp(s, x, cfg.kp)
         ki = np.interp(s, x, cfg.ki)
         kd = np.interp(s, x, cfg.kd)
-        base = -kp * e + kd * g_f + cfg.load_relief_gain * a_f
+        base = -kp * e + kd * g_f + self.load_relief(s) * a_f
         xlim, lim = self.integrator_limit_rad, self.limit_rad
         xi = self.xi + ki * e * self.dt
         xi = np.minimum(np.maximum(xi, -xlim), xlim)
@@ -212,6 +212,11 @@ class PIDController:
         cmd = np.minimum(np.maximum(cmd, -lim), lim)
         self.last_cmd = cmd
         return cmd
+
+    def load_relief(self, s: Any) -> Any:
+        """Load-relief gain on the filtered accelerometer at burn fraction ``s`` (rad per
+        m/s^2): the config's constant ``load_relief_gain`` (scheduled in ``pid_lr``)."""
+        return self.config.load_relief_gain
 
     def output(self, cmd: NDArray[np.float64], obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """Scaled actions (N, 1) float32 of nozzle-angle commands ``cmd`` (N,), rad, clipped
@@ -247,12 +252,13 @@ class PIDController:
 
         cfg = self.config
         kp, ki, kd = cfg.gains(s)
+        klr = float(self.load_relief(s))
         dt = self.dt
         z = control.tf([1.0, 0.0], [1.0], dt)
         pi = kp + ki * dt * z / (z - 1) if ki > 0 else control.tf([kp], [1.0], dt)
         F = self.filter_tf
         att = pi * F if cfg.filter_attitude else pi
-        parts = [control.ss(att), control.ss(kd * F), control.ss(cfg.load_relief_gain * F)]
+        parts = [control.ss(att), control.ss(kd * F), control.ss(klr * F)]
         # one input per part, summed output: block-diagonal realisation (no slycot needed)
         from scipy.linalg import block_diag
 

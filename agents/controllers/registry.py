@@ -22,6 +22,7 @@ from .common import Actuator, task_of
 from .lqr import LQRConfig, LQRController
 from .pid import PIDConfig, PIDController
 from .pid3d import PID3DController
+from .pid_lr import PIDLRConfig, PIDLRController
 
 __all__ = ["ENV_IDS", "REGISTRY", "ControllerEntry", "make_controller", "register", "label"]
 
@@ -65,6 +66,15 @@ def _pid(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) ->
     return cls(cfg, Actuator.from_task(task), task.dt, n), {"type": "pid", **to_dict(cfg)}
 
 
+def _pid_lr(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) -> tuple:
+    cfg = PIDLRConfig.load(configs.get("pid_lr", "pid_lr"))
+    task = task_of(kw, env_id)
+    return PIDLRController(cfg, Actuator.from_task(task), task.dt, n), {
+        "type": "pid_lr",
+        **to_dict(cfg),
+    }
+
+
 def _lqr(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) -> tuple:
     cfg = LQRConfig.load(configs.get("lqr", "lqr"))
     task = task_of(kw, env_id)
@@ -83,6 +93,15 @@ register(
     )
 )
 register(ControllerEntry("zero", _zero, None))
+register(
+    ControllerEntry(
+        "pid_lr",
+        _pid_lr,
+        "sensors",
+        (ENV_ID, ENV_ID_V1),
+        f"the load-relief PID is planar; for {ENV_ID_3D} use pid, zero or an SB3 model",
+    )
+)
 
 
 def is_model_path(name: str) -> bool:

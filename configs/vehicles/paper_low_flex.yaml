@@ -39,5 +39,5 @@ g0_mps2: 9.80665
 structure:
   # load envelope (x/L, allowable bending moment N m); the equivalent Al 2219-T87 tube of
   # EI = 1.696e10 N m^2 (t = 47 mm) yields before it buckles: F_ty = 351 MPa times the section
-  # modulus 0.2008 m^3 over a factor of safety of 1.4 (docs/paper-notes.md, "Load envelope")
-  allowable_moment_Nm: [[0.0, 5.0355e7], [1.0, 5.0355e7]]
+  # modulus 0.2008 m^3 (docs/paper-notes.md, "Load envelope")
+  allowable_moment_Nm: [[0.0, 7.0497e7], [1.0, 7.0497e7]]

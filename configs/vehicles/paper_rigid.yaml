@@ -40,5 +40,6 @@ structure:
   # load envelope (x/L, allowable bending moment N m); the paper gives EI, not the section:
   # an equivalent thin-walled Al 2219-T87 tube (E = 72.4 GPa) of the reference area's radius
   # 1.166 m carrying EI = 4.711e8 N m^2 has t = 1.31 mm; its bending buckling moment
-  # (NASA SP-8007 knockdown, 1.045e5 N m) over a factor of safety of 1.4 (docs/paper-notes.md)
-  allowable_moment_Nm: [[0.0, 74612.0], [1.0, 74612.0]]
+  # with the NASA SP-8007 knockdown (docs/paper-notes.md, "Load envelope"); the factor of
+  # safety is the env's bending_load_limit
+  allowable_moment_Nm: [[0.0, 104457.0], [1.0, 104457.0]]

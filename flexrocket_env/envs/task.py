@@ -20,6 +20,17 @@ dispersed  as nominal with 1.5 x the wind and gust, 2 x the sensor noise, and pe
            x U(0.98, 1.02), Isp x U(0.98, 1.02), normal-force coefficients (cy_alpha,
            cm_alpha) x U(0.85, 1.15), axial coefficients (cx0, cx_alpha) x U(0.9, 1.1), sensor
            station + U(-0.03, 0.03) L
+severe     ``FlexRocket-v1`` only: as dispersed (the same draws, so a seed gives the same vehicle
+           and noise), with a design wind instead of the random one: a jet-stream-like peak of
+           U(0.8, 1) x 35 m/s (random sign) at U(7.5, 9.5) km, around the nominal max-q
+           altitude (8.6 km at 33.9 s for paper_high_flex), width 2 km (built-up shear up to
+           0.011 1/s), and a 9 m/s 1-cosine discrete gust blowing with the peak, start
+           U(-3, 3) s around ``gust_time_s``, duration U(2, 4) s.  After the MSFC synthetic
+           design profiles (NASA-HDBK-1001, 2000, sec. 2.3; NASA TM-4511, 1993: a 95th
+           percentile scalar peak of about 75 m/s near 12 km for Kennedy, built-up shears and
+           a 9 m/s embedded discrete gust), with the peak scaled to 35 m/s and moved to this
+           small vehicle's max-q altitude (an assumption: the vehicle is not a launcher sized
+           for the Kennedy envelope)
 ========== =====================================================================================
 
 Explicit episode parameters (additive; a Monte Carlo campaign's per-run draws):
@@ -259,7 +270,7 @@ def n_uniforms(task: AscentTask, mu: int) -> int:
     """How many U(0, 1) numbers one episode draws (after its noise seed)."""
     if task.dispersion == "off":
         return 0
-    return 7 + (6 + mu if task.dispersion == "dispersed" else 0)
+    return 7 + (6 + mu if task.dispersion in ("dispersed", "severe") else 0)
 
 
 #: Episode parameters that ``reset(options={"dispersion": {name: value}})`` sets for that
@@ -386,8 +397,10 @@ def sample_episodes(
         E["gust_amplitude_mps"] = sign * gain * task.gust_speed_mps * (0.5 + 0.5 * U[:, 4])
         E["gust_start_s"] = task.gust_time_s - 3.0 + 6.0 * U[:, 5]
         E["gust_duration_s"] = 2.0 + 2.0 * U[:, 6]
+        if task.dispersion == "severe":
+            severe_wind(E, U[:, :7])
         set_sensor_noise(E, task)
-    if task.dispersion == "dispersed":
+    if task.dispersion in ("dispersed", "severe"):
         u = U[:, 7:]
         if mu:
             draw_structure(E, u[:, : 1 + mu], mu)
@@ -411,7 +424,7 @@ def sample_episodes(
     xs = E["sensor_station"] * L
     dv.sensor_station_m = xs
     if mu:
-        if task.dispersion == "dispersed":
+        if task.dispersion in ("dispersed", "severe"):
             slope, phi = modes.phi(xs, deriv=1), modes.phi(xs)
         else:
             slope, phi = _station_shapes(modes, float(task.sensor_station * L))
@@ -461,9 +474,26 @@ def draw_uniforms(
     return seeds, U
 
 
+#: the ``severe`` design wind (module docstring): peak (m/s), peak height range (m), width
+#: (m), discrete gust (m/s)
+SEVERE_PEAK_MPS, SEVERE_HEIGHT_M, SEVERE_WIDTH_M, SEVERE_GUST_MPS = 35.0, (7.5e3, 9.5e3), 2e3, 9.0
+
+
+def severe_wind(E: dict[str, NDArray[np.float64]], u: NDArray[np.float64]) -> None:
+    """The ``severe`` design wind from the level's first 7 uniforms ``u`` (R, 7): the same
+    numbers as the random wind, mapped to the design profile (the gust blows with the peak;
+    its start and duration are the random wind's)."""
+    sign = np.where(u[:, 0] < 0.5, 1.0, -1.0)
+    E["wind_peak_mps"] = sign * SEVERE_PEAK_MPS * (0.8 + 0.2 * u[:, 1])
+    lo, hi = SEVERE_HEIGHT_M
+    E["wind_peak_height_m"] = lo + (hi - lo) * u[:, 2]
+    E["wind_width_m"][:] = SEVERE_WIDTH_M
+    E["gust_amplitude_mps"] = sign * SEVERE_GUST_MPS
+
+
 def set_sensor_noise(E: dict[str, NDArray[np.float64]], task: AscentTask) -> None:
-    """Sensor noise of the level (1 sigma; doubled at ``dispersed``)."""
-    noise = 2.0 if task.dispersion == "dispersed" else 1.0
+    """Sensor noise of the level (1 sigma; doubled at ``dispersed`` and ``severe``)."""
+    noise = 2.0 if task.dispersion in ("dispersed", "severe") else 1.0
     E["gyro_noise_radps"][:] = 1e-3 * noise
     E["attitude_noise_rad"][:] = 1e-3 * noise
     E["accel_noise_mps2"][:] = 0.05 * noise
