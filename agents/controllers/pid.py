@@ -151,8 +151,10 @@ class PIDController:
             raise ConfigError(f"n: the number of rows must be a whole number >= 1, got {n!r}")
         self.n = int(n)
         self.filter_tf = bending_filter(config, self.dt, actuator.action_mode)
+        #: the accelerometer's filter (the bending filter; pid_lr adds a low-pass)
+        self.accel_tf = self.accel_filter_tf()
         self.gyro_filter = Biquad(self.filter_tf, self.n)
-        self.accel_filter = Biquad(self.filter_tf, self.n)
+        self.accel_filter = Biquad(self.accel_tf, self.n)
         self.attitude_filter = Biquad(self.filter_tf, self.n)
         self.integrator_limit_rad = math.radians(config.integrator_limit_deg)
         self.limit_rad = actuator.theta2_limit_rad
@@ -213,6 +215,10 @@ class PIDController:
         self.last_cmd = cmd
         return cmd
 
+    def accel_filter_tf(self) -> Any:
+        """The filter of the accelerometer path: the bending filter."""
+        return self.filter_tf
+
     def load_relief(self, s: Any) -> Any:
         """Load-relief gain on the filtered accelerometer at burn fraction ``s`` (rad per
         m/s^2): the config's constant ``load_relief_gain`` (scheduled in ``pid_lr``)."""
@@ -258,7 +264,7 @@ class PIDController:
         pi = kp + ki * dt * z / (z - 1) if ki > 0 else control.tf([kp], [1.0], dt)
         F = self.filter_tf
         att = pi * F if cfg.filter_attitude else pi
-        parts = [control.ss(att), control.ss(kd * F), control.ss(klr * F)]
+        parts = [control.ss(att), control.ss(kd * F), control.ss(klr * self.accel_tf)]
         # one input per part, summed output: block-diagonal realisation (no slycot needed)
         from scipy.linalg import block_diag
 

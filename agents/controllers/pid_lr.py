@@ -3,7 +3,10 @@ feedback that turns the nozzle into the wind where the dynamic pressure is high.
 
     cmd = -(kp e + xi) + kd F(gyro) + k_lr(s) F(accel)
 
-``F`` is the PID's bending filter (the accelerometer goes through the same filter as the gyro),
+``F`` is the PID's bending filter on the gyro; the accelerometer goes through a second-order
+low-pass at ``accel_filter_hz`` (1 Hz) instead: through the 3 Hz bending filter the
+accelerometer loop feeds bending mode 1 back and the frozen-time linear loop at max-q is
+unstable (+12.6 dB at mode 1 with a peak gain of 0.005),
 ``k_lr(s)`` the load-relief gain (rad of nozzle per m/s^2 of lateral specific force) at the
 burn fraction s = t / t_burn, interpolated over the PID's breakpoints: zero at lift-off,
 largest around max-q (s = 0.48 for ``paper_high_flex``), zero again at burnout, where q is
@@ -21,6 +24,7 @@ import numpy as np
 
 from flexrocket_env.dynamics.params import ConfigError, check_fields, config_field
 
+from ..filters import bending_filter_tf
 from .common import load_config
 from .pid import PIDConfig, PIDController
 
@@ -38,6 +42,16 @@ class PIDLRConfig(PIDConfig):
         unit="rad/(m/s^2)",
         doc="load-relief gain at each breakpoint of schedule_burn_fraction",
     )
+    accel_filter_hz: float = config_field(
+        1.0,
+        lo=0.0,
+        lo_open=True,
+        hi=24.0,
+        unit="Hz",
+        doc="2nd-order low-pass on the accelerometer (instead of the bending filter: load "
+        "relief is a low-frequency loop and must not feed bending mode 1 back)",
+    )
+    accel_filter_zeta: float = config_field(0.7, lo=0.05, hi=2.0)
 
     def __post_init__(self) -> None:
         v = self.load_relief_schedule
@@ -67,6 +81,15 @@ class PIDLRController(PIDController):
     """The PID autopilot with scheduled load relief (see the module docstring)."""
 
     name = "pid_lr"
+
+    def accel_filter_tf(self) -> Any:
+        """The load-relief low-pass (``accel_filter_hz``, Tustin prewarped, at the control
+        rate): it replaces the bending filter on this path (at 1 Hz it attenuates mode 1 by
+        more than the 3 Hz bending filter)."""
+        cfg = self.config
+        return bending_filter_tf(
+            "lowpass", cfg.accel_filter_hz, cfg.accel_filter_zeta, 0.1, self.dt
+        )
 
     def load_relief(self, s: Any) -> Any:
         """k_lr(s): the schedule interpolated at burn fraction ``s`` (held at the ends)."""

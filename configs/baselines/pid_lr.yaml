@@ -12,6 +12,8 @@ kd: [0.6, 0.551, 0.498, 0.429, 0.36, 0.309, 0.26]
 integrator_limit_deg: 2.0
 load_relief_gain: 0.0
 load_relief_schedule: [0.0, 0.0, 0.0015, 0.005, 0.0015, 0.0, 0.0]
+accel_filter_hz: 1.0
+accel_filter_zeta: 0.7
 filter_type: lowpass
 filter_hz: 8.0
 filter_zeta: 0.6

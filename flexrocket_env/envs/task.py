@@ -476,7 +476,7 @@ def draw_uniforms(
 
 #: the ``severe`` design wind (module docstring): peak (m/s), peak height range (m), width
 #: (m), discrete gust (m/s)
-SEVERE_PEAK_MPS, SEVERE_HEIGHT_M, SEVERE_WIDTH_M, SEVERE_GUST_MPS = 35.0, (7.5e3, 9.5e3), 2e3, 9.0
+SEVERE_PEAK_MPS, SEVERE_HEIGHT_M, SEVERE_WIDTH_M, SEVERE_GUST_MPS = 30.0, (7.5e3, 9.5e3), 2e3, 9.0
 
 
 def severe_wind(E: dict[str, NDArray[np.float64]], u: NDArray[np.float64]) -> None:
