@@ -269,3 +269,43 @@ def test_v1_checkers_and_vector_env() -> None:
         for key in ("bending_moment_max_Nm", "bending_moment_station_m", "bending_load_frac"):
             assert vi[key][1] == si[key]
     assert si["bending_moment_max_Nm"] > 0.0
+
+
+def test_severe_level_is_the_dispersed_vehicle_in_the_design_wind() -> None:
+    """``severe`` (v1 only) draws what ``dispersed`` draws, so a seed gives the same vehicle,
+    and maps the wind draws to the design profile (task docstring table)."""
+    from flexrocket_env.envs.task import SEVERE_GUST_MPS, SEVERE_PEAK_MPS
+
+    with pytest.raises(ConfigError, match="dispersion"):
+        gym.make("flexrocket/FlexRocket-v0", dispersion="severe")
+    rows = {}
+    for level in ("dispersed", "severe"):
+        core = _v1(dispersion=level).unwrapped.core
+        core.reset_rows(range(1), [np.random.default_rng(11)])
+        rows[level] = (core.P[0].copy(), K.EPISODE.unpack(core.D[0], core.mu))
+    assert np.array_equal(rows["dispersed"][0], rows["severe"][0])
+    d = rows["severe"][1]
+    assert 0.8 * SEVERE_PEAK_MPS <= abs(d["wind_peak_mps"]) <= SEVERE_PEAK_MPS
+    assert 7.5e3 <= d["wind_peak_height_m"] <= 9.5e3 and d["wind_width_m"] == 2e3
+    assert d["gust_amplitude_mps"] == math.copysign(SEVERE_GUST_MPS, d["wind_peak_mps"])
+    assert d["gyro_noise_radps"] == rows["dispersed"][1]["gyro_noise_radps"]
+
+
+def test_pid_lr_registered_with_margins_from_the_linear_model() -> None:
+    """pid_lr flies the planar envs; its frozen-time loops (planar linear model with the
+    bending modes, agents.margins) meet the 6 dB / 30 deg / gain-stabilised targets at
+    max-q, where the load relief is largest."""
+    from agents.controllers.pid_lr import PIDLRConfig
+    from agents.controllers.registry import make_controller
+    from agents.margins import margins, pid_return_ratio
+
+    ctrl, kw, cfg = make_controller("pid_lr", {"dispersion": "off"}, env_id=ENV_ID_V1)
+    assert cfg["type"] == "pid_lr" and kw["observation_mode"] == "sensors"
+    assert ctrl.load_relief(0.5) == pytest.approx(0.005) and ctrl.load_relief(0.0) == 0.0
+    L, sysc = pid_return_ratio(ctrl, 35.0, True)
+    m = margins(L, 35.0, "pid_lr", sysc)
+    assert m.meets_targets, m
+    with pytest.raises(ConfigError, match="load_relief_schedule: needs one value per"):
+        PIDLRConfig.load(load_relief_schedule=[0.0, 0.1])
+    with pytest.raises(ConfigError, match="--controller pid_lr: the load-relief PID is planar"):
+        make_controller("pid_lr", {}, env_id="flexrocket/FlexRocket3D-v0")

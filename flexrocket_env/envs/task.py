@@ -22,13 +22,13 @@ dispersed  as nominal with 1.5 x the wind and gust, 2 x the sensor noise, and pe
            station + U(-0.03, 0.03) L
 severe     ``FlexRocket-v1`` only: as dispersed (the same draws, so a seed gives the same vehicle
            and noise), with a design wind instead of the random one: a jet-stream-like peak of
-           U(0.8, 1) x 35 m/s (random sign) at U(7.5, 9.5) km, around the nominal max-q
+           U(0.8, 1) x 30 m/s (random sign) at U(7.5, 9.5) km, around the nominal max-q
            altitude (8.6 km at 33.9 s for paper_high_flex), width 2 km (built-up shear up to
-           0.011 1/s), and a 9 m/s 1-cosine discrete gust blowing with the peak, start
+           0.009 1/s), and a 9 m/s 1-cosine discrete gust blowing with the peak, start
            U(-3, 3) s around ``gust_time_s``, duration U(2, 4) s.  After the MSFC synthetic
            design profiles (NASA-HDBK-1001, 2000, sec. 2.3; NASA TM-4511, 1993: a 95th
-           percentile scalar peak of about 75 m/s near 12 km for Kennedy, built-up shears and
-           a 9 m/s embedded discrete gust), with the peak scaled to 35 m/s and moved to this
+           percentile scalar wind envelope peaking at 10-14 km for Kennedy, built-up shears
+           and a 9 m/s embedded discrete gust), with the peak scaled to 30 m/s and moved to this
            small vehicle's max-q altitude (an assumption: the vehicle is not a launcher sized
            for the Kennedy envelope)
 ========== =====================================================================================
