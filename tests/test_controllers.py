@@ -79,12 +79,12 @@ def test_check_controller_catches_coupled_rows_and_a_bad_reset():
 
 
 def test_registry_names_and_errors():
-    assert list(REGISTRY) == ["pid", "lqr", "zero"]
+    assert list(REGISTRY) == ["pid", "lqr", "zero", "pid_lr"]
     _, kw, cfg = make_controller("lqr", {"observation_mode": "sensors"}, {})
     assert kw["observation_mode"] == "full_state" and cfg["type"] == "lqr"
     with pytest.raises(ConfigError, match="designed on the planar model"):
         make_controller("lqr", {}, {}, ENV_ID_3D)
-    with pytest.raises(ConfigError, match="must be pid, lqr, zero or the path"):
+    with pytest.raises(ConfigError, match="must be pid, lqr, zero, pid_lr or the path"):
         make_controller("bogus", {}, {})
     with pytest.raises(ConfigError, match="env_id"):
         make_controller("pid", {}, {}, "CartPole-v1")
