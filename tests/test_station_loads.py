@@ -130,6 +130,7 @@ def test_env_maximum_equals_an_offline_replay_of_the_same_flight() -> None:
     assert info["bending_moment_max_Nm"] > 1e3  # a flight with real loads
 
 
+@pytest.mark.slow  # an 8-mode simulate flight (the offline sum's twin: test_section_loads.py)
 def test_station_maximum_converges_in_the_modes_where_the_root_moment_does_not() -> None:
     """Nozzle held at 0.01 rad, no aero, 2 s (the case of docs/paper-notes.md): the step
     kernel's maximum over the 41 stations (PLANAR.loads) changes < 2 % from 2 to 8 modes,

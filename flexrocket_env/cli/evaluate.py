@@ -43,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="extend",
         nargs="+",
         required=True,
-        help="pid, lqr, zero or the path of an SB3 model (.zip or directory); repeatable",
+        help="pid, lqr, zero, pid_lr or the path of an SB3 model (.zip or directory); repeatable",
     )
     ap.add_argument(
         "--env",
