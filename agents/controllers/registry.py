@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flexrocket_env import ENV_ID, ENV_ID_3D
+from flexrocket_env import ENV_ID, ENV_ID_3D, ENV_ID_V1
 from flexrocket_env.dynamics.params import ConfigError, to_dict
 
 from .base import Controller, ZeroController
@@ -23,10 +23,11 @@ from .lqr import LQRConfig, LQRController
 from .lqr3d import LQR3DController
 from .pid import PIDConfig, PIDController
 from .pid3d import PID3DController
+from .pid_lr import PIDLRConfig, PIDLRController
 
 __all__ = ["ENV_IDS", "REGISTRY", "ControllerEntry", "make_controller", "register", "label"]
 
-ENV_IDS = (ENV_ID, ENV_ID_3D)
+ENV_IDS = (ENV_ID, ENV_ID_3D, ENV_ID_V1)
 
 #: build(env_kwargs, configs, env_id, n) -> (controller, resolved config for the reports)
 Builder = Callable[[dict[str, Any], Mapping[str, str], str, int], tuple[Controller, dict]]
@@ -66,6 +67,15 @@ def _pid(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) ->
     return cls(cfg, Actuator.from_task(task), task.dt, n), {"type": "pid", **to_dict(cfg)}
 
 
+def _pid_lr(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) -> tuple:
+    cfg = PIDLRConfig.load(configs.get("pid_lr", "pid_lr"))
+    task = task_of(kw, env_id)
+    return PIDLRController(cfg, Actuator.from_task(task), task.dt, n), {
+        "type": "pid_lr",
+        **to_dict(cfg),
+    }
+
+
 def _lqr(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) -> tuple:
     cfg = LQRConfig.load(configs.get("lqr", "lqr"))
     task = task_of(kw, env_id)
@@ -76,6 +86,15 @@ def _lqr(kw: dict[str, Any], configs: Mapping[str, str], env_id: str, n: int) ->
 register(ControllerEntry("pid", _pid, "sensors"))
 register(ControllerEntry("lqr", _lqr, "full_state"))
 register(ControllerEntry("zero", _zero, None))
+register(
+    ControllerEntry(
+        "pid_lr",
+        _pid_lr,
+        "sensors",
+        (ENV_ID, ENV_ID_V1),
+        f"the load-relief PID is planar; for {ENV_ID_3D} use pid, zero or an SB3 model",
+    )
+)
 
 
 def is_model_path(name: str) -> bool:

@@ -36,3 +36,10 @@ atmosphere:
   decay_per_m: 0.0001361548556430446    # 4.15e-5 per ft, Eq. (73)
 gravity_mps2: 9.80665                   # g = 32.174 ft/s^2
 g0_mps2: 9.80665
+structure:
+  # load envelope (x/L, allowable bending moment N m); the paper gives EI, not the section:
+  # an equivalent thin-walled Al 2219-T87 tube (E = 72.4 GPa) of the reference area's radius
+  # 1.166 m carrying EI = 4.711e8 N m^2 has t = 1.31 mm; its bending buckling moment
+  # with the NASA SP-8007 knockdown (docs/paper-notes.md, "Load envelope"); the factor of
+  # safety is the env's bending_load_limit
+  allowable_moment_Nm: [[0.0, 104457.0], [1.0, 104457.0]]

@@ -63,7 +63,7 @@ def build_parser() -> Parser:
         nargs="+",
         type=controller_name,
         required=True,
-        help="pid, lqr, zero or the path of an SB3 model (.zip or directory); repeatable",
+        help="pid, lqr, zero, pid_lr or the path of an SB3 model (.zip or directory); repeatable",
     )
     ap.add_argument(
         "--env",
@@ -77,7 +77,12 @@ def build_parser() -> Parser:
     ap.add_argument(
         "--seed", type=integer(0, MAX_SEED), default=0, help="episode k uses seed S + k"
     )
-    ap.add_argument("--dispersion", default="nominal", choices=("off", "nominal", "dispersed"))
+    ap.add_argument(
+        "--dispersion",
+        default="nominal",
+        choices=("off", "nominal", "dispersed", "severe"),
+        help="dispersion level (severe: FlexRocket-v1 only)",
+    )
     ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
     ap.add_argument(
         "--vehicle",

@@ -51,11 +51,11 @@ from ..dynamics import layout as ix
 from ..records import END_REASONS, REWARDS
 from ..records.info import RENDER_HISTORY
 from . import _kernels as K
-from .ascent import PLANAR_ASCENT, AscentModel
+from .ascent import PLANAR_ASCENT, PLANAR_ASCENT_V1, AscentModel
 from .core import AscentCore
 from .flex_rocket_v0 import check_numeric_info
 
-__all__ = ["FlexRocketVectorEnv", "check_autoreset_mode"]
+__all__ = ["FlexRocketVectorEnv", "FlexRocketV1VectorEnv", "check_autoreset_mode"]
 
 #: the string end reason of each end code, indexable by a code array
 _REASONS = np.asarray(END_REASONS, dtype=object)
@@ -368,3 +368,14 @@ class FlexRocketVectorEnv(VectorEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+class FlexRocketV1VectorEnv(FlexRocketVectorEnv):
+    """``num_envs`` rockets of :class:`~flexrocket_env.envs.flex_rocket_v1.FlexRocketV1Env`
+    (``FlexRocket-v1``), same seeding and autoreset conventions; as the single v1 env, the
+    info is numeric only by default (``numeric_info=True``)."""
+
+    _model = PLANAR_ASCENT_V1
+
+    def __init__(self, num_envs: int = 1, *, numeric_info: bool = True, **kwargs: Any) -> None:
+        super().__init__(num_envs, numeric_info=numeric_info, **kwargs)
