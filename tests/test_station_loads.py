@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import flexrocket_env  # noqa: F401  (registers the envs)
+from agents.controllers.registry import make_controller
 from flexrocket_env import ENV_ID_V1
 from flexrocket_env.config import load_vehicle
 from flexrocket_env.dynamics import layout as ix
@@ -212,17 +213,25 @@ def test_accelerometer_along_the_deformed_axis() -> None:
     specific force."""
     envs = {a: _v1(dispersion="off", accelerometer_axis=a) for a in ("deformed", "undeformed")}
     v0 = gym.make("flexrocket/FlexRocket-v0", dispersion="off", disable_env_checker=True)
-    for e in (*envs.values(), v0):
-        e.reset(seed=0)
+    obs = {name: e.reset(seed=0)[0] for name, e in envs.items()}
+    v0.reset(seed=0)
     core = envs["deformed"].unwrapped.core
     scale = SENSORS.scale.lateral_accelerometer
-    worst = 0.0
+    # the PID (which does not read the accelerometer, so all three envs fly one trajectory)
+    # plus a sinusoid that bends the body; open loop the free nozzle diverges within 0.2 s
+    pid, _, _ = make_controller("pid", {"dispersion": "off"}, {}, ENV_ID_V1, 1)
+    worst, checked = 0.0, 0
     for k in range(400):
-        a = np.array([0.3 * math.sin(0.05 * k)], np.float32)
-        out = {name: e.step(a)[0] for name, e in envs.items()}
+        u = pid.act(obs["undeformed"][None])[0, 0] + 0.05 * math.sin(0.3 * k)
+        a = np.array([np.clip(u, -1.0, 1.0)], np.float32)
+        steps = {name: e.step(a) for name, e in envs.items()}
+        out = obs = {name: st[0] for name, st in steps.items()}
         o0 = v0.step(a)[0]
         assert out["undeformed"][2] == o0[2]
-        if k % 50 == 49:
+        if any(st[2] or st[3] for st in steps.values()):
+            break  # the open-loop flight ends (a step after the end raises ResetNeeded)
+        if k % 25 == 24:
+            checked += 1
             y, t = core.Y[0], float(core.T[0])
             u = np.array([a[0] * core.C[K.T.torque_limit_Nm]])
             w = np.array([K.wind_speed(y[ix.Y], t, core.D[0])])
@@ -240,7 +249,7 @@ def test_accelerometer_along_the_deformed_axis() -> None:
             slope = ref["attitude_rad"] - y[ix.TH1]
             assert tilt == pytest.approx(slope * und["axial_specific_force_mps2"], rel=1e-3)
             worst = max(worst, abs(tilt))
-    assert worst > 1e-3  # the term is not negligible (m/s^2)
+    assert checked >= 4 and worst > 1e-3  # the term is not negligible (m/s^2)
 
 
 def test_v1_checkers_and_vector_env() -> None:
