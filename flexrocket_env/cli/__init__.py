@@ -28,6 +28,7 @@ SUBCOMMANDS: dict[str, str] = {
     "design": "flexrocket_env.cli.design:main",
     "train": "flexrocket_env.cli.train:main",
     "montecarlo": "flexrocket_env.cli.montecarlo:main",
+    "video": "flexrocket_env.cli.video:main",
 }
 
 USAGE = (
@@ -39,7 +40,8 @@ USAGE = (
     "  evaluate   fly controllers (pid, lqr, zero, SB3 model) on seeded episodes\n"
     "  design     autopilot design study: linear models, margins, plots\n"
     "  train      train an RL controller (Stable-Baselines3 PPO/SAC/TD3)\n"
-    "  montecarlo Monte Carlo dispersion campaigns (local or on a Dask cluster)\n\n"
+    "  montecarlo Monte Carlo dispersion campaigns (local or on a Dask cluster)\n"
+    "  video      an mp4 of one episode of a controller (the video extra)\n\n"
     "flexrocket SUBCOMMAND --help for its options"
 )
 

@@ -173,4 +173,5 @@ SPATIAL_ASCENT = AscentModel(
     step_serial=K3.step3d_serial,
     step_parallel=K3.step3d_parallel,
     observe_rows=K3.observe_rows3,
+    render_modes=("rgb_array", "human"),
 )

@@ -133,11 +133,13 @@ class FlexRocket3DEnv(FlexRocketEnv):
     The keywords of `FlexRocket-v0` (:class:`flexrocket_env.envs.task3d.AscentTask3D`, same
     ranges; `vehicle` a built-in 3-D vehicle or a 3-D YAML path), validated with errors that
     name the keyword and the allowed range.  `substeps=0` picks the fewest RK4 steps with
-    omega_max h <= 0.85 (4 for `paper_high_flex_3d`).  `render_mode`: None only (the env has
-    no renderer yet; `render()` warns and returns None).
+    omega_max h <= 0.85 (4 for `paper_high_flex_3d`).  `render_mode`: None, `"rgb_array"`
+    (HxWx3 uint8 frames: the bent body in the pitch and yaw planes, both gimbal angles, the
+    wind components, attitude and load histories; :mod:`flexrocket_env.envs.render`) or
+    `"human"` (a window; without a display it warns once and draws nothing).
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version (rendering added later; no change to trajectories).
 
     ## Example
     >>> import gymnasium as gym
@@ -151,5 +153,5 @@ class FlexRocket3DEnv(FlexRocketEnv):
     (0.02, False, False)
     """
 
-    metadata = {"render_modes": [], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
     _model = SPATIAL_ASCENT

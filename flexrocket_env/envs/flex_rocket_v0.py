@@ -14,12 +14,11 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from ..dynamics import layout as ix
 from ..records import END_REASONS, FULL_STATE, INFO, REWARDS, SENSORS
-from ..records.info import RENDER_HISTORY
 from . import _kernels as K
 from .ascent import PLANAR_ASCENT, AscentModel
 from .core import AscentCore
+from .render import make_renderer
 from .task import AscentTask
 
 __all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict"]
@@ -221,10 +220,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.action_space = spaces.Box(-1.0, 1.0, (m,), dtype=np.float32)
         self.observation_space = spaces.Box(-10.0, 10.0, (self.core.n_obs,), dtype=np.float32)
         self._a = np.zeros((1, m))
-        self._history: list[tuple[float, ...]] = []
-        self._history_index = [self.core.info_record.index(n) for n in RENDER_HISTORY]
         self._info_names = self.core.info_record.names  # looked up once: step is hot
-        self._renderer: Any = None
+        self._renderer = None if render_mode is None else make_renderer(self.core, render_mode)
 
     @property
     def dt(self) -> float:
@@ -246,7 +243,6 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             )
         ov = None if options is None else options.get("dispersion")
         c.reset_rows([0], [self.np_random], None if ov is None else [ov])
-        self._history.clear()
         self._record()
         return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self._info_names)
 
@@ -278,9 +274,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         )
 
     def _record(self) -> None:
-        if self.render_mode is not None:
-            i = self.core.info[0]
-            self._history.append(tuple(i[self._history_index]))
+        if self._renderer is not None:
+            self._renderer.record(self.core.info[0])  # a reset row starts a new history
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
@@ -289,25 +284,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 "'rgb_array' or 'human' to gymnasium.make"
             )
             return None
-        if self._renderer is None:
-            from .render import RocketRenderer
-
-            self._renderer = RocketRenderer(
-                self.core.modes, self.core.p0[ix.L], self.core.C[K.T.theta2_limit_rad]
-            )
-        img = self._renderer.frame(
-            self.core.Y[0],
-            self.core.info[0],
-            np.array(self._history),
-            self.task.qalpha_limit_Pa_rad,
-            self.task.bending_limit_Nm,
-        )
-        if self.render_mode == "human":
-            self._renderer.show(img)
-            return None
-        return img
+        return self._renderer.render(self.core.Y[0], self.core.info[0])
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer = None

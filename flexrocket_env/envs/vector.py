@@ -30,12 +30,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from ..dynamics import layout as ix
 from ..records import END_REASONS, REWARDS
-from ..records.info import RENDER_HISTORY
 from . import _kernels as K
 from .ascent import PLANAR_ASCENT, AscentModel
 from .core import AscentCore
+from .render import make_renderer
 
 __all__ = ["FlexRocketVectorEnv"]
 
@@ -103,9 +102,7 @@ class FlexRocketVectorEnv(VectorEnv):
         self._autoreset = np.zeros(N, dtype=bool)
         self._mask = np.ones(N, dtype=bool)
         self._all = np.arange(N)
-        self._renderer: Any = None
-        self._history: list[tuple[float, ...]] = []
-        self._history_index = [self.core.info_record.index(n) for n in RENDER_HISTORY]
+        self._renderer = None if render_mode is None else make_renderer(self.core, render_mode)
 
     def reset(
         self,
@@ -143,7 +140,6 @@ class FlexRocketVectorEnv(VectorEnv):
         self.core.reset_rows(self._all, self._rngs, overrides)
         self._elapsed[:] = 0
         self._autoreset[:] = False
-        self._history.clear()
         self._record()
         return self.core.obs.copy(), self._infos(np.zeros(N, dtype=np.int8))
 
@@ -244,31 +240,15 @@ class FlexRocketVectorEnv(VectorEnv):
         return out
 
     def _record(self) -> None:
-        if self.render_mode is not None:
-            i = self.core.info[0]
-            if i[K.IN.time_s] == 0.0:
-                self._history.clear()
-            self._history.append(tuple(i[self._history_index]))
+        if self._renderer is not None:
+            self._renderer.record(self.core.info[0])  # a reset row starts a new history
 
     def render(self) -> NDArray[np.uint8] | None:
         """Frame of sub-env 0 (``render_mode="rgb_array"``)."""
         if self.render_mode is None:
             return None
-        if self._renderer is None:
-            from .render import RocketRenderer
-
-            self._renderer = RocketRenderer(
-                self.core.modes, self.core.p0[ix.L], self.core.C[K.T.theta2_limit_rad]
-            )
-        return self._renderer.frame(
-            self.core.Y[0],
-            self.core.info[0],
-            np.array(self._history),
-            self.task.qalpha_limit_Pa_rad,
-            self.task.bending_limit_Nm,
-        )
+        return self._renderer.frame(self.core.Y[0], self.core.info[0])
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer = None

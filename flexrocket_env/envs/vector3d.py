@@ -17,7 +17,11 @@ __all__ = ["FlexRocket3DVectorEnv"]
 
 class FlexRocket3DVectorEnv(FlexRocketVectorEnv):
     """``num_envs`` rockets of :class:`~flexrocket_env.envs.flex_rocket3d_v0.FlexRocket3DEnv`
-    (no rendering)."""
+    (``render_mode="rgb_array"``: frames of sub-env 0)."""
 
-    metadata = {"render_modes": [], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 50,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
     _model = SPATIAL_ASCENT

@@ -1,0 +1,96 @@
+"""Frame time of ``render_mode="rgb_array"`` for every registered flexrocket env that renders.
+
+``python -m flexrocket_env.envs.render_bench [--frames N] [--steps-between K]``
+
+Per env: the first frame (figure built, static part drawn), then the mean over ``N`` frames
+of the blitted frame (the static part restored, the moving artists drawn) late in an episode
+(a long history), and as the reference measured in the same run, the same frames with the
+whole figure redrawn each time (what a renderer that does not blit pays).  The env is stepped
+``K`` times between frames with zero actions; only ``render()`` is timed.  The target is
+10 ms per frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.envs.registration import load_env_creator
+
+__all__ = ["env_ids", "frame_times", "main"]
+
+TARGET_MS = 10.0
+
+
+def env_ids() -> list[str]:
+    """Registered ``flexrocket/`` ids whose env declares ``rgb_array``."""
+    out = []
+    for env_id, spec in sorted(gym.envs.registry.items()):
+        if not env_id.startswith("flexrocket/") or not isinstance(spec.entry_point, str):
+            continue
+        cls = load_env_creator(spec.entry_point)
+        if "rgb_array" in getattr(cls, "metadata", {}).get("render_modes", ()):
+            out.append(env_id)
+    return out
+
+
+def frame_times(
+    env_id: str, frames: int = 200, steps_between: int = 10, warm_steps: int = 1500
+) -> dict[str, float]:
+    """ms of the first frame, of a blitted frame and of a fully redrawn frame (means), and
+    the frame shape, for ``env_id`` after ``warm_steps`` zero-action steps."""
+    env = gym.make(env_id, render_mode="rgb_array", dispersion="off")
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    t0 = time.perf_counter()
+    img = env.render()
+    first = time.perf_counter() - t0
+    for _ in range(warm_steps):
+        env.step(a)
+    renderer = env.unwrapped._renderer
+
+    def run(full: bool) -> float:
+        total = 0.0
+        for _ in range(frames):
+            for _ in range(steps_between):
+                env.step(a)
+            t = time.perf_counter()
+            if full:
+                renderer._background()
+            env.render()
+            total += time.perf_counter() - t
+        return 1e3 * total / frames
+
+    env.render()  # the limits grown to this history
+    blit = run(False)
+    full = run(True)
+    env.close()
+    return {"first_ms": 1e3 * first, "blit_ms": blit, "full_ms": full, "shape": img.shape}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the frame-time table; returns 0."""
+    ap = argparse.ArgumentParser(prog="python -m flexrocket_env.envs.render_bench")
+    ap.add_argument("--frames", type=int, default=200, help="timed frames per env (>= 1)")
+    ap.add_argument("--steps-between", type=int, default=1, help="env steps between frames")
+    a = ap.parse_args(argv)
+    if a.frames < 1 or a.steps_between < 0:
+        ap.error("--frames must be >= 1 and --steps-between >= 0")
+    print(f"rgb_array frame time, ms (target <= {TARGET_MS:.0f}), {a.frames} frames per env")
+    print(f"  {'env':34} {'frame':>11} {'first':>7} {'blit':>7} {'redraw':>7} {'ratio':>6}")
+    for env_id in env_ids():
+        r = frame_times(env_id, a.frames, a.steps_between)
+        h, w, _ = r["shape"]
+        ok = "ok" if r["blit_ms"] <= TARGET_MS else "SLOW"
+        print(
+            f"  {env_id:34} {f'{h}x{w}x3':>11} {r['first_ms']:7.1f} {r['blit_ms']:7.2f} "
+            f"{r['full_ms']:7.2f} {r['full_ms'] / r['blit_ms']:6.1f}  {ok}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
