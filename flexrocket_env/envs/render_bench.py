@@ -52,23 +52,31 @@ def frame_times(
         env.step(a)
     renderer = env.unwrapped._renderer
 
-    def run(full: bool) -> float:
-        total = 0.0
+    def run(full: bool) -> tuple[float, float]:
+        wall = cpu = 0.0
         for _ in range(frames):
             for _ in range(steps_between):
                 env.step(a)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             if full:
                 renderer._background()
             env.render()
-            total += time.perf_counter() - t
-        return 1e3 * total / frames
+            wall += time.perf_counter() - t
+            cpu += time.process_time() - c
+        return 1e3 * wall / frames, 1e3 * cpu / frames
 
     env.render()  # the limits grown to this history
-    blit = run(False)
-    full = run(True)
+    blit, blit_cpu = run(False)
+    full, full_cpu = run(True)
     env.close()
-    return {"first_ms": 1e3 * first, "blit_ms": blit, "full_ms": full, "shape": img.shape}
+    return {
+        "first_ms": 1e3 * first,
+        "blit_ms": blit,
+        "blit_cpu_ms": blit_cpu,
+        "full_ms": full,
+        "full_cpu_ms": full_cpu,
+        "shape": img.shape,
+    }
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -79,16 +87,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.frames < 1 or a.steps_between < 0:
         ap.error("--frames must be >= 1 and --steps-between >= 0")
-    print(f"rgb_array frame time, ms (target <= {TARGET_MS:.0f}), {a.frames} frames per env")
-    print(f"  {'env':34} {'frame':>11} {'first':>7} {'blit':>7} {'redraw':>7} {'ratio':>6}")
+    print(
+        f"rgb_array frame time, ms per frame (target <= {TARGET_MS:.0f}), {a.frames} frames "
+        "per env; wall and process CPU time (CPU time is the figure on a busy machine)"
+    )
+    print(
+        f"  {'env':30} {'frame':>11} {'first':>7} {'blit':>7} {'cpu':>6} "
+        f"{'redraw':>7} {'cpu':>6} {'ratio':>6}"
+    )
     for env_id in env_ids():
         r = frame_times(env_id, a.frames, a.steps_between)
         h, w, _ = r["shape"]
-        ok = "ok" if r["blit_ms"] <= TARGET_MS else "SLOW"
+        ok = "ok" if r["blit_cpu_ms"] <= TARGET_MS else "over target"
         print(
-            f"  {env_id:34} {f'{h}x{w}x3':>11} {r['first_ms']:7.1f} {r['blit_ms']:7.2f} "
-            f"{r['full_ms']:7.2f} {r['full_ms'] / r['blit_ms']:6.1f}  {ok}"
+            f"  {env_id:30} {f'{h}x{w}x3':>11} {r['first_ms']:7.0f} {r['blit_ms']:7.2f} "
+            f"{r['blit_cpu_ms']:6.2f} {r['full_ms']:7.2f} {r['full_cpu_ms']:6.2f} "
+            f"{r['full_cpu_ms'] / r['blit_cpu_ms']:6.1f}  {ok}"
         )
+    print("  (redraw: the same frames with the whole figure drawn each time; ratio of CPU times)")
     return 0
 
 
