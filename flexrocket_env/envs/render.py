@@ -426,9 +426,9 @@ class RocketRenderer:
         w = 0.97 - x0
         tmax = 1.02 * self.constants["burn_time_s"]
         self._hist_axes = []
-        for y0, h, traces, ylabel in (
-            (0.56, 0.38, lay.attitude, "deg"),
-            (0.1, 0.36, lay.loads, "fraction of limit"),
+        for y0, h, traces, ylabel, where in (
+            (0.56, 0.38, lay.attitude, "deg", "center left"),  # clear of 90 deg and 0 deg
+            (0.1, 0.36, lay.loads, "fraction of limit", "upper right"),
         ):
             ax = fig.add_axes((x0, y0, w, h))
             # all traces of a panel in one collection (one draw call, not one per line); the
@@ -446,7 +446,7 @@ class RocketRenderer:
             ax.set_xlim(0.0, tmax)
             ax.set_ylabel(ylabel, fontsize=7)
             ax.tick_params(labelsize=7)
-            ax.legend(fontsize=6, loc="upper right")
+            ax.legend(fontsize=6, loc=where)
             self._hist_axes.append((ax, traces, lines))
         self._hist_axes[1][0].set_ylim(0.0, 1.05)
         self._hist_axes[1][0].set_xlabel("t (s)", fontsize=7)
