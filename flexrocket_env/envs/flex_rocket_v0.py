@@ -166,7 +166,9 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Arguments
     Every keyword is validated; a bad value raises `ValueError` naming the keyword and the
-    allowed range.  `render_mode` (`None`, `"rgb_array"`, `"human"`) and the fields of
+    allowed range.  `render_mode` (`None`, `"rgb_array"`: HxWx3 uint8 frames of
+    :mod:`flexrocket_env.envs.render`; `"human"`: a window, or without a display one warning
+    and nothing drawn) and the fields of
     :class:`flexrocket_env.envs.task.AscentTask`: `vehicle` (built-in name or YAML path),
     `model` (`"physical"`, `"paper"`), `action_mode`, `observation_mode`, `dispersion`,
     `control_hz` (50), `substeps` (0 = automatic: the fewest RK4 steps per control step, at
