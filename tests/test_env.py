@@ -85,11 +85,19 @@ def test_make_with_module_prefix_without_import():
 def test_gymnasium_check_env_no_warnings(kwargs):
     from gymnasium.utils.env_checker import check_env
 
+    from flexrocket_env.envs.render import headless_reason
+
     env = gym.make(ENV_ID, **kwargs).unwrapped
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         check_env(env)
-    assert [str(w.message) for w in rec] == []
+    msgs = [str(w.message) for w in rec]
+    if headless_reason() is not None:
+        # check_env renders every declared mode: render_mode="human" without a display warns
+        # (once) that it draws nothing (tests/test_render.py); nothing else may warn
+        assert len(msgs) == 1 and "render_mode='human'" in msgs[0], msgs
+        msgs = []
+    assert msgs == []
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"action_mode": "angle", "observation_mode": "full_state"}])
