@@ -98,6 +98,7 @@ def test_console_scripts_point_into_the_package(wheel: Path) -> None:
         "flexrocket-design": "flexrocket_env.cli.design:main",
         "flexrocket-train": "flexrocket_env.cli.train:main",
         "flexrocket-montecarlo": "flexrocket_env.cli.montecarlo:main",
+        "flexrocket-video": "flexrocket_env.cli.video:main",
     }
 
 
