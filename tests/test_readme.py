@@ -16,7 +16,7 @@ What is collected (:func:`collect`):
   help-checked) or ``<!-- readme-test: slow: REASON -->`` (run only with ``-m slow``).
 
 Relative paths in the examples are those of a checkout (``agents/pretrained/...``): the
-temporary directory gets a link to ``agents/pretrained`` and an empty ``docs/images``.
+temporary directory gets a link to ``agents/pretrained`` and a copy of ``docs/images``.
 
 Figures the README quotes are checked against the files their command writes
 (:data:`FIGURES`), and the committed README images against a fresh ``flexrocket reproduce``.
@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import readme_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -235,6 +236,8 @@ def _workdir(tmp_path: Path) -> Path:
     (tmp_path / "agents").mkdir()
     (tmp_path / "agents" / "pretrained").symlink_to(ROOT / "agents" / "pretrained")
     (tmp_path / "docs" / "images").mkdir(parents=True)
+    for f in (ROOT / "docs" / "images").iterdir():  # refreshed by reproduce --images
+        (tmp_path / "docs" / "images" / f.name).write_bytes(f.read_bytes())
     return tmp_path
 
 
@@ -374,24 +377,49 @@ _README_FLAT = " ".join(README.split())
 
 @pytest.fixture(scope="module")
 def paper_run(tmp_path_factory) -> Path:
-    """``flexrocket reproduce --out results/paper`` as the README gives it."""
+    """``flexrocket reproduce --out results/paper --force --images docs/images``, the README's
+    refresh command, in a work folder whose ``docs/images`` holds the committed copies."""
     work = _workdir(tmp_path_factory.mktemp("paper"))
-    run_shell("flexrocket reproduce --out results/paper --quiet", work)
+    run_shell("flexrocket reproduce --out results/paper --force --images docs/images --quiet", work)
     return work / "results" / "paper"
+
+
+def test_images_option_refreshes_the_copies(paper_run):
+    """Every figure copy of the work folder's docs/images is now the run's (PNG and JSON)."""
+    images = paper_run.parents[1] / "docs" / "images"
+    names = sorted(p.name for p in images.iterdir())
+    assert names == sorted(p.name for p in (ROOT / "docs" / "images").iterdir())
+    for name in names:
+        assert (images / name).read_bytes() == (paper_run / name).read_bytes(), name
+
+
+@pytest.mark.parametrize(
+    "make, argv, match",
+    [
+        (None, ["--images", "nowhere", "--force"], "--images: nowhere is not a directory"),
+        ("empty", ["--images", "{d}", "--force"], "holds none of the figures"),
+        ("fig", ["--images", "{d}"], "would overwrite .*fig5_pitch.png and others; add --force"),
+    ],
+)
+def test_images_option_is_checked_before_work(tmp_path, capsys, make, argv, match):
+    from flexrocket_env.cli.reproduce import main
+
+    d = tmp_path / "images"
+    if make:
+        d.mkdir()
+    if make == "fig":
+        (d / "fig5_pitch.png").write_bytes(b"old")
+    out = tmp_path / "out"
+    assert main(["--out", str(out), *[a.format(d=d) for a in argv]]) == 2
+    err = capsys.readouterr().err
+    assert re.search(match, err) and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()  # nothing was run or written
+    if make == "fig":
+        assert (d / "fig5_pitch.png").read_bytes() == b"old"
 
 
 def _flat(text: str) -> str:
     return " ".join(text.split())
-
-
-def test_reproduction_figures_are_those_quoted(paper_run):
-    report = (paper_run / "report.md").read_text()
-    m = re.search(r"\| 1\.05 and 6\.6 \| ([0-9.]+) and ([0-9.]+) ", report)
-    assert m, "the report's frequency row"
-    assert f"({float(m.group(1)):.3g} and {float(m.group(2)):.3g} Hz)" in _README_FLAT
-    lost = re.search(r"all options of the physical set \| lost ([0-9.]+) s", report)
-    assert lost, "the report's sensitivity row of the physical set"
-    assert f"within about {float(lost.group(1)):.0f} s" in _README_FLAT
 
 
 def _png(path: Path) -> np.ndarray:
@@ -400,177 +428,119 @@ def _png(path: Path) -> np.ndarray:
     return np.asarray(image.imread(path), dtype=np.float64)
 
 
-@pytest.mark.parametrize("name", ["fig5_pitch.png", "fig7_freq_high.png"])
+_IMAGES = sorted(p.name for p in (ROOT / "docs" / "images").glob("fig*.png"))
+
+
+def _same_data(a, b, where: str = "") -> list[str]:
+    """Differences between two figure-data sidecars: numbers to 1e-6 relative (plus 1e-9 of
+    the value's scale), strings and counts exactly."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f"{where}: keys {sorted(set(a) ^ set(b))}"]
+        return [d for k in a if k != "matplotlib" for d in _same_data(a[k], b[k], f"{where}.{k}")]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{where}: {len(a)} != {len(b)} entries"]
+        if a and all(isinstance(v, float | int) or v is None for v in a + b):
+            x = np.array(a, dtype=float)
+            y = np.array(b, dtype=float)
+            scale = np.nanmax(np.abs(np.concatenate([x, y]))) if np.isfinite(x).any() else 0.0
+            ok = np.isclose(x, y, rtol=1e-6, atol=1e-9 * scale + 1e-300, equal_nan=True)
+            bad = np.flatnonzero(~ok)
+            return [f"{where}[{bad[0]}]: {x[bad[0]]} != {y[bad[0]]}"] if bad.size else []
+        return [d for k, (u, v) in enumerate(zip(a, b)) for d in _same_data(u, v, f"{where}[{k}]")]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def test_same_data_sees_a_moved_marker():
+    a = {"axes": [{"lines": [{"label": "burnout", "x": [70.0, 70.0], "n": 2}]}]}
+    b = {"axes": [{"lines": [{"label": "burnout", "x": [70.0, 69.99], "n": 2}]}]}
+    assert _same_data(a, a) == []
+    assert _same_data(a, b) == [".axes[0].lines[0].x[1]: 70.0 != 69.99"]
+
+
+@pytest.mark.parametrize("name", _IMAGES)
 def test_readme_images_match_a_fresh_run(paper_run, name):
-    """docs/images/ holds copies of ``flexrocket reproduce``'s figures (refresh: see README)."""
+    """docs/images/ holds copies of ``flexrocket reproduce``'s figures, refreshed by
+    ``flexrocket reproduce --out results/paper --force --images docs/images``.
+
+    The check that does not depend on the plotting library is on the data each figure draws:
+    the sidecar ``figN_*.json`` (every line's samples, extremes and count, the labels, limits
+    and texts, read back from the matplotlib figure) equals a fresh run's.  PNG bytes are not
+    stable across matplotlib or FreeType versions (text rasterisation, anti-aliasing), so the
+    pixels are compared too only when the sidecar was written by the same matplotlib as this
+    run's: then Agg output is deterministic and at most 1e-5 of the pixels may differ."""
+    import json
+
+    import matplotlib
+
     assert f"docs/images/{name}" in README
-    committed, fresh = _png(ROOT / "docs" / "images" / name), _png(paper_run / name)
-    assert committed.shape == fresh.shape, f"{name}: {committed.shape} != {fresh.shape}"
-    # Agg output is deterministic for the same data and matplotlib (a fresh run is byte-equal);
-    # allow a few pixels of anti-aliasing noise. The stale fig7 (burnout marker) had 125.
-    diff = np.abs(committed - fresh).max(axis=-1)
+    side = name.replace(".png", ".json")
+    committed = json.loads((ROOT / "docs" / "images" / side).read_text())
+    fresh = json.loads((paper_run / side).read_text())
+    bad = _same_data(committed, fresh)
+    assert not bad, f"{name}: stale (refresh with --images docs/images): " + "; ".join(bad[:5])
+    if committed["matplotlib"] != matplotlib.__version__:
+        pytest.skip(f"pixels: sidecar from matplotlib {committed['matplotlib']}")
+    img, new = _png(ROOT / "docs" / "images" / name), _png(paper_run / name)
+    assert img.shape == new.shape, f"{name}: {img.shape} != {new.shape}"
+    diff = np.abs(img - new).max(axis=-1)
     assert np.mean(diff > 0.05) <= 1e-5, f"{name}: {np.mean(diff > 0.05):.2%} of pixels differ"
 
 
-@pytest.mark.slow
-def test_design_margins_are_those_quoted(tmp_path):
-    """``flexrocket design --out results/design`` (about a minute): the quoted figures."""
-    import csv
+# -- figure blocks: generated by tests/readme_figures.py, never typed ------------------------
+_REGIONS = readme_figures.all_regions()
 
-    work = _workdir(tmp_path)
-    run_shell("flexrocket design --out results/design", work)
-    rows = list(csv.DictReader((work / "results" / "design" / "margins.csv").open()))
 
-    def peaks(ctrl: str, mode: str) -> list[float]:
-        return [
-            float(r["bending_peak_db"])
-            for r in rows
-            if r["controller"] == ctrl and r["action_mode"] == mode and r["loop"] == "bending"
-        ]
+def test_figure_blocks_are_found():
+    """Every block name is known, and the figures this README quotes are all in blocks."""
+    names = [r.name for r in _REGIONS]
+    assert set(names) <= set(readme_figures.BLOCKS), sorted(set(names) - set(readme_figures.BLOCKS))
+    assert {"reproduction", "linear-poles", "design", "eval-planar", "eval-3d"} <= set(names)
+    for r in _REGIONS:
+        block = readme_figures.BLOCKS[r.name]
+        missing = readme_figures.check_commands_quoted(block, r.path.read_text())
+        assert not missing, f"{r.path.name}: block {r.name}: command not quoted: {missing}"
 
-    a, t, p = peaks("lqr", "angle"), peaks("lqr", "torque"), peaks("pid", "angle")
-    p += peaks("pid", "torque")
-    want = (
-        f"{max(a):.1f} to {min(a):.1f} dB in angle mode, "
-        f"+{min(t):.1f} to +{max(t):.1f} dB in torque mode"
+
+def test_figure_markers_are_checked():
+    """An unclosed block is an error naming the line (a typo cannot hide a block)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        bad = Path(d) / "x.md"
+        bad.write_text("a\n<!-- figures: python tests/readme_figures.py design -->\ntext\n")
+        with pytest.raises(ValueError, match="x.md:2: figures block never closed"):
+            readme_figures.regions(bad)
+        bad.write_text("<!-- figures: design -->\n")
+        with pytest.raises(ValueError, match="x.md:1: malformed figures marker"):
+            readme_figures.regions(bad)
+
+
+def _region_params():
+    out = []
+    for r in _REGIONS:
+        marks = [pytest.mark.slow] if readme_figures.BLOCKS[r.name].slow else []
+        out.append(pytest.param(r, id=f"{r.path.name}:{r.name}", marks=marks))
+    return out
+
+
+@pytest.mark.parametrize("region", _region_params())
+def test_figure_block_is_fresh(region, paper_run, tmp_path_factory):
+    """The block equals a fresh generation from its commands' result files (the slow ones run
+    100-episode evaluations or the design study: minutes).  The reproduction comes from the
+    module's one ``flexrocket reproduce`` run; others run in a temporary cache."""
+    block = readme_figures.BLOCKS[region.name]
+    if region.name == "reproduction":
+        dirs = [paper_run]
+    else:
+        cache = tmp_path_factory.mktemp("figures")
+        dirs = readme_figures.result_dirs(block, cache=cache)
+    fresh = readme_figures.generate(block, region.text, dirs)
+    assert readme_figures.flat(fresh) == readme_figures.flat(region.text), (
+        f"{region.path.name}:{region.start + 1}: block {region.name} is stale; regenerate with "
+        f"python tests/readme_figures.py {region.name}\nfresh:\n{fresh}"
     )
-    assert want in _README_FLAT, want
-    assert f"(<= {max(p):.1f} dB)" in _README_FLAT
-    # the rigid instability pole of rigid_pitch.png, at max-q and at its peak over the burn
-    from flexrocket_env.linear import linear_model, nominal_trajectory
-
-    nom = nominal_trajectory(action_mode="angle")
-
-    def pole(t: float) -> float:
-        a = linear_model(t, bending=False, input="theta2_ddot", nominal=nom).A
-        return float(np.linalg.eigvals(a).real.max())
-
-    times = np.arange(20.0, 50.0, 1.0)
-    poles = [pole(t) for t in times]
-    k = int(np.argmax(poles))
-    assert (
-        f"({pole(nom.max_q_time):.2f} 1/s at max-q, peaking at {poles[k]:.2f} 1/s "
-        f"near {times[k]:.0f} s)" in _README_FLAT
-    )
-
-
-# -- the evaluation tables (slow: 100 episodes per controller, minutes) ---------------------
-def _table(header: str) -> list[list[str]]:
-    """Body rows of the README table whose header line starts with ``header``."""
-    lines = README.splitlines()
-    i = next(k for k, line in enumerate(lines) if line.startswith(header))
-    rows = []
-    for line in lines[i + 2 :]:
-        if not line.startswith("|"):
-            break
-        rows.append([c.strip() for c in line.strip().strip("|").split("|")])
-    return rows
-
-
-def _quotes(cell: str, *values: float) -> bool:
-    """The cell's numbers are the values, each rounded as printed (``0.050 deg``, ``3515``)."""
-    nums = re.findall(r"-?\d+(?:\.\d+)?", cell.replace("*", ""))
-    assert len(nums) >= len(values), f"{cell!r}: expected {len(values)} numbers"
-    for text, v in zip(nums, values, strict=False):
-        d = len(text.split(".")[1]) if "." in text else 0
-        if abs(v - float(text)) > 0.5 * 10.0**-d + 1e-12:
-            return False
-    return True
-
-
-def _summary(path: Path) -> list[dict[str, float | str]]:
-    import csv
-
-    rows = list(csv.DictReader(path.open()))
-    return [
-        {k: (v if k in ("controller", "failures") else float(v)) for k, v in r.items()}
-        for r in rows
-    ]
-
-
-def _check_row(cells: dict[str, str], s: dict, limit_kNm: float | None = None) -> list[str]:
-    """The cells that disagree with the fresh summary row ``s`` (empty: all agree)."""
-    name = s["controller"]
-    bad = []
-    burn = f"{round(s['success_rate'] * s['episodes'])} / {int(s['episodes'])}"
-    if cells.pop("burnout") != burn:
-        bad.append(f"{name}: burnout: fresh run {burn}")
-    keys = {
-        "mean return": ("mean_return",),
-        "pitch RMS": ("pitch_rms_deg",),
-        "pitch + yaw RMS": ("attitude_rms_deg",),
-        "max q alpha": ("max_qalpha_Pa_rad",),
-        "peak root moment / limit (max, mean)": ("max_bending_frac", "mean_bending_frac"),
-        "max gimbal": ("max_gimbal_deg",),
-    }
-    for col, cell in cells.items():
-        if cell == "-":
-            if s["success_rate"] != 0.0:
-                bad.append(f"{name}: {col}: README '-', fresh run has successes")
-            continue
-        if col == "mean peak root moment":
-            vals = (s["mean_bending_frac"] * limit_kNm, s["mean_bending_frac"])
-        elif col == "max peak root moment":
-            vals = (s["max_bending_frac"] * limit_kNm,)
-        else:
-            vals = tuple(s[k] for k in keys[col])
-        if not _quotes(cell, *vals):
-            bad.append(f"{name}: {col}: README {cell!r}, fresh run {vals}")
-    return bad
-
-
-@pytest.mark.slow
-def test_shipped_policy_table_is_a_fresh_evaluation(tmp_path):
-    """The planar evaluation table and the ratios quoted below it (about 5 min)."""
-    command = (
-        "flexrocket evaluate --controller agents/pretrained/flexrocket_v0_torque.zip pid lqr "
-        "zero --episodes 100 --dispersion dispersed --action-mode torque"
-    )
-    assert command in _README_FLAT
-    work = _workdir(tmp_path)
-    run_shell(f"{command} --quiet --out results/eval", work)
-    summary = _summary(work / "results" / "eval" / "summary.csv")
-    table = _table("| controller | burnout | mean return |")
-    header = ["controller", "burnout", "mean return", "pitch RMS", "mean peak root moment"]
-    header += ["max peak root moment"]
-    assert len(table) == len(summary) == 4
-    bad = []
-    for cells, s in zip(table, summary, strict=True):
-        bad += _check_row(dict(zip(header[1:], cells[1:], strict=True)), s, limit_kNm=150.0)
-    assert not bad, "\n".join(bad)
-    sb3, pid, lqr, _ = summary
-    assert f"{pid['pitch_rms_deg'] / sb3['pitch_rms_deg']:.1f}x lower pitch RMS" in _README_FLAT
-    assert f"(and the LQR's by {lqr['pitch_rms_deg'] / sb3['pitch_rms_deg']:.1f}x)" in _README_FLAT
-    above = 100 * (sb3["mean_bending_frac"] / pid["mean_bending_frac"] - 1)
-    worst = 100 * (sb3["max_bending_frac"] / pid["max_bending_frac"] - 1)
-    assert f"{above:.1f} % above the PID's (the worst episode is within {worst:.1f} %)" in (
-        _README_FLAT
-    )
-
-
-@pytest.mark.slow
-def test_3d_table_is_a_fresh_evaluation(tmp_path):
-    """The 3-D table: torque rows and the angle row, each from the command quoted (3 min)."""
-    base = (
-        "flexrocket evaluate --env flexrocket/FlexRocket3D-v0 --controller {} --episodes 100 "
-        "--seed 10000 --dispersion dispersed"
-    )
-    torque, angle = base.format("pid zero"), base.format("pid") + " --action-mode angle"
-    assert torque in _README_FLAT and angle in _README_FLAT
-    work = _workdir(tmp_path)
-    run_shell(f"{torque} --quiet --out results/torque", work)
-    run_shell(f"{angle} --quiet --out results/angle", work)
-    pid_t, zero_t = _summary(work / "results" / "torque" / "summary.csv")
-    (pid_a,) = _summary(work / "results" / "angle" / "summary.csv")
-    table = _table("| controller | mode | burnout |")
-    header = ["burnout", "pitch RMS", "pitch + yaw RMS", "max q alpha"]
-    header += ["peak root moment / limit (max, mean)", "max gimbal", "mean return"]
-    expected = [("PID", "torque", pid_t), ("PID", "angle", pid_a), ("zero", "torque", zero_t)]
-    assert [r[:2] for r in table] == [[c, m] for c, m, _ in expected]
-    bad = []
-    for cells, (_, _, s) in zip(table, expected, strict=True):
-        bad += _check_row(dict(zip(header, cells[2:], strict=True)), s)
-    assert not bad, "\n".join(bad)
 
 
 # -- names the prose points at --------------------------------------------------------------

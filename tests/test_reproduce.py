@@ -6,6 +6,7 @@ recomputed here from the CSV columns, never read back from ``report.md``.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -60,10 +61,13 @@ def test_all_outputs_written_and_nothing_partial_left(out: Path) -> None:
     names = {p.name for p in out.iterdir()}
     expected = {f"{k}.csv" for k in KEYS} | {"config.yaml", "report.md"}
     expected |= {name for name, _ in rp.FIGURES.values()}
+    expected |= {name.replace(".png", ".json") for name, _ in rp.FIGURES.values()}  # sidecars
     assert names == expected  # no staging directory or temporary file left behind
     for name, _ in rp.FIGURES.values():
         head = (out / name).read_bytes()[:8]
         assert head == b"\x89PNG\r\n\x1a\n", name
+        side = json.loads((out / name.replace(".png", ".json")).read_text())
+        assert any(ax["lines"] for ax in side["axes"]), name  # the data it draws
 
 
 def test_csv_schema_and_config(out: Path, csvs: dict[str, dict[str, np.ndarray]]) -> None:
@@ -258,10 +262,9 @@ def test_refuses_unwritable_out(tmp_path: Path, capsys: pytest.CaptureFixture) -
 
 
 def test_bad_model_value_is_a_usage_error(capsys: pytest.CaptureFixture) -> None:
-    with pytest.raises(SystemExit) as exc:
-        cli.main(["reproduce", "--model", "nonsense"])
-    assert exc.value.code == 2
-    assert "invalid choice" in capsys.readouterr().err
+    assert cli.main(["reproduce", "--model", "nonsense"]) == 2  # one line, no usage block
+    err = capsys.readouterr().err
+    assert "invalid choice" in err and "--model" in err and len(err.strip().splitlines()) == 1
     with pytest.raises(rp.ReproduceError, match="model"):
         rp.ReproduceSettings(model="nonsense")
     with pytest.raises(rp.ReproduceError, match="t_end"):

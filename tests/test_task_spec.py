@@ -347,6 +347,9 @@ def test_end_rule_at_every_boundary_and_in_the_documented_order():
     assert reason(height=up(-1.0, -np.inf)) == "ground_impact"
     assert reason(t=tb) == "burnout" and reason(t=tb + 0.02) == "burnout"
     assert reason(t=tb - 1e-6) == ""
+    # the documented tolerance of the burnout test, t >= t_burn - 1e-9, at its boundary (the
+    # env's clock is a sum of 0.02 s steps, so it lands within rounding of t_burn)
+    assert reason(t=tb - 1e-9) == "burnout" and reason(t=up(tb - 1e-9, -np.inf)) == ""
     big = dict(mroot=2 * ml, qalpha=2 * qa, err=2 * el, height=-5.0, t=tb)
     order = ["bending_moment_limit", "aero_load_limit", "attitude_error_limit"]
     order += ["ground_impact", "burnout"]
@@ -595,7 +598,9 @@ def test_planar_full_state_observation():
     env = gym.make(ENV, observation_mode="full_state", dispersion="nominal")
     obs, _ = env.reset(seed=2)
     for _ in range(300):
-        obs, _, _, _, info = env.step(np.array([0.05], np.float32))
+        obs, _, te, _, info = env.step(np.array([0.05], np.float32))
+        if te:  # stepping on after the end raises ResetNeeded
+            break
     s = _true_state(env)
     task = env.unwrapped.task
     mu = s["mu"]
@@ -687,6 +692,101 @@ def test_3d_sensors_against_the_true_state():
     assert abs(phi[1]) > 1e-4 and abs(w[1]) > 1e-4  # the yaw channel was exercised
 
 
+def test_3d_sensors_with_elastic_terms_against_an_independent_calculation():
+    """All 17 sensors entries of FlexRocket3D-v0 in flight, the rocket bent in both planes,
+    from the true state by an independent calculation: attitude errors from scipy's rotation
+    vector; the elastic parts from the modal table's station shapes and slopes interpolated
+    here (numpy) at the burn time, modal accelerations from ``dynamics.kernel3d.rhs3d``;
+    the specific force at the deflected station r = (x_s, d1, d2) in body axes as
+    a_O + alpha x r + w x (w x r) + 2 w x r_dot + r_ddot - g (with the Coriolis term the
+    kernel leaves out: 2 w_x d_dot, under 1e-5 m/s^2 here since roll stays free and slow);
+    dynamic pressure from Eq. (73)'s density; no noise at dispersion 'off'."""
+    from flexrocket_env.config import load_vehicle3d
+    from flexrocket_env.dynamics import layout3d as lx
+    from flexrocket_env.dynamics.kernel3d import rhs3d
+    from flexrocket_env.dynamics.modal3d import modal_source
+    from flexrocket_env.dynamics.modal_table3d import modal_table
+    from flexrocket_env.dynamics.params import model_options
+
+    env = gym.make(ENV3, dispersion="off")
+    task, core = env.unwrapped.task, env.unwrapped.core
+    v = load_vehicle3d(task.vehicle)
+    opts = model_options(task.model)
+    xs = task.sensor_station * v.beam.length_m
+    tab = modal_table(modal_source(v, opts), 33, station_m=xs, damping_add=task.structural_damping)
+    tb = v.propulsion.burn_time_s
+    obs, _ = env.reset(seed=0)
+    ctrl = _pid(env)
+    worst, elastic = np.zeros(17), np.zeros(6)
+    for k in range(900):
+        a = ctrl.act(obs[None])[0] + np.float32([0.0, 0.3 * math.sin(0.05 * k)])
+        obs, _, te, _, info = env.step(a)
+        assert not te
+        if k % 150 != 149:
+            continue
+        y, t = core.Y[0].copy(), float(core.T[0])
+        mu = (y.size - lx.NQ0) // 2
+        q, qd = y[lx.NQ0 : lx.NQ0 + mu], y[lx.NQ0 + mu :]
+        sb = min(max(t, 0.0), tb)
+
+        def at(arr: np.ndarray, sb: float = sb) -> np.ndarray:
+            flat = arr.reshape(arr.shape[0], -1)
+            return np.array([np.interp(sb, tab.times, flat[:, c]) for c in range(flat.shape[1])])
+
+        md = at(tab.flat)
+        phi, slope = at(tab.station_phi).reshape(3, mu), at(tab.station_slope).reshape(3, mu)
+        dy, tq = np.empty_like(y), np.empty(2)
+        u = np.array([a[1], a[0]], dtype=float) * task.torque_limit_Nm
+        rhs3d(t, y, core.P[0], md, lx.MODE_TORQUE, u, np.zeros(3), dy, tq)
+        qdd = dy[lx.NQ0 + mu :]
+        qv = y[lx.QUAT : lx.QUAT + 4]  # scalar first
+        Cm = Rotation.from_quat([qv[1], qv[2], qv[3], qv[0]]).as_matrix()
+        ref = _pitch_reference(t, task, tb)
+        rv = Rotation.from_matrix(Rotation.from_euler("z", ref).as_matrix().T @ Cm).as_rotvec()
+        w, vel = y[lx.OMG : lx.OMG + 3], y[lx.VEL : lx.VEL + 3]
+        att_p, gyro_p = ref + rv[2] + slope[1] @ q, w[2] + slope[1] @ qd
+        att_y, gyro_y = rv[1] - slope[2] @ q, w[1] - slope[2] @ qd
+        r = np.array([xs, phi[1] @ q, phi[2] @ q])
+        rd = np.array([0.0, phi[1] @ qd, phi[2] @ qd])
+        rdd = np.array([0.0, phi[1] @ qdd, phi[2] @ qdd])
+        acc = dy[lx.VEL : lx.VEL + 3] + np.cross(w, vel)
+        acc += np.cross(dy[lx.OMG : lx.OMG + 3], r) + np.cross(w, np.cross(w, r)) + rdd
+        coriolis = 2 * np.cross(w, rd)
+        f = acc + coriolis - Cm.T @ np.array([0.0, -v.gravity_mps2, 0.0])
+        assert np.abs(coriolis[1:]).max() < 1e-5
+        rho = v.atmosphere.rho0_kgpm3 * math.exp(-v.atmosphere.decay_per_m * y[lx.POS + 1])
+        lim, rl = math.radians(task.theta2_limit_deg), math.radians(task.rate_limit_degps)
+        exp = np.array(
+            [
+                att_p / (math.pi / 2),
+                gyro_p / 0.1,
+                f[1] / G0,
+                y[lx.POS + 1] / 5e4,
+                np.linalg.norm(vel) / 2e3,
+                0.5 * rho * vel @ vel / 6e4,
+                y[lx.GPITCH] / lim,
+                y[lx.GPITCHD] / rl,
+                ref / (math.pi / 2),
+                (ref - att_p) / 0.1,
+                (tb - t) / tb,
+                att_y / 0.1,
+                gyro_y / 0.1,
+                f[2] / G0,
+                y[lx.GYAW] / lim,
+                y[lx.GYAWD] / rl,
+                w[0] / 0.1,
+            ]
+        )
+        # float32 observation; 2e-6 absolute covers the omitted Coriolis term (< 1e-5 / G0)
+        np.testing.assert_allclose(obs, np.clip(exp, -10, 10), rtol=2e-7, atol=2e-6, err_msg=k)
+        worst = np.maximum(worst, np.abs(exp))
+        el = np.abs([slope[1] @ q, slope[2] @ q, slope[1] @ qd, slope[2] @ qd, r[1], r[2]])
+        elastic = np.maximum(elastic, el)
+    # every entry and every elastic term was away from 0 somewhere (else a bug could hide)
+    assert (worst[[0, 1, 2, 5, 9, 11, 12, 13]] > 1e-3).all(), worst
+    assert (elastic > 1e-5).all(), elastic  # bent in both planes
+
+
 # -- one step against the integrator -------------------------------------------------------
 def test_env_step_is_substeps_rk4_steps_of_the_dynamics():
     """One torque-mode control step equals ``substeps`` RK4 steps of the dynamics with the
@@ -727,6 +827,88 @@ def test_env_step_is_substeps_rk4_steps_of_the_dynamics():
             assert np.max(np.abs(y - run(n, a32))) > 1e-9
     assert abs(y[ix.TH2D]) == pytest.approx(rl, rel=1e-15)  # saturated
     assert _true_state(env)["t"] == pytest.approx(s0["t"] + task.dt, abs=1e-12)
+
+
+def test_3d_env_step_is_substeps_rk4_steps_of_the_dynamics():
+    """One torque-mode control step of FlexRocket3D-v0 equals ``substeps`` classical RK4
+    steps of ``dynamics.kernel3d.rhs3d`` written out here, with the modal data interpolated
+    (numpy, per entry, in the burn time) from a table sampled from ``dynamics.modal3d`` at
+    each stage time, both torques held, the quaternion renormalised and the rate limit and
+    stop applied after each step; and it differs from 3 or 5 steps."""
+    from agents.controllers import PID3DController
+    from flexrocket_env.config import load_vehicle3d
+    from flexrocket_env.dynamics import layout3d as lx
+    from flexrocket_env.dynamics.kernel3d import rhs3d
+    from flexrocket_env.dynamics.modal3d import modal_source
+    from flexrocket_env.dynamics.modal_table3d import modal_table
+    from flexrocket_env.dynamics.params import model_options
+
+    env = gym.make(ENV3, dispersion="off")
+    task = env.unwrapped.task
+    core = env.unwrapped.core
+    v = load_vehicle3d(task.vehicle)
+    opts = model_options(task.model)
+    p = lx.pack3d(v, opts)
+    np.testing.assert_array_equal(core.P[0], p)  # dispersion off: the nominal vehicle
+    tab = modal_table(
+        modal_source(v, opts),
+        33,  # the docstring's 33 sample times over the burn
+        station_m=task.sensor_station * v.beam.length_m,
+        damping_add=task.structural_damping,
+    )
+    tb = v.propulsion.burn_time_s
+
+    def md(t: float) -> np.ndarray:
+        s = min(max(t, 0.0), tb)
+        return np.array([np.interp(s, tab.times, tab.flat[:, k]) for k in range(tab.flat.shape[1])])
+
+    obs, _ = env.reset(seed=0)
+    ctrl = PID3DController.from_env(env)
+    ctrl.reset()
+    for _ in range(400):  # 8 s: both axes in use, modes excited
+        obs, _, te, _, _ = env.step(ctrl.act(obs[None])[0] + np.float32([0.0, 0.2]))
+        assert not te
+    y0, t0 = core.Y[0].copy(), float(core.T[0])
+    lim, rl = math.radians(task.theta2_limit_deg), math.radians(task.rate_limit_degps)
+    nq = slice(lx.QUAT, lx.QUAT + 4)
+
+    def f(t: float, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        dy, tau = np.empty_like(y), np.empty(2)
+        rhs3d(t, y, p, md(t), lx.MODE_TORQUE, u, np.zeros(3), dy, tau)
+        return dy
+
+    def run(nsub: int, a: np.ndarray) -> np.ndarray:
+        y, h = y0.copy(), task.dt / nsub
+        u = np.array([a[1], a[0]]) * task.torque_limit_Nm  # kernel order: yaw, pitch
+        for j in range(nsub):
+            t = t0 + j * h
+            k1 = f(t, y, u)
+            k2 = f(t + h / 2, y + h / 2 * k1, u)
+            k3 = f(t + h / 2, y + h / 2 * k2, u)
+            k4 = f(t + h, y + h * k3, u)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            y[nq] /= np.linalg.norm(y[nq])
+            for g, gd in ((lx.GYAW, lx.GYAWD), (lx.GPITCH, lx.GPITCHD)):
+                y[gd] = min(max(y[gd], -rl), rl)
+                if abs(y[g]) > lim:
+                    y[g] = math.copysign(lim, y[g])
+                    if y[gd] * y[g] > 0:
+                        y[gd] = 0.0
+        return y
+
+    from flexrocket_env.records import TASK
+
+    assert int(core.C[TASK.index("substeps")]) == 4
+    for a in (np.float32([0.3, -0.2]), np.float32([1.0, -1.0])):  # full torque: rate limit
+        core.Y[0], core.T[0] = y0, t0
+        env.step(a)
+        y = core.Y[0].copy()
+        want = run(4, a.astype(float))
+        np.testing.assert_allclose(y, want, rtol=1e-12, atol=1e-12 * np.abs(y0).max())
+        for n in (3, 5):
+            assert np.max(np.abs(y - run(n, a.astype(float)))) > 1e-9
+    assert abs(y[lx.GPITCHD]) == pytest.approx(rl, rel=1e-15)  # saturated
+    assert float(core.T[0]) == pytest.approx(t0 + task.dt, abs=1e-12)
 
 
 # -- gain schedules ------------------------------------------------------------------------
@@ -1091,3 +1273,85 @@ def test_3d_draws():
     assert (c["NG"] == 2e-3).all() and (c["NA"] == 2e-3).all() and (c["NF"] == 0.1).all()
     r = np.corrcoef(np.array([v for k, v in c.items() if k not in ("NG", "NA", "NF", "WSIG")]))
     assert np.abs(r[~np.eye(len(r), dtype=bool)]).max() < 4.5 / math.sqrt(N_DRAWS)
+
+
+# -- the controllers' output stage -----------------------------------------------------------
+def test_servo_torque_and_output_stage_follow_the_documented_law():
+    """README: tau = J2 wn^2 (cmd - theta2) - 2 zeta J2 wn theta2_dot, as a scaled action
+    clipped to [-1, 1] (torque mode); cmd / limit in angle mode.  Non-default wn, zeta, J2
+    and limits, values inside and beyond the clip, both signs, arrays."""
+    from dataclasses import replace
+
+    from agents.controllers.common import Actuator, output_stage, servo_torque
+    from flexrocket_env.envs.task import make_task
+
+    act = replace(
+        Actuator.from_task(make_task(action_mode="torque")),
+        nozzle_inertia_kgm2=37.0,
+        torque_limit_Nm=1500.0,
+        theta2_limit_rad=0.09,
+    )
+    wn, zeta = 31.0, 0.55
+    cmd = np.array([0.01, -0.02, 0.05, -0.05, 0.0, 0.003])
+    th2 = np.array([0.004, 0.01, -0.04, 0.04, 0.0, -0.001])
+    th2d = np.array([0.02, -0.1, 0.3, -0.3, 0.05, 0.0])
+    tau = 37.0 * 31.0**2 * (cmd - th2) - 2 * 0.55 * 37.0 * 31.0 * th2d
+    want = np.clip(tau / 1500.0, -1.0, 1.0)
+    assert (np.abs(tau / 1500.0) > 1).any() and (np.abs(tau / 1500.0) < 1).any()
+    np.testing.assert_allclose(servo_torque(cmd, th2, th2d, act, wn, zeta), want, rtol=1e-14)
+    np.testing.assert_allclose(output_stage(cmd, th2, th2d, act, wn, zeta), want, rtol=1e-14)
+    angle = replace(act, action_mode="angle")
+    np.testing.assert_allclose(output_stage(cmd, th2, th2d, angle, wn, zeta), cmd / 0.09)
+    # exactly at the clip: the limit itself
+    at = 1500.0 / (37.0 * 31.0**2)
+    assert servo_torque(at, 0.0, 0.0, act, wn, zeta) == pytest.approx(1.0, rel=1e-15)
+
+
+def test_pid_bending_filter_per_action_mode():
+    """configs/baselines/pid.yaml: the angle mode filters at filter_hz / filter_zeta, the
+    torque mode at torque_mode_filter_hz / _zeta (2nd-order low-pass, |H(j wn)| = 1 / (2
+    zeta), Tustin at 50 Hz prewarped at the corner); a notch's depth is |H| at its centre."""
+    from agents.controllers import PIDConfig
+    from agents.controllers.pid import bending_filter
+
+    def gain(tf, hz: float, dt: float = 0.02) -> float:
+        return float(abs(tf(np.exp(2j * math.pi * hz * dt))))
+
+    cfg = PIDConfig.load()
+    raw = _yaml("pid.yaml")
+    fa, fz = raw["filter_hz"], raw["filter_zeta"]
+    ta, tz = raw["torque_mode_filter_hz"], raw["torque_mode_filter_zeta"]
+    assert (fa, fz) != (ta, tz)
+    angle, torque = bending_filter(cfg, 0.02, "angle"), bending_filter(cfg, 0.02, "torque")
+    assert gain(angle, fa) == pytest.approx(1 / (2 * fz), rel=1e-6)
+    assert gain(torque, ta) == pytest.approx(1 / (2 * tz), rel=1e-6)
+    assert gain(angle, 0.0) == pytest.approx(1.0) and gain(torque, 0.0) == pytest.approx(1.0)
+    notch = PIDConfig.load(filter_type="notch", notch_depth=0.25)
+    assert gain(bending_filter(notch, 0.02, "angle"), fa) == pytest.approx(0.25, rel=1e-6)
+
+
+def test_pid_integrates_when_not_saturated_and_holds_only_into_saturation():
+    """Conditional integration: unsaturated, xi moves by ki e dt each step, either sign of
+    e; saturated, it holds when integrating further into the stop."""
+    from agents.controllers import PIDConfig, PIDController
+    from agents.controllers.common import Actuator
+    from flexrocket_env.envs.task import make_task
+
+    cfg = PIDConfig.load(filter_attitude=False, integrator_limit_deg=30.0)
+    c = PIDController(cfg, Actuator.from_task(make_task(action_mode="angle")), 0.02)
+    s = 0.4
+    ki = float(np.interp(s, cfg.schedule_burn_fraction, cfg.ki))
+    assert ki > 0
+    for e in (0.002, -0.002):  # well inside the 6 deg stop
+        c.reset()
+        xi0 = c.xi[0]
+        c.command(_sensor_obs(s, e=e)[None])
+        assert c.xi[0] - xi0 == pytest.approx(ki * e * 0.02, rel=1e-6)
+    # saturated positive (e < 0 gives a positive command): winding on is held ...
+    c.reset()
+    c.xi[:] = -0.02  # integrator state pushing the command up
+    cmd = c.command(_sensor_obs(s, e=-0.5)[None])
+    assert cmd[0] == pytest.approx(math.radians(6.0)) and c.xi[0] == -0.02
+    # ... and an error of the other sign (off the stop) integrates again
+    c.command(_sensor_obs(s, e=0.001)[None])
+    assert c.xi[0] == pytest.approx(-0.02 + ki * 0.001 * 0.02, rel=1e-9)

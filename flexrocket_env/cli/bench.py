@@ -8,9 +8,7 @@ vector envs autoreset).
 
 from __future__ import annotations
 
-import argparse
 import sys
-from collections.abc import Sequence
 
 from flexrocket_env import ENV_ID, ENV_ID_3D
 from flexrocket_env.experiments.bench import (
@@ -20,29 +18,41 @@ from flexrocket_env.experiments.bench import (
     cartpole_vector,
     dynamics_timings,
     kernel_us,
+    modal_update_ms,
     native_vector,
     single_rate,
     vector_rate,
 )
 
-__all__ = ["build_parser", "main"]
+from .args import Parser, command, integer
+
+__all__ = ["MAX_STEPS", "build_parser", "main"]
+
+#: the largest ``--steps`` (the random actions are drawn beforehand: 8 bytes a step)
+MAX_STEPS = 10_000_000
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket bench``."""
-    ap = argparse.ArgumentParser(prog="flexrocket bench", description=__doc__)
+    ap = Parser(prog="flexrocket bench", description=__doc__)
     ap.add_argument(
         "--quick", action="store_true", help="few steps, N in (1, 64), 2 s flights (for tests)"
     )
-    ap.add_argument("--steps", type=int, default=None, help="single-env steps (default 20000)")
+    ap.add_argument(
+        "--steps",
+        type=integer(1, MAX_STEPS),
+        default=None,
+        help="single-env steps (default 20000, --quick 500)",
+    )
     ap.add_argument("--no-dynamics", action="store_true", help="skip the flight timings")
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the benchmark and print a table; returns 0."""
+@command("bench")
+def main(argv: list[str]) -> int:
+    """Run the benchmark and print a table; returns 0 (2 on a bad argument)."""
     a = build_parser().parse_args(argv)
-    steps = a.steps or (500 if a.quick else 20000)
+    steps = a.steps if a.steps is not None else (500 if a.quick else 20000)
     sizes = QUICK_N if a.quick else FULL_N
     fr = single_rate(ENV_ID, steps)
     cp = cartpole_rate(steps)
@@ -69,6 +79,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("order-n kernel, one state-derivative evaluation (JIT loop, mu = 2 / 4 modes)")
         for name, us in kernel_us(2000 if a.quick else 200_000):
             print(f"  {name:8s} {us:8.2f} us")
+        ms = modal_update_ms(21 if a.quick else 201)
+        print("3-D modal data at a new time (tank_aft_heavy_3d, 24 elements, 2 + 2 modes)")
+        print("  " + ", ".join(f"{k} {v:.3f} ms" for k, v in ms.items()))
+        print(f"  re-solved / interpolated = {ms['resolve'] / ms['interpolate']:.1f}")
         print(f"dynamics: paper model, paper gimbal, {'2 s (quick)' if a.quick else '70 s'} flight")
         for name, integ, wall, x in dynamics_timings(a.quick):
             print(f"  {name:18s} {integ:9s} wall {wall:8.3f} s  {x:9.1f} x real time")

@@ -12,23 +12,28 @@ From a shell::
     flexrocket reproduce --out results/physical --model physical
     flexrocket reproduce --out results/stated --freq paper_stated --alpha-unit rad --force
     flexrocket reproduce --out results/paper --force --closed-loop
+    flexrocket reproduce --out results/paper --force --images docs/images
 """
 
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
-from collections.abc import Sequence
 
 from flexrocket_env.experiments.reproduce import ReproduceError, ReproduceSettings, reproduce
+from flexrocket_env.experiments.reproduce.figures import figures_to_refresh, refresh_figures
 
-__all__ = ["build_parser", "main"]
+from .args import Parser, command, one_line, real
+
+__all__ = ["MAX_T_END_S", "build_parser", "main"]
+
+#: the longest ``--t-end`` (s): three flights and the sensitivity runs keep every output row
+MAX_T_END_S = 1000.0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
     """The argument parser of ``flexrocket reproduce``."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="flexrocket reproduce",
         description="Run the paper's rigid, low- and high-flexibility rockets for 70 s with the "
         "gimbal profile of Eqs. 69-70; write CSVs, config.yaml, Figs. 2-9 (PNG) and report.md.",
@@ -55,17 +60,29 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("deg", "rad"),
         help="unit of alpha in the aerodynamic coefficients (default: the vehicle files, deg)",
     )
-    ap.add_argument("--t-end", type=float, default=70.0, help="flight time, s (default 70)")
+    ap.add_argument(
+        "--t-end",
+        type=real(0, MAX_T_END_S, lo_open=True, unit="s"),
+        default=70.0,
+        help=f"flight time, s, at most {MAX_T_END_S:g} (default 70)",
+    )
     ap.add_argument(
         "--no-sensitivity", action="store_true", help="skip the sensitivity study of the report"
     )
     ap.add_argument(
         "--sensitivity-output-dt",
-        type=float,
+        type=real(0, 10, lo_open=True, unit="s"),
         default=0.5,
         help="output spacing of the sensitivity runs, s (default %(default)s)",
     )
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument(
+        "--images",
+        metavar="DIR",
+        default=None,
+        help="after the run, refresh the copies of Figs. 2-9 that DIR holds (PNG and data "
+        "sidecar), e.g. docs/images; needs --force",
+    )
     ap.add_argument(
         "--closed-loop",
         action="store_true",
@@ -75,11 +92,12 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+@command("reproduce")
+def main(args: list[str]) -> int:
     """Entry point; returns the exit status (0 success, 2 bad input or output directory)."""
-    args = list(sys.argv[1:] if argv is None else argv)
     a = build_parser().parse_args(args)
     try:
+        images = figures_to_refresh(a.images, a.force) if a.images is not None else []
         settings = ReproduceSettings(
             model=a.model,
             freq=a.freq,
@@ -93,7 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             a.out, settings, force=a.force, command=shlex.join(["flexrocket", "reproduce", *args])
         )
     except ReproduceError as err:
-        print(f"flexrocket reproduce: error: {err}", file=sys.stderr)
+        print(f"flexrocket reproduce: error: {one_line(err)}", file=sys.stderr)
         return 2
     lost = {k: r.loss_of_control_s for k, r in result.runs.items() if r.loss_of_control_s}
     print(
@@ -102,6 +120,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     for key, t in lost.items():
         print(f"  {key}: control lost at {t:.2f} s (see report.md)")
+    if images:
+        copied = refresh_figures(result.out_dir, a.images, images)
+        print(f"refreshed {len(copied)} files in {a.images}: {', '.join(images)}")
     if a.closed_loop:
         try:
             # imported here, not above: it flies the PID of ``agents`` (python-control, the

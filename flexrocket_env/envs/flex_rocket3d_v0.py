@@ -137,9 +137,15 @@ class FlexRocket3DEnv(FlexRocketEnv):
     (HxWx3 uint8 frames: the bent body in the pitch and yaw planes, both gimbal angles, the
     wind components, attitude and load histories; :mod:`flexrocket_env.envs.render`) or
     `"human"` (a window; without a display it warns once and draws nothing).
+    `numeric_info=True`: numeric-only `info` as `FlexRocket-v0` (`termination_code` for
+    `termination_reason`).
 
     ## Version History
-    * v0: initial version (rendering added later; no change to trajectories).
+    * v0: initial version; the `numeric_info` keyword added (default False: info unchanged);
+      an unknown keyword is also a `TypeError` (same message); `step` before `reset` or after
+      the end raises `gymnasium.error.ResetNeeded`, as in `FlexRocket-v0` (episodes between a
+      `reset` and their end unchanged); rendering (`rgb_array`, `human`) added, trajectories
+      unchanged.
 
     ## Example
     >>> import gymnasium as gym

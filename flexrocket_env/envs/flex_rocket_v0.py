@@ -12,6 +12,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from numpy.typing import NDArray
 
 from ..records import END_REASONS, FULL_STATE, INFO, REWARDS, SENSORS
@@ -21,7 +22,7 @@ from .core import AscentCore
 from .render import make_renderer
 from .task import AscentTask
 
-__all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict"]
+__all__ = ["FlexRocketEnv", "SENSOR_OBS", "full_state_names", "info_dict", "check_numeric_info"]
 
 #: end codes of a running and of a successful episode (module constants: ``step`` is hot)
 _END_NONE, _END_SUCCESS = K.END.none, K.END.success
@@ -42,14 +43,26 @@ def info_dict(
     terms_row: NDArray[np.float64],
     code: int,
     names: tuple[str, ...] = INFO.names,
+    numeric: bool = False,
 ) -> dict[str, Any]:
     """The ``info`` of one rocket (diagnostics in SI named by ``names``, reward terms, end
-    reason)."""
+    reason: ``termination_reason``, a string, or with ``numeric`` ``termination_code``, the
+    end code, whose name is ``END_REASONS[code]``)."""
     out: dict[str, Any] = dict(zip(names, info_row.tolist()))
     out.update(zip(_REWARD_NAMES, terms_row.tolist()))
-    out["termination_reason"] = END_REASONS[code]
+    if numeric:
+        out["termination_code"] = code
+    else:
+        out["termination_reason"] = END_REASONS[code]
     out["is_success"] = code == _END_SUCCESS
     return out
+
+
+def check_numeric_info(numeric_info: Any) -> bool:
+    """The ``numeric_info`` keyword, checked: True or False."""
+    if not isinstance(numeric_info, (bool, np.bool_)):
+        raise ValueError(f"numeric_info: must be True or False, got {numeric_info!r}")
+    return bool(numeric_info)
 
 
 class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -164,6 +177,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     72 s at 50 Hz, after burnout at the default rate; pass `max_episode_steps` to
     `gymnasium.make` when you change `control_hz`).
 
+    An episode must be started with `reset`: `step` before the first `reset`, or after a step
+    that returned `terminated=True`, raises `gymnasium.error.ResetNeeded` (the env never flies
+    on past its end).  Gymnasium's `OrderEnforcing` wrapper, which `gymnasium.make` applies,
+    checks only the first case and only when the env is made by `gymnasium.make`; the check
+    here holds for the bare class too.  Truncation belongs to the `TimeLimit` wrapper outside
+    the env, which Gymnasium lets step on past the limit; reset after `truncated` as after
+    `terminated`.  The native vector envs (`gymnasium.make_vec`) keep autoreset.
+
     ## Arguments
     Every keyword is validated; a bad value raises `ValueError` naming the keyword and the
     allowed range.  `render_mode` (`None`, `"rgb_array"`: HxWx3 uint8 frames of
@@ -178,7 +199,14 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     `servo_bandwidth_radps`, the load limits `qalpha_limit_Pa_rad`, `bending_limit_Nm`,
     `attitude_error_limit_deg`, the pitch program `pitch_*`, the disturbances
     `wind_speed_mps`, `gust_speed_mps`, `gust_time_s`, and the reward weights `w_*`,
-    `tracking_scale_deg`.
+    `tracking_scale_deg`.  An unknown keyword raises
+    `flexrocket_env.dynamics.params.UnknownKeywordError`, a `ValueError` and a `TypeError`
+    (what wrappers such as torchrl's `GymEnv` expect when they probe `frameskip`).
+
+    `numeric_info=True` (default False) makes `info` numeric only, for tensor-based libraries
+    (torchrl, skrl): `info["termination_code"]`, the end code (an int; its name is
+    `flexrocket_env.records.END_REASONS[code]`, 0 = running, 1 = burnout), replaces the
+    string `info["termination_reason"]`; every other entry is unchanged.
 
     ```python
     import gymnasium as gym
@@ -187,7 +215,9 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Version History
     * v0: initial version; `reset(options={"dispersion": ...})` added (episodes without it
-      unchanged).
+      unchanged); the `numeric_info` keyword added (default False: info unchanged); an
+      unknown keyword is also a `TypeError` (same message); `step` before `reset` or after
+      the end raises `ResetNeeded` (episodes between a `reset` and their end unchanged).
 
     ## Example
     >>> import gymnasium as gym
@@ -208,7 +238,10 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     #: the model the env flies (the 3-D env: :data:`.ascent.SPATIAL_ASCENT`)
     _model: AscentModel = PLANAR_ASCENT
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, render_mode: str | None = None, numeric_info: bool = False, **kwargs: Any
+    ) -> None:
+        self._numeric_info = check_numeric_info(numeric_info)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode: must be None or one of "
@@ -224,6 +257,8 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._a = np.zeros((1, m))
         self._info_names = self.core.info_record.names  # looked up once: step is hot
         self._renderer = None if render_mode is None else make_renderer(self.core, render_mode)
+        #: why ``step`` must wait for ``reset`` (None while an episode runs)
+        self._reset_needed: str | None = "step() called before reset()"
 
     @property
     def dt(self) -> float:
@@ -246,11 +281,16 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         ov = None if options is None else options.get("dispersion")
         c.reset_rows([0], [self.np_random], None if ov is None else [ov])
         self._record()
-        return c.obs[0].copy(), info_dict(c.info[0], c.terms[0], 0, self._info_names)
+        self._reset_needed = None
+        return c.obs[0].copy(), info_dict(
+            c.info[0], c.terms[0], 0, self._info_names, self._numeric_info
+        )
 
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._reset_needed is not None:
+            raise ResetNeeded(f"{self._reset_needed}; call env.reset() to start an episode")
         m = self._n_actions
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (m,):
@@ -264,6 +304,10 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         c = self.core
         c.step(self._a)
         code = int(c.code[0])
+        if code != _END_NONE:
+            self._reset_needed = (
+                f"step() called after the episode ended ({END_REASONS[code]}, terminated=True)"
+            )
         self._record()
         if self.render_mode == "human":
             self.render()
@@ -272,7 +316,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             float(c.reward[0]),
             code != _END_NONE,
             False,
-            info_dict(c.info[0], c.terms[0], code, self._info_names),
+            info_dict(c.info[0], c.terms[0], code, self._info_names, self._numeric_info),
         )
 
     def _record(self) -> None:
