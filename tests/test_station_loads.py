@@ -255,11 +255,17 @@ def test_accelerometer_along_the_deformed_axis() -> None:
 def test_v1_checkers_and_vector_env() -> None:
     from gymnasium.utils.env_checker import check_env
 
+    from flexrocket_env.envs.render import headless_reason
+
     env = gym.make(ENV_ID_V1).unwrapped
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         check_env(env)
-    assert [str(w.message) for w in rec] == []
+    msgs = [str(w.message) for w in rec]
+    if headless_reason() is not None:  # render_mode="human" without a display warns once
+        assert len(msgs) == 1 and "render_mode='human'" in msgs[0], msgs
+        msgs = []
+    assert msgs == []
     sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
     env = gym.make(ENV_ID_V1, action_mode="angle", dispersion="dispersed")
     with warnings.catch_warnings(record=True) as rec:

@@ -40,4 +40,4 @@ structure:
   # load envelope (x/L, allowable bending moment N m); the equivalent Al 2219-T87 tube of
   # EI = 1.696e10 N m^2 (t = 47 mm) yields before it buckles: F_ty = 351 MPa times the section
   # modulus 0.2008 m^3 (docs/paper-notes.md, "Load envelope")
-  allowable_moment_Nm: [[0.0, 7.0497e7], [1.0, 7.0497e7]]
+  allowable_moment_Nm: [[0.0, 70497000.0], [1.0, 70497000.0]]

@@ -83,7 +83,9 @@ def build_parser() -> Parser:
         choices=("off", "nominal", "dispersed", "severe"),
         help="dispersion level (severe: FlexRocket-v1 only)",
     )
-    ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
+    ap.add_argument(
+        "--action-mode", default="torque", choices=("torque", "angle"), help="env action mode"
+    )
     ap.add_argument(
         "--vehicle",
         type=config_ref("vehicles"),

@@ -57,7 +57,9 @@ def build_parser() -> Parser:
         default="dispersed",
         help="built-in dispersion definition (configs/dispersions: dispersed) or a YAML path",
     )
-    ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
+    ap.add_argument(
+        "--action-mode", default="torque", choices=("torque", "angle"), help="env action mode"
+    )
     ap.add_argument(
         "--vehicle",
         type=config_ref("vehicles"),
@@ -76,7 +78,9 @@ def build_parser() -> Parser:
         default="lqr",
         help="built-in name or YAML path",
     )
-    ap.add_argument("--backend", default="local", choices=("local", "dask"))
+    ap.add_argument(
+        "--backend", default="local", choices=("local", "dask"), help="where the runs fly"
+    )
     ap.add_argument(
         "--scheduler",
         default=None,

@@ -72,7 +72,12 @@ def build_parser() -> Parser:
         default=0.01,
         help="output spacing, s (default %(default)s)",
     )
-    ap.add_argument("--integrator", default="rk4", choices=("rk4", "reference"))
+    ap.add_argument(
+        "--integrator",
+        default="rk4",
+        choices=("rk4", "reference"),
+        help="fixed-step JIT RK4, or solve_ivp DOP853 (the verification path)",
+    )
     ap.add_argument("--no-aero", action="store_true", help="switch aerodynamics off")
     ap.add_argument("--no-gravity", action="store_true", help="switch gravity off")
     ap.add_argument(

@@ -98,8 +98,15 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"video frames per second, {FPS_RANGE[0]}..{FPS_RANGE[1]} (frames are taken "
         "every round(control_hz / fps) steps)",
     )
-    ap.add_argument("--dispersion", default="nominal", choices=("off", "nominal", "dispersed"))
-    ap.add_argument("--action-mode", default="torque", choices=("torque", "angle"))
+    ap.add_argument(
+        "--dispersion",
+        default="nominal",
+        choices=("off", "nominal", "dispersed"),
+        help="episode dispersions",
+    )
+    ap.add_argument(
+        "--action-mode", default="torque", choices=("torque", "angle"), help="env action mode"
+    )
     ap.add_argument("--vehicle", default=None, help="env vehicle (default: the env's)")
     ap.add_argument(
         "--max-steps", type=int, default=None, help="end the episode after this many steps (>= 1)"
