@@ -883,7 +883,7 @@ def _learn(
     else:
         print(
             f"interrupted at {model.num_timesteps} steps; checkpoint {ckpt}; continue with "
-            f"flexrocket train --resume {run}",
+            f"flexrocket train --resume {run} --trust-pickle",
             file=sys.stderr,
         )
     return TrainResult(run, model, model.num_timesteps, wall, done / max(wall, 1e-9), interrupted)
@@ -1012,8 +1012,14 @@ def resume(
     timesteps: int | None = None,
     command: str | None = None,
     progress_bar: bool = True,
+    trust_pickle: bool = False,
 ) -> TrainResult:
     """Continue a run from its newest intact checkpoint up to ``timesteps`` total env steps.
+
+    A checkpoint that training continues from holds pickles (SB3's saved objects in the model
+    zip, the VecNormalize ``.pkl``, the replay buffer), and unpickling a file can run code, so
+    this needs ``trust_pickle=True`` (``--trust-pickle``): resume only runs you trust (your
+    own).  Without it nothing is read but ``config.yaml`` (``yaml.safe_load``).
 
     Nothing in ``run`` changes (not ``config.yaml``) until a checkpoint is verified and
     loaded: the checkpoints are tried newest first (:func:`.checkpoints.newest_intact`: the
@@ -1023,6 +1029,12 @@ def resume(
     run = Path(run)
     if not (run / "config.yaml").is_file():
         raise ConfigError(f"--resume {run}: no config.yaml, not a training run directory")
+    if not trust_pickle:
+        raise ConfigError(
+            f"--resume {run}: a checkpoint to train on holds pickles (SB3's model objects, "
+            "VecNormalize, replay buffer), which can run code; add --trust-pickle for a run "
+            "folder you trust (one you trained)"
+        )
     with _lock(run, f"--resume {run}"):
         return _resume(run, timesteps, command, progress_bar)
 

@@ -401,7 +401,13 @@ def test_train_resume_changes_nothing_until_a_checkpoint_verifies(ppo_run, tmp_p
     raw[-5] ^= 0xFF  # edited, same size
     vn.write_bytes(bytes(raw))
     before = _tree(run)
+    # without --trust-pickle nothing is unpickled: refused before any checkpoint is read
     assert main(["--resume", str(run), "--timesteps", "750", "--no-progress-bar"]) == 2
+    err = capsys.readouterr().err
+    assert "holds pickles" in err and "--trust-pickle" in err and len(err.splitlines()) == 1
+    assert _tree(run) == before
+    argv = ["--resume", str(run), "--timesteps", "750", "--no-progress-bar", "--trust-pickle"]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert "checkpoint rl_model_500_steps.zip: rl_model_500_steps.zip is" in err
     assert "rl_model_vecnormalize_250_steps.pkl: sha256 differs from its manifest" in err
@@ -418,7 +424,10 @@ def test_train_resume_falls_back_to_the_newest_intact_checkpoint(ppo_run, tmp_pa
     z = run / "checkpoints" / "rl_model_500_steps.zip"
     z.write_bytes(z.read_bytes()[: z.stat().st_size // 2])
     (run / "checkpoints" / "rl_model_500_steps.json").unlink()  # the zip check alone
-    assert main(["--resume", str(run), "--timesteps", "500", "--no-progress-bar"]) == 0
+    assert (
+        main(["--resume", str(run), "--timesteps", "500", "--no-progress-bar", "--trust-pickle"])
+        == 0
+    )
     err = capsys.readouterr().err
     # (cut at half, the zip's tail may be the end record of the torch zip inside it: then it
     # opens as a zip without SB3's members)
@@ -440,7 +449,7 @@ def test_train_resume_of_a_busy_run_is_refused(ppo_run, capsys):
     holder = _holder(ppo_run)
     try:
         before = _tree(ppo_run)
-        assert main(["--resume", str(ppo_run), "--no-progress-bar"]) == 2
+        assert main(["--resume", str(ppo_run), "--no-progress-bar", "--trust-pickle"]) == 2
         assert f"in use by another writer, pid {holder.pid}" in capsys.readouterr().err
         assert {k: v for k, v in _tree(ppo_run).items() if k != ".lock"} == {
             k: v for k, v in before.items() if k != ".lock"

@@ -218,7 +218,7 @@ def test_resume_continues_steps_and_logs(tmp_path):
     run = _train(tmp_path, "ppo", "ppo", 1000, PPO_FAST)
     ev1 = np.load(run / "eval" / "evaluations.npz")["timesteps"].tolist()
     assert ev1 == [1000]
-    argv = ["--resume", str(run), "--timesteps", "2000", "--no-progress-bar"]
+    argv = ["--resume", str(run), "--timesteps", "2000", "--no-progress-bar", "--trust-pickle"]
     assert main(argv) == 0
     ctrl = SB3Controller.load(run)
     assert ctrl.model.num_timesteps == 2000
@@ -247,7 +247,10 @@ def test_resume_sac_restores_replay_buffer(tmp_path, monkeypatch):
         loaded["size"] = self.replay_buffer.size()
 
     monkeypatch.setattr(SAC, "load_replay_buffer", spy)
-    assert main(["--resume", str(run), "--timesteps", "1200", "--no-progress-bar"]) == 0
+    assert (
+        main(["--resume", str(run), "--timesteps", "1200", "--no-progress-bar", "--trust-pickle"])
+        == 0
+    )
     assert loaded["size"] == 500  # 1000 steps / 2 envs
     assert SB3Controller.load(run).model.num_timesteps == 1200
 

@@ -4,8 +4,8 @@ Examples::
 
     flexrocket train --algo ppo --seed 0 --out runs/ppo_torque
     flexrocket train --algo sac --env-kwargs dispersion=off --timesteps 200000 --out runs/sac
-    flexrocket train --resume runs/ppo_torque              # after an interrupt
-    flexrocket train --resume runs/ppo_torque --timesteps 4000000   # train longer
+    flexrocket train --resume runs/ppo_torque --trust-pickle   # after an interrupt
+    flexrocket train --resume runs/ppo_torque --trust-pickle --timesteps 4000000
 
 Hyperparameters: the env id's block of ``configs/sb3/ALGO.yml`` (rl-zoo3's format, which
 ``python -m rl_zoo3.train`` reads unchanged) on top of the pipeline settings of
@@ -84,6 +84,12 @@ def build_parser() -> Parser:
         type=existing_dir,
         help="continue RUN from its newest checkpoint",
     )
+    ap.add_argument(
+        "--trust-pickle",
+        action="store_true",
+        help="with --resume: allow unpickling the checkpoint (a pickle can run code: only for "
+        "run folders you trust, e.g. your own)",
+    )
     ap.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     ap.add_argument(
         "--measure-throughput",
@@ -126,6 +132,7 @@ def main(argv: list[str]) -> int:
                 timesteps=a.timesteps,
                 command=cmd,
                 progress_bar=not a.no_progress_bar,
+                trust_pickle=a.trust_pickle,
             )
         else:
             if a.algo is None:
