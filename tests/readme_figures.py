@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import importlib
 import io
 import re
 import shlex
@@ -121,6 +122,13 @@ def _flexrocket() -> str:
     return str(exe) if exe.exists() else "flexrocket"
 
 
+def _has_option(subcommand: str, option: str) -> bool:
+    """Whether ``flexrocket SUBCOMMAND`` takes ``option`` (``design`` prints no progress, so it
+    has no ``--quiet``)."""
+    parser = importlib.import_module(f"flexrocket_env.cli.{subcommand}").build_parser()
+    return any(option in a.option_strings for a in parser._actions)
+
+
 def result_dirs(block: Block, refresh: bool = False, cache: Path = CACHE) -> list[Path]:
     """One folder per command of ``block``, run now unless a finished run of the same command
     is there (a ``command.txt`` stamp written last)."""
@@ -135,7 +143,8 @@ def result_dirs(block: Block, refresh: bool = False, cache: Path = CACHE) -> lis
             argv = shlex.split(command)
             argv[0] = _flexrocket()
             print(f"[{block.name}] {command}", file=sys.stderr)
-            subprocess.run([*argv, "--out", str(d), "--quiet"], check=True, cwd=ROOT)
+            quiet = ["--quiet"] if _has_option(argv[1], "--quiet") else []
+            subprocess.run([*argv, "--out", str(d), *quiet], check=True, cwd=ROOT)
             stamp.write_text(command)
         dirs.append(d)
     return dirs
