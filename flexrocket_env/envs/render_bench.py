@@ -41,22 +41,28 @@ def frame_times(
     env_id: str, frames: int = 200, steps_between: int = 10, warm_steps: int = 1500
 ) -> dict[str, float]:
     """ms of the first frame, of a blitted frame and of a fully redrawn frame (means), and
-    the frame shape, for ``env_id`` after ``warm_steps`` zero-action steps."""
+    the frame shape, for ``env_id`` after ``warm_steps`` zero-action steps (an episode that
+    ends is reset, so the history drawn is at most one episode's)."""
     env = gym.make(env_id, render_mode="rgb_array", dispersion="off")
     env.reset(seed=0)
     a = np.zeros(env.action_space.shape, dtype=np.float32)
     t0 = time.perf_counter()
     img = env.render()
     first = time.perf_counter() - t0
-    for _ in range(warm_steps):
-        env.step(a)
+
+    def advance(n: int) -> None:  # zero action fails in flight: start a new episode then
+        for _ in range(n):
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                env.reset()
+
+    advance(warm_steps)
     renderer = env.unwrapped._renderer
 
     def run(full: bool) -> tuple[float, float]:
         wall = cpu = 0.0
         for _ in range(frames):
-            for _ in range(steps_between):
-                env.step(a)
+            advance(steps_between)
             t, c = time.perf_counter(), time.process_time()
             if full:
                 renderer._background()
