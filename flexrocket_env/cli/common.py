@@ -9,7 +9,7 @@ from typing import Any
 
 from flexrocket_env.config import DEFAULT_VEHICLE, builtin_config_dir, parse_overrides
 
-__all__ = ["add_model_args", "config_ref", "split_overrides"]
+__all__ = ["add_env_config_args", "add_model_args", "config_ref", "split_overrides"]
 
 
 def config_ref(kind: str) -> Callable[[str], str]:
@@ -32,6 +32,24 @@ def config_ref(kind: str) -> Callable[[str], str]:
 
     convert.__name__ = "config_ref"
     return convert
+
+
+def add_env_config_args(ap: argparse.ArgumentParser) -> None:
+    """``--vehicle`` (the env's vehicle) and the baseline configs ``--pid-config`` and
+    ``--lqr-config`` (built-in names or YAML paths, checked when parsed)."""
+    ap.add_argument(
+        "--vehicle",
+        type=config_ref("vehicles"),
+        default=None,
+        help="env vehicle (default: the env's)",
+    )
+    for name in ("pid", "lqr"):
+        ap.add_argument(
+            f"--{name}-config",
+            type=config_ref("baselines"),
+            default=name,
+            help="built-in name or YAML path",
+        )
 
 
 def add_model_args(ap: argparse.ArgumentParser) -> None:

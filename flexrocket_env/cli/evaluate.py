@@ -32,7 +32,7 @@ from agents.controllers.registry import REGISTRY
 from agents.evaluation import ENV_IDS, evaluate, table_text, write_results
 
 from .args import Parser, check_output_dir, command, integer, one_line
-from .common import config_ref
+from .common import add_env_config_args
 
 __all__ = ["MAX_EPISODES", "MAX_SEED", "build_parser", "controller_name", "main"]
 
@@ -86,24 +86,7 @@ def build_parser() -> Parser:
     ap.add_argument(
         "--action-mode", default="torque", choices=("torque", "angle"), help="env action mode"
     )
-    ap.add_argument(
-        "--vehicle",
-        type=config_ref("vehicles"),
-        default=None,
-        help="env vehicle (default: the env's)",
-    )
-    ap.add_argument(
-        "--pid-config",
-        type=config_ref("baselines"),
-        default="pid",
-        help="built-in name or YAML path",
-    )
-    ap.add_argument(
-        "--lqr-config",
-        type=config_ref("baselines"),
-        default="lqr",
-        help="built-in name or YAML path",
-    )
+    add_env_config_args(ap)
     ap.add_argument("--out", default=None, help="write summary.csv, summary.md, ... here")
     ap.add_argument("--force", action="store_true", help="replace files in a non-empty --out")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")

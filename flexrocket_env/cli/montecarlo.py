@@ -30,7 +30,7 @@ from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.experiments import montecarlo as mc
 
 from .args import Parser, UsageError, command, integer, one_line, real
-from .common import config_ref
+from .common import add_env_config_args
 from .evaluate import MAX_SEED, controller_name
 
 __all__ = ["MAX_RUNS", "build_parser", "main"]
@@ -60,24 +60,7 @@ def build_parser() -> Parser:
     ap.add_argument(
         "--action-mode", default="torque", choices=("torque", "angle"), help="env action mode"
     )
-    ap.add_argument(
-        "--vehicle",
-        type=config_ref("vehicles"),
-        default=None,
-        help="env vehicle (default: the env's)",
-    )
-    ap.add_argument(
-        "--pid-config",
-        type=config_ref("baselines"),
-        default="pid",
-        help="built-in name or YAML path",
-    )
-    ap.add_argument(
-        "--lqr-config",
-        type=config_ref("baselines"),
-        default="lqr",
-        help="built-in name or YAML path",
-    )
+    add_env_config_args(ap)
     ap.add_argument(
         "--backend", default="local", choices=("local", "dask"), help="where the runs fly"
     )
