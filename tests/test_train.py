@@ -290,7 +290,7 @@ def test_curriculum_stages_and_eval_on_the_task(tmp_path, capsys):
     (run / "model.zip").unlink()
     for p in (run / "checkpoints").glob("*_1[05]00_steps.*"):
         p.unlink()
-    assert main(["--resume", str(run), "--no-progress-bar"]) == 0
+    assert main(["--resume", str(run), "--no-progress-bar", "--trust-pickle"]) == 0
     err = capsys.readouterr().err
     assert "at 500 steps" in err and "stage to 1000 steps" in err
 
