@@ -10,7 +10,7 @@ against it; :data:`PLANAR_ASCENT` and :data:`SPATIAL_ASCENT` are the two instanc
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
@@ -142,20 +142,10 @@ PLANAR_ASCENT = AscentModel(
     render_modes=("rgb_array", "human"),
 )
 
-#: ``FlexRocket-v1``: the planar ascent with station loads and the v1 task
-PLANAR_ASCENT_V1 = AscentModel(
-    model=PLANAR,
-    make_task=make_task_v1,
-    prepare=_prepare_planar_v1,
-    sample=_sample_planar,
-    episode=EPISODE,
-    info=INFO_V1,
-    sensors=SENSORS,
-    full_state=FULL_STATE,
-    step_serial=K.step_serial,
-    step_parallel=K.step_parallel,
-    observe_rows=K.observe_rows_st,
-    render_modes=("rgb_array", "human"),
+#: ``FlexRocket-v1``: the planar ascent with station loads and the v1 task (the v0 model with
+#: the v1 task, the station tables prepared and the v1 info row)
+PLANAR_ASCENT_V1 = replace(
+    PLANAR_ASCENT, make_task=make_task_v1, prepare=_prepare_planar_v1, info=INFO_V1
 )
 
 
