@@ -28,7 +28,7 @@ import numpy as np
 
 from . import layout as ix
 from ._jit import njit
-from .loads import aero_air_data, aero_force, body_mass, mass_flow, thrust
+from .loads import aero_air_data, aero_force, air_data, body_mass, mass_flow, thrust
 
 
 @njit
@@ -168,7 +168,10 @@ def rhs(
 
     # External loads on body 1 in frame-1 axes (Eq. 64); the air data at O, or (option
     # alpha_point, v1) at the deformed centre of pressure (loads.aero_air_data)
-    qbar, alpha = aero_air_data(y, p, wind)
+    if p[ix.ALPHA_CP] == 0.0:  # the branch here, not in aero_air_data: v0 rhs speed
+        qbar, alpha, _ua1, _ua2 = air_data(y, p, wind)
+    else:
+        qbar, alpha = aero_air_data(y, p, wind)
     fax, fay, maz = aero_force(qbar, alpha, p)
     gx, gy = -g * sn1, -g * c1
     fx = fax + m1 * gx
@@ -210,12 +213,13 @@ def rhs(
         gi = m1 * Lb * p[oG + i]
         zi = (ki - m1 * w * w) * qi + 2.0 * p[oZ + i] * math.sqrt(ki * m1) * y[qd0 + i]
         kgq = 0.0
-        kdq = 0.0
         for j in range(mu):
             kgq += p[oKG + i * mu + j] * y[q0 + j]
-            kdq += p[oKD + i * mu + j] * y[q0 + j]
         zi -= T * kgq
-        if drag != 0.0:
+        if drag != 0.0:  # the drag's sum only where the option is on (v0 rhs speed)
+            kdq = 0.0
+            for j in range(mu):
+                kdq += p[oKD + i * mu + j] * y[q0 + j]
             zi -= drag * kdq
         if p[ix.O_GRAV] == 0.0:
             zi -= m1 * gy * p[oMID + i]  # weight at L/2 (Eq. 65)

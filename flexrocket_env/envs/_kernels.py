@@ -180,9 +180,10 @@ def _measure(
     mode = ix.MODE_ACCEL if C[T.angle_mode] != 0.0 else ix.MODE_TORQUE
     # state derivative at the sample for the accelerometer, with the input held over the step
     rhs(t, y, p, mode, u, wind, dy)
-    qbar, _alpha0, _a1, _a2 = air_data(y, p, wind)  # flight dynamic pressure at O
-    # the air data of the aerodynamic force (at O, or v1: at the deformed centre of pressure)
-    qbar_a, alpha = aero_air_data(y, p, wind)
+    qbar, alpha, _a1, _a2 = air_data(y, p, wind)  # flight dynamic pressure at O
+    qbar_a = qbar
+    if p[ix.ALPHA_CP] != 0.0:  # v1: the aerodynamic force's air data at the deformed cp
+        qbar_a, alpha = aero_air_data(y, p, wind)
     slope = 0.0
     slope_rate = 0.0
     defl = 0.0
@@ -375,9 +376,18 @@ def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray)
     y, p, d, Tm = b.Y[r], b.P[r], b.D[r], b.T
     n = y.shape[0]
     mu = int(p[ix.MU])
-    k = np.empty((5, n))
-    ynew = np.empty(n)
-    ysave = y.copy()
+    nst = st.STAB.shape[0]
+    # one scratch block per rocket-step: RK4 stages (5, n), the new and the saved state, the
+    # station moments (nst) and the step's load maxima (3)
+    work = np.empty(7 * n + nst + 3)
+    k = work[: 5 * n].reshape((5, n))
+    ynew = work[5 * n : 6 * n]
+    ysave = work[6 * n : 7 * n]
+    for j in range(n):
+        ysave[j] = y[j]
+    M = work[7 * n : 7 * n + nst]
+    loads = work[7 * n + nst :]
+    loads[:] = 0.0  # max |M| (N m), its station (m), max |M| / M_allow
     t0 = Tm[r]
     a = min(max(action[r, 0], -1.0), 1.0)
     wind = wind_speed(y[ix.Y], t0, d)
@@ -392,9 +402,6 @@ def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray)
     rl = C[T.rate_limit_radps]
     acc = 0.0
     ok = True
-    nst = st.STAB.shape[0]
-    M = np.empty(nst)
-    loads = np.zeros(3)  # max |M| (N m), its station (m), max |M| / M_allow
     for s in range(nsub):
         acc += rk4_step(t0 + s * h, y, p, mode, u, u, u, wind, h, ynew, k)
         if nst:  # station loads at the substep's start, k[0] = rhs there (the step's input)
