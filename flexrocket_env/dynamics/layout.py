@@ -10,6 +10,8 @@ Field tables: ``STATE.table()``, ``PARAMS.table()``.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -112,7 +114,12 @@ _BLOCKS = {
 
 def offsets(mu: int) -> dict[str, slice]:
     """Slices of the modal blocks in the parameter vector."""
-    return {k: PARAMS.slice(n, mu) for k, n in _BLOCKS.items()}
+    return dict(_offsets(mu))
+
+
+@lru_cache(maxsize=64)
+def _offsets(mu: int) -> tuple[tuple[str, slice], ...]:
+    return tuple((k, PARAMS.slice(n, mu)) for k, n in _BLOCKS.items())
 
 
 def param_size(mu: int) -> int:

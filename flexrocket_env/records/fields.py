@@ -149,6 +149,9 @@ class Record:
             a, b, c = a + da, b + db, c + dc
         self._polys = polys
         self._end = (a, b, c)
+        #: (name, mu) -> (slice, scalar field?), filled by :meth:`_slot` (the record is
+        #: immutable; the env's reset reads and writes dozens of fields by name)
+        self._slots: dict[tuple[str, int], tuple[slice, bool]] = {}
         tname = "".join(w.capitalize() for w in title.replace("-", "_").split("_")) or "Record"
         #: (a, b, c) start polynomial of every field, by name (see :func:`block_start`)
         self.blocks = namedtuple(tname + "Blocks", names)(*(polys[n] for n in names))  # noqa: PYI024
@@ -185,8 +188,17 @@ class Record:
 
     def slice(self, name: str, mu: int = 0) -> slice:
         """Entries of field ``name`` for ``mu`` modes."""
-        i = self.index(name, mu)
-        return slice(i, i + self.field(name).n(mu))
+        return self._slot(name, mu)[0]
+
+    def _slot(self, name: str, mu: int) -> tuple[slice, bool]:
+        """(entries, whether the field is a scalar) of field ``name`` for ``mu`` modes."""
+        slot = self._slots.get((name, mu))
+        if slot is None:
+            f = self.field(name)
+            i = self.index(name, mu)
+            scalar = not callable(f.size) and f.n() == 1
+            slot = self._slots[(name, mu)] = (slice(i, i + f.n(mu)), scalar)
+        return slot
 
     @property
     def size_poly(self) -> tuple[int, int, int]:
@@ -251,9 +263,9 @@ class Record:
     def get(self, arr: NDArray[np.float64], name: str, mu: int = 0) -> Any:
         """Value of field ``name`` in ``arr`` (last axis): scalar fields drop that axis."""
         a = self._check(arr, mu)
-        f = self.field(name)
-        v = a[..., self.slice(name, mu)]
-        return v[..., 0] if not callable(f.size) and f.n() == 1 else v
+        sl, scalar = self._slot(name, mu)
+        v = a[..., sl]
+        return v[..., 0] if scalar else v
 
     def as_dict(self, arr: NDArray[np.float64], mu: int = 0) -> dict[str, float]:
         """``{entry name: float}`` of one record, with the element names of blocks."""
@@ -351,11 +363,9 @@ class RecordView:
         return self._record.get(self._arr, name, self._mu)
 
     def __setitem__(self, name: str, value: Any) -> None:
-        f = self._record.field(name)
+        sl, scalar = self._record._slot(name, self._mu)
         v = np.asarray(value)
-        if not callable(f.size) and f.n() == 1:
-            v = v[..., None]
-        self._arr[..., self._record.slice(name, self._mu)] = v
+        self._arr[..., sl] = v[..., None] if scalar else v
 
     def __getattr__(self, name: str) -> Any:
         try:
