@@ -2,19 +2,21 @@
 
 The library behind ``flexrocket evaluate`` (``scripts/evaluate.py``) and the Monte Carlo
 campaigns (:mod:`flexrocket_env.experiments.montecarlo`); the episodes are flown by the one
-loop :func:`agents.rollout.rollout`, the controllers built by name
-(:func:`agents.controllers.registry.make_controller`).  Episode k uses ``seed = S + k`` for
-every controller, so all controllers meet the same winds, gusts, dispersions and sensor noise.
+loop :func:`agents.rollout.rollout`, batched through the env's native vector env, the
+controllers built by name (:func:`agents.controllers.registry.make_controller`).  Episode k
+uses ``seed = S + k`` for every controller and any batch size, so all controllers meet the
+same winds, gusts, dispersions and sensor noise.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
 import sys
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,8 +30,11 @@ from .controllers.registry import ENV_IDS, label, make_controller
 from .rollout import EpisodeMetrics, InfoTrace, rollout
 
 __all__ = [
+    "DEFAULT_BATCH",
     "EpisodeResult",
+    "MAX_BATCH",
     "Summary",
+    "batch_size",
     "ENV_IDS",
     "ENV_ID_3D",
     "episode_figure",
@@ -120,18 +125,27 @@ class Summary:
 
 
 def episode_results(
-    env: Any, ctrl: Any, seed: int | Sequence[int], record: bool = False, options: Any = None
+    env: Any,
+    ctrl: Any,
+    seed: int | Sequence[int],
+    record: bool = False,
+    options: Any = None,
+    observers: Sequence[Any] = (),
+    trace_rows: Sequence[int] | None = None,
 ) -> list[EpisodeResult]:
     """Fly one episode per rocket of ``env`` (a single env or a native vector env) with the
     batch-first ``ctrl`` (:func:`agents.rollout.rollout`); metrics from ``info`` (true pitch
-    error, loads, gimbal); ``record``: the time history of :data:`TRACE_COLUMNS`."""
+    error, loads, gimbal); ``record``: the time history of :data:`TRACE_COLUMNS`;
+    ``trace_rows``: the rockets whose time history is kept (default all, with ``record``);
+    ``observers``: more observers of the rollout (e.g. a progress bar)."""
     task = env.unwrapped.task
     v1 = "bending_load_frac" in env.unwrapped.core.info_record.names
     n = getattr(env, "num_envs", 1)
     metrics = EpisodeMetrics(n)
     trace = InfoTrace(TRACE_COLUMNS) if record else None
-    observers = [metrics] if trace is None else [metrics, trace]
-    ep = rollout(env, ctrl, seed, options=options, observers=observers)
+    mine = [metrics] if trace is None else [metrics, trace]
+    ep = rollout(env, ctrl, seed, options=options, observers=[*mine, *observers])
+    keep = set(range(n) if trace_rows is None else trace_rows)
     pitch, att = metrics.pitch_rms_deg, metrics.attitude_rms_deg
     gim, rate = metrics.max_gimbal_deg, metrics.max_gimbal_rate_degps
     return [
@@ -149,7 +163,7 @@ def episode_results(
             max_gimbal_deg=float(gim[i]),
             max_gimbal_rate_degps=float(rate[i]),
             ret=float(ep.returns[i]),
-            trace=None if trace is None else trace.trace(i),
+            trace=None if trace is None or i not in keep else trace.trace(i),
             attitude_rms_deg=float(att[i]),
         )
         for i in range(n)
@@ -161,6 +175,42 @@ def run_episode(env: Any, ctrl: Any, seed: int, record: bool = False) -> Episode
     return episode_results(env, ctrl, seed, record)[0]
 
 
+#: episodes flown together in one native vector env by default (``min(episodes, 64)``)
+DEFAULT_BATCH = 64
+#: the largest batch (rows of one vector env and its controller)
+MAX_BATCH = 4096
+
+
+def batch_size(episodes: int, batch: int | None = None) -> int:
+    """The rockets per vector env: ``batch`` checked, or ``min(episodes, DEFAULT_BATCH)``."""
+    if batch is None:
+        return max(1, min(int(episodes), DEFAULT_BATCH))
+    if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)):
+        raise ValueError(f"batch: must be a whole number in [1, {MAX_BATCH}], got {batch!r}")
+    if not 1 <= batch <= MAX_BATCH:
+        raise ValueError(f"batch: must be a whole number in [1, {MAX_BATCH}], got {batch}")
+    return int(batch)
+
+
+class _Progress:
+    """An observer that counts the episodes of a batch as they end on a tqdm bar."""
+
+    def __init__(self, bar: Any, tag: str) -> None:
+        self.bar, self.tag = bar, tag
+
+    def start(self, info: Any) -> None:
+        """Nothing at the reset."""
+
+    def step(self, k: int, info: Any, active: Any) -> None:
+        """The control step reached, every 250 steps (5 s of flight)."""
+        if k % 250 == 0:
+            self.bar.set_postfix_str(f"{self.tag}, step {k}", refresh=True)
+
+    def end(self, ended: Any, info: Any) -> None:
+        """One tick per ended episode."""
+        self.bar.update(int(np.count_nonzero(ended)))
+
+
 def evaluate(
     controllers: Sequence[str],
     episodes: int,
@@ -170,11 +220,64 @@ def evaluate(
     progress: bool = True,
     env_id: str = ENV_ID,
     sb3: Mapping[str, Any] | None = None,
+    batch: int | None = None,
+    threads: int | None = 1,
 ) -> list[Summary]:
     """Run ``episodes`` seeded episodes (seed + k) for every controller on ``env_id``.
 
+    The episodes fly ``batch`` at a time (default ``min(episodes, 64)``) in the env's native
+    vector env (:func:`gymnasium.make_vec` with ``vectorization_mode="vector_entry_point"``),
+    one controller row per rocket: sub-env i of a batch starting at episode k is seeded
+    ``seed + k + i``, which is the single env's episode ``k + i`` step for step, and the
+    controllers act row by row with the same floats for any batch, so the results do not
+    depend on ``batch`` (``batch=1`` flies one rocket per vector env).  ``threads``: numba
+    threads of a batch of 64 or more rockets (the parallel step kernel; each rocket is
+    computed alone, so the results do not depend on it either), 1 by default: on a loaded
+    machine a parallel step waits for a busy core (a batch of 64 planar PID episodes took
+    17.8 s of CPU with 2 threads at load 15, 2.7 s with 1); None keeps numba's setting.
+
     ``sb3``: keywords of ``SB3Controller.load`` for model paths (``algo``, ``trust_pickle``).
     """
+    b = batch_size(episodes, batch)
+    with _numba_threads(threads):
+        return _evaluate(controllers, episodes, seed, env_kwargs, configs, progress, env_id, sb3, b)
+
+
+@contextlib.contextmanager
+def _numba_threads(threads: int | None) -> Iterator[None]:
+    """numba's thread count for parallel kernels launched from this thread, then restored."""
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - numba is the fast extra
+        yield
+        return
+    if threads is None:
+        yield
+        return
+    top = numba.config.NUMBA_NUM_THREADS
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
+        raise ValueError(f"threads: must be a whole number in [1, {top}], got {threads!r}")
+    if not 1 <= threads <= top:
+        raise ValueError(f"threads: must be a whole number in [1, {top}], got {threads}")
+    before = numba.get_num_threads()
+    numba.set_num_threads(int(threads))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
+def _evaluate(
+    controllers: Sequence[str],
+    episodes: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    configs: dict[str, str] | None,
+    progress: bool,
+    env_id: str,
+    sb3: Mapping[str, Any] | None,
+    b: int,
+) -> list[Summary]:
     import gymnasium as gym
 
     out = []
@@ -190,18 +293,32 @@ def evaluate(
             bar = None
     try:
         for name in controllers:
-            ctrl, kw, cfg = make_controller(name, env_kwargs, configs or {}, env_id, sb3=sb3)
-            env = gym.make(env_id, **kw)
-            if hasattr(ctrl, "check_env"):
-                ctrl.check_env(env)  # SB3: same spaces and modes as in training
             tag = label(name)
-            res = []
-            for k in range(episodes):
-                res.append(run_episode(env, ctrl, seed + k, record=k == 0))
-                if bar is not None:
-                    bar.set_postfix_str(tag, refresh=False)
-                    bar.update(1)
-            env.close()
+            res: list[EpisodeResult] = []
+            tools: dict[int, tuple[Any, Any]] = {}  # rows -> (vector env, controller)
+            cfg: dict[str, Any] = {}
+            kw: dict[str, Any] = {}
+            for start in range(0, episodes, b):
+                n = min(b, episodes - start)
+                if n not in tools:
+                    ctrl, kw, cfg = make_controller(
+                        name, env_kwargs, configs or {}, env_id, n=n, sb3=sb3
+                    )
+                    venv = gym.make_vec(
+                        env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw
+                    )
+                    if hasattr(ctrl, "check_env"):
+                        ctrl.check_env(venv)  # SB3: same spaces and modes as in training
+                    tools[n] = (venv, ctrl)
+                venv, ctrl = tools[n]
+                extra = [] if bar is None else [_Progress(bar, tag)]
+                seeds = [seed + start + i for i in range(n)]
+                # episode 0's time history is kept (the episode plot)
+                res += episode_results(
+                    venv, ctrl, seeds, record=start == 0, observers=extra, trace_rows=[0]
+                )
+            for venv, _ in tools.values():
+                venv.close()
             out.append(Summary(tag, res, {"controller": cfg, "env_kwargs": kw}))
     finally:
         if bar is not None:

@@ -18,6 +18,9 @@ Examples
     flexrocket evaluate --controller pid --action-mode angle --episodes 100 --out results/eval
     flexrocket evaluate --env flexrocket/FlexRocket3D-v0 --controller pid zero \
         --episodes 100 --dispersion dispersed
+
+The episodes fly ``--batch`` at a time (default min(episodes, 64)) in the env's native vector
+env, one controller row per rocket; episode k is the same flight for any batch size.
 """
 
 from __future__ import annotations
@@ -28,14 +31,29 @@ import sys
 from pathlib import Path
 from typing import Any
 
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is the fast extra
+    numba = None
+
 from agents.controllers.registry import REGISTRY
-from agents.evaluation import ENV_IDS, evaluate, table_text, write_results
+from agents.evaluation import (
+    DEFAULT_BATCH,
+    ENV_IDS,
+    MAX_BATCH,
+    batch_size,
+    evaluate,
+    table_text,
+    write_results,
+)
 
 from .args import Parser, check_output_dir, command, integer, one_line
 from .common import add_env_config_args
 
 __all__ = ["MAX_EPISODES", "MAX_SEED", "build_parser", "controller_name", "main"]
 
+#: the most numba threads ``--threads`` may ask for (numba's own limit, this machine's cores)
+MAX_THREADS = numba.config.NUMBA_NUM_THREADS if numba is not None else 1
 #: the most episodes per controller, and the largest seed (episode k uses seed S + k)
 MAX_EPISODES = 1_000_000
 MAX_SEED = 2**63 - 1 - MAX_EPISODES
@@ -76,6 +94,20 @@ def build_parser() -> Parser:
     )
     ap.add_argument(
         "--seed", type=integer(0, MAX_SEED), default=0, help="episode k uses seed S + k"
+    )
+    ap.add_argument(
+        "--batch",
+        type=integer(1, MAX_BATCH),
+        default=None,
+        help=f"episodes flown together in one native vector env (default min(episodes, "
+        f"{DEFAULT_BATCH})); the results do not depend on it",
+    )
+    ap.add_argument(
+        "--threads",
+        type=integer(1, MAX_THREADS),
+        default=1,
+        help="numba threads of the step kernel for batches of 64 or more (1: best on a loaded "
+        "machine); the results do not depend on it",
     )
     ap.add_argument(
         "--dispersion",
@@ -124,6 +156,8 @@ def main(args: list[str]) -> int:
             progress=not a.quiet,
             env_id=a.env,
             sb3={"algo": a.algo, "trust_pickle": a.trust_pickle},
+            batch=batch_size(a.episodes, a.batch),
+            threads=a.threads,
         )
     except (ValueError, FileNotFoundError) as e:  # a model folder without a model
         print(f"flexrocket evaluate: error: {one_line(e)}", file=sys.stderr)
