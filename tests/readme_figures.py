@@ -503,6 +503,43 @@ Against the plain PID, `pid_lr` changes the mean peak q alpha by {qm[0]} (disper
 {lm[1]} and the largest by {lx[0]} and {lx[1]}; the pitch RMS by {rms[0]} and {rms[1]}."""
 
 
+EVAL_3D_V1 = (
+    "flexrocket evaluate --env flexrocket/FlexRocket3D-v1 --controller pid lqr zero --episodes 100 "
+    "--seed 10000 --dispersion {}"
+)
+
+
+def render_eval_3d_v1(dirs: list[Path], current: str) -> str:
+    """The FlexRocket3D-v1 table (dispersed, severe): tracking, peak q alpha and load."""
+    body = []
+    for level, d in zip(("dispersed", "severe"), dirs, strict=True):
+        for s in summary(d / "summary.csv"):
+            ok = s["success_rate"] > 0  # tracking figures of a controller that never burns out
+            body.append(
+                [
+                    level,
+                    str(s["controller"]),
+                    burnouts(s),
+                    f"{s['pitch_rms_deg']:.3f} deg" if ok else "",
+                    f"{s['attitude_rms_deg']:.3f} deg" if ok else "",
+                    f"{s['max_qalpha_Pa_rad']:.0f} Pa rad",
+                    f"{s['max_bending_frac']:.3f}, {s['mean_bending_frac']:.3f}",
+                    f"{s['max_gimbal_deg']:.2f} deg",
+                    _failures_v1(s),
+                ]
+            )
+    header = ["level", "controller", "success", "pitch RMS", "pitch + yaw RMS", "peak q alpha"]
+    header += ["peak load (max, mean)", "max gimbal", "failures"]
+    return _table(header, body)
+
+
+def _failures_v1(s: dict) -> str:
+    """``bending_moment_limit:3;ground_impact:1`` -> ``bending 3, ground 1`` (most first)."""
+    fails = [p.split(":") for p in str(s["failures"]).split(";") if p]
+    fails.sort(key=lambda p: (-int(p[1]), p[0]))
+    return ", ".join(f"{_V1_REASON.get(r, r.replace('_', ' '))} {n}" for r, n in fails)
+
+
 def _where(label: str) -> str:
     """``t=10s`` -> ``t = 10 s`` (design.frozen_times labels); the others as they are."""
     m = re.fullmatch(r"t=(\d+)s", label)
@@ -741,6 +778,13 @@ BLOCKS: dict[str, Block] = {
             (EVAL_V1.format("dispersed"), EVAL_V1.format("severe")),
             slow=True,
             doc="FlexRocket-v1: PID, pid_lr, LQR, zero on 100 dispersed and severe episodes",
+        ),
+        Block(
+            "eval-3d-v1",
+            render_eval_3d_v1,
+            (EVAL_3D_V1.format("dispersed"), EVAL_3D_V1.format("severe")),
+            slow=True,
+            doc="FlexRocket3D-v1: PID, LQR, zero on 100 dispersed and severe episodes",
         ),
         Block(
             "margins-3d",

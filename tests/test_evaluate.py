@@ -103,3 +103,61 @@ def test_sb3_model_path_runs(tmp_path):
     with open(out / "summary.csv") as fh:
         names = [r["controller"] for r in csv.DictReader(fh)]
     assert names == ["sb3:tiny.zip", "zero"]
+
+
+# -- batched episodes: the same as one single env per episode --------------------------------
+_SHORT = {"dispersion": "dispersed", "action_mode": "torque", "max_episode_steps": 120}
+
+
+def _one_env_per_episode(name, env_id, episodes, seed):
+    """The evaluation as it flew before batching: one single env, episode k seeded S + k."""
+    import gymnasium as gym
+
+    from agents.evaluation import make_controller, run_episode
+
+    ctrl, kw, _ = make_controller(name, _SHORT, {}, env_id)
+    env = gym.make(env_id, **kw)
+    return [run_episode(env, ctrl, seed + k) for k in range(episodes)]
+
+
+def _fields(results):
+    return [{k: v for k, v in r.__dict__.items() if k != "trace"} for r in results]
+
+
+@pytest.mark.parametrize(
+    "env_id, name",
+    [
+        ("flexrocket/FlexRocket-v0", "pid"),
+        ("flexrocket/FlexRocket-v0", "agents/pretrained/flexrocket_v0_torque_standalone.zip"),
+        pytest.param("flexrocket/FlexRocket3D-v1", "lqr", marks=pytest.mark.slow),
+    ],
+)
+def test_batched_episodes_equal_single_env_episodes(env_id, name):
+    """Every batch size flies the single env's episodes exactly: the seeds, the flights (a
+    PID, a frame-stacking stand-alone policy, the 3-D LQR on full-state rows), the metrics."""
+    from agents.evaluation import evaluate
+
+    if name.endswith(".zip"):
+        pytest.importorskip("stable_baselines3")
+    want = _fields(_one_env_per_episode(name, env_id, 3, 40))
+    assert {w["seed"] for w in want} == {40, 41, 42} and want[0] != want[1]
+    for batch in (2, None):  # 2 + 1 rockets; one batch of 3
+        (s,) = evaluate([name], 3, 40, dict(_SHORT), None, False, env_id, batch=batch)
+        assert _fields(s.episodes) == want, batch
+        assert s.episodes[0].trace is not None and s.episodes[1].trace is None
+
+
+def test_batch_and_threads_are_checked(capsys):
+    from agents.evaluation import batch_size
+    from agents.evaluation import evaluate as evaluate_fn
+
+    assert batch_size(100) == 64 and batch_size(5) == 5 and batch_size(5, 2) == 2
+    for bad in (0, 5000, 2.0, True):
+        with pytest.raises(ValueError, match=r"batch: must be a whole number in \[1, 4096\]"):
+            batch_size(10, bad)
+    with pytest.raises(ValueError, match="threads: must be a whole number in"):
+        evaluate_fn(["zero"], 1, 0, dict(_SHORT), progress=False, threads=0)
+    for argv, opt in ((["--batch", "0"], "--batch"), (["--threads", "x"], "--threads")):
+        assert evaluate.main(["--controller", "zero", "--quiet", *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"{opt}: must be a whole number" in err[0], err
