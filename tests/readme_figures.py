@@ -206,6 +206,8 @@ def measure(block: Block, refresh: bool = False) -> list[Path]:
             argv[0] = _flexrocket()
         elif argv[0] == "python":
             argv[0] = sys.executable
+            if len(argv) > 1 and argv[1].endswith(".py"):  # a checkout's script, as quoted
+                argv[1] = str(ROOT / argv[1])
         print(f"[{block.name}] {command}", file=sys.stderr)
         with tempfile.TemporaryDirectory() as work:  # whatever the command writes: thrown away
             info = machine()
@@ -540,6 +542,31 @@ def _failures_v1(s: dict) -> str:
     return ", ".join(f"{_V1_REASON.get(r, r.replace('_', ' '))} {n}" for r, n in fails)
 
 
+STANDALONE = (
+    "flexrocket evaluate --controller agents/pretrained/flexrocket_v0_torque_standalone.zip "
+    "--episodes 20 --seed 20000000 --dispersion dispersed"
+)
+STANDALONE_REF = (
+    "flexrocket evaluate --controller pid agents/pretrained/flexrocket_v0_torque.zip "
+    "--episodes 100 --seed 20000000 --dispersion dispersed"
+)
+
+
+def render_standalone(dirs: list[Path], current: str) -> str:
+    """The stand-alone policy against the PID and its teacher on unseen dispersed seeds."""
+    (sa,) = summary(dirs[0] / "summary.csv")
+    pid, teacher = summary(dirs[1] / "summary.csv")
+    cap = 1.1 * pid["mean_bending_frac"]
+    above = "above" if teacher["mean_bending_frac"] > cap else "within"
+    return f"""On {int(sa["episodes"])} unseen dispersed episodes (seeds from 20,000,000, the first
+command): {burnouts(sa)} burnouts, pitch RMS {sa["pitch_rms_deg"]:.3f} deg, mean peak root moment
+{sa["mean_bending_frac"]:.3f} of the limit, against the PID's {burnouts(pid)},
+{pid["pitch_rms_deg"]:.3f} deg and {pid["mean_bending_frac"]:.3f} and the teacher's (the shipped
+residual policy) {burnouts(teacher)}, {teacher["pitch_rms_deg"]:.3f} deg and
+{teacher["mean_bending_frac"]:.3f} on {int(pid["episodes"])} episodes of the same seeds (the
+second command); the teacher is {above} the issue's 1.1 x PID cap on that load ({cap:.3f})."""
+
+
 def _where(label: str) -> str:
     """``t=10s`` -> ``t = 10 s`` (design.frozen_times labels); the others as they are."""
     m = re.fullmatch(r"t=(\d+)s", label)
@@ -737,6 +764,39 @@ def render_mc_wall(dirs: list[Path], current: str) -> str:
 ({rate:.0f} runs/s; `{MC_WALL}`, {when})."""
 
 
+IDENTIFY = "python tests/identify_recovery.py"
+
+
+def render_identify(dirs: list[Path], current: str) -> str:
+    """The recovery table of ``flexrocket identify`` (tests/identify_recovery.py's cases)."""
+    data, when = _measured(dirs[0])
+    cases = [json.loads(line) for line in data["runs"][0]["stdout"].splitlines() if line.strip()]
+    if not cases:
+        raise ValueError("identify_recovery output: no case line")
+    short = {"body.bending_stiffness_Nm2": "EI", "body.modal_damping": "zeta"}
+    body = []
+    for c in cases:
+        ei = f"{c['ei_factor']:g}" + ("" if "." in f"{c['ei_factor']:g}" else ".0")
+        what = [f"{c['modes']} mode{'s' if c['modes'] > 1 else ''}", f"EI x {ei}"]
+        if "body.modal_damping" in c["fitted"]:
+            what.append(f"zeta {100 * c['zeta']:g} %")
+        if c["cp_shift_m"]:
+            what.append(f"centre of pressure {c['cp_shift_m']:+g} m")
+        what.append(f"{c['flight_s']:g} s")
+        err = c["errors"]
+        zeta = err.get("body.modal_damping")
+        body.append(
+            [
+                ", ".join(what),
+                ", ".join(short.get(k, k) for k in c["fitted"]),
+                f"{100 * err['body.bending_stiffness_Nm2']:+.2f} %",
+                "-" if zeta is None else f"{100 * zeta:+.1f} %",
+            ]
+        )
+    table = _table(["flight", "fitted", "EI error", "damping error"], body)
+    return f"{table}\n\n(`{IDENTIFY}`, {when}.)"
+
+
 BLOCKS: dict[str, Block] = {
     b.name: b
     for b in [
@@ -787,6 +847,13 @@ BLOCKS: dict[str, Block] = {
             doc="FlexRocket3D-v1: PID, LQR, zero on 100 dispersed and severe episodes",
         ),
         Block(
+            "standalone",
+            render_standalone,
+            (STANDALONE, STANDALONE_REF),
+            slow=True,
+            doc="the stand-alone policy, the PID and the teacher on unseen dispersed episodes",
+        ),
+        Block(
             "margins-3d",
             render_margins_3d,
             ("flexrocket design --env flexrocket/FlexRocket3D-v0",),
@@ -814,6 +881,13 @@ BLOCKS: dict[str, Block] = {
             (RENDER_BENCH,),
             measured=True,
             doc="rgb_array frame times (machine-dependent)",
+        ),
+        Block(
+            "identify",
+            render_identify,
+            (IDENTIFY,),
+            measured=True,
+            doc="flexrocket identify: EI and damping recovered from noisy synthetic flights",
         ),
         Block(
             "mc-wall",

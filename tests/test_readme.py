@@ -497,7 +497,7 @@ def test_figure_blocks_are_found():
     names = [r.name for r in _REGIONS]
     assert set(names) <= set(readme_figures.BLOCKS), sorted(set(names) - set(readme_figures.BLOCKS))
     want = {"reproduction", "linear-poles", "design", "eval-planar", "eval-3d", "eval-v1"}
-    want |= {"margins-3d", "render-times"}
+    want |= {"margins-3d", "render-times", "eval-3d-v1", "identify", "standalone"}
     assert want <= set(names), sorted(want - set(names))
     for r in _REGIONS:
         block = readme_figures.BLOCKS[r.name]
