@@ -199,7 +199,8 @@ class _Progress:
         self.bar, self.tag = bar, tag
 
     def start(self, info: Any) -> None:
-        """Nothing at the reset."""
+        """The controller of the batch."""
+        self.bar.set_postfix_str(self.tag, refresh=True)
 
     def step(self, k: int, info: Any, active: Any) -> None:
         """The control step reached, every 250 steps (5 s of flight)."""
