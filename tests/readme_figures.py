@@ -558,13 +558,14 @@ def render_standalone(dirs: list[Path], current: str) -> str:
     pid, teacher = summary(dirs[1] / "summary.csv")
     cap = 1.1 * pid["mean_bending_frac"]
     above = "above" if teacher["mean_bending_frac"] > cap else "within"
-    return f"""On {int(sa["episodes"])} unseen dispersed episodes (seeds from 20,000,000, the first
-command): {burnouts(sa)} burnouts, pitch RMS {sa["pitch_rms_deg"]:.3f} deg, mean peak root moment
+    n = int(sa["episodes"])
+    return _wrap(f"""On {n} unseen dispersed episodes (seeds from 20,000,000, the first command):
+{burnouts(sa)} burnouts, pitch RMS {sa["pitch_rms_deg"]:.3f} deg, mean peak root moment
 {sa["mean_bending_frac"]:.3f} of the limit, against the PID's {burnouts(pid)},
 {pid["pitch_rms_deg"]:.3f} deg and {pid["mean_bending_frac"]:.3f} and the teacher's (the shipped
 residual policy) {burnouts(teacher)}, {teacher["pitch_rms_deg"]:.3f} deg and
 {teacher["mean_bending_frac"]:.3f} on {int(pid["episodes"])} episodes of the same seeds (the
-second command); the teacher is {above} the issue's 1.1 x PID cap on that load ({cap:.3f})."""
+second command); the teacher is {above} the issue's 1.1 x PID cap on that load ({cap:.3f}).""")
 
 
 def _where(label: str) -> str:
