@@ -18,6 +18,7 @@ __all__ = [
     "ENV_ID",
     "ENV_ID_3D",
     "ENV_ID_3D_V1",
+    "ENV_ID_3D_V2",
     "ENV_ID_RESIDUAL",
     "ENV_ID_V1",
     "REWARD_THRESHOLD",
@@ -30,6 +31,8 @@ ENV_ID_RESIDUAL = "flexrocket/FlexRocketResidual-v0"
 ENV_ID_V1 = "flexrocket/FlexRocket-v1"
 #: the 3-D env with the station loads as the bending limit (issues 13, 15)
 ENV_ID_3D_V1 = "flexrocket/FlexRocket3D-v1"
+#: 3-D v1 with the planar v1 load-fidelity terms on (issue 13 item 2 in 3-D)
+ENV_ID_3D_V2 = "flexrocket/FlexRocket3D-v2"
 #: mean episode return that counts as solved: a 3500-step burn with a tracking reward of at
 #: most 1 per step plus the burnout bonus of 100 (agents/training.py explains the figure)
 REWARD_THRESHOLD = 3300.0
@@ -43,6 +46,7 @@ def _register() -> None:
         (ENV_ID_3D, "flex_rocket3d_v0:FlexRocket3DEnv", "vector3d:FlexRocket3DVectorEnv"),
         (ENV_ID_V1, "flex_rocket_v1:FlexRocketV1Env", "vector:FlexRocketV1VectorEnv"),
         (ENV_ID_3D_V1, "flex_rocket3d_v1:FlexRocket3DV1Env", "vector3d:FlexRocket3DV1VectorEnv"),
+        (ENV_ID_3D_V2, "flex_rocket3d_v2:FlexRocket3DV2Env", "vector3d:FlexRocket3DV2VectorEnv"),
     )
     for env_id, single, vector in envs:
         if env_id not in registry:

@@ -13,7 +13,7 @@ import flexrocket_env  # noqa: E402,F401
 from agents.controllers.base import ZeroController, check_controller  # noqa: E402
 from agents.controllers.registry import REGISTRY, make_controller  # noqa: E402
 from agents.rollout import rollout  # noqa: E402
-from flexrocket_env import ENV_ID, ENV_ID_3D, ENV_ID_3D_V1, ENV_ID_V1  # noqa: E402
+from flexrocket_env import ENV_ID, ENV_ID_3D, ENV_ID_3D_V1, ENV_ID_3D_V2, ENV_ID_V1  # noqa: E402
 from flexrocket_env.dynamics.params import ConfigError  # noqa: E402
 
 
@@ -83,7 +83,7 @@ def test_registry_names_and_errors():
     assert list(REGISTRY) == ["pid", "lqr", "zero", "pid_lr"]
     _, kw, cfg = make_controller("lqr", {"observation_mode": "sensors"}, {})
     assert kw["observation_mode"] == "full_state" and cfg["type"] == "lqr"
-    assert REGISTRY["lqr"].envs == (ENV_ID, ENV_ID_3D, ENV_ID_V1, ENV_ID_3D_V1)  # 3-D: lqr3d
+    assert REGISTRY["lqr"].envs == (ENV_ID, ENV_ID_3D, ENV_ID_V1, ENV_ID_3D_V1, ENV_ID_3D_V2)
     with pytest.raises(ConfigError, match="must be pid, lqr, zero, pid_lr or the path"):
         make_controller("bogus", {}, {})
     with pytest.raises(ConfigError, match="env_id"):

@@ -18,11 +18,11 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from flexrocket_env import ENV_ID, ENV_ID_3D, ENV_ID_3D_V1, ENV_ID_V1
+from flexrocket_env import ENV_ID, ENV_ID_3D, ENV_ID_3D_V1, ENV_ID_3D_V2, ENV_ID_V1
 from flexrocket_env.config import is_3d_vehicle, load_vehicle, load_vehicle3d, read_config
 from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.envs.task import make_task, make_task_v1
-from flexrocket_env.envs.task3d import make_task3d, make_task3d_v1
+from flexrocket_env.envs.task3d import make_task3d, make_task3d_v1, make_task3d_v2
 
 __all__ = [
     "Actuator",
@@ -40,6 +40,7 @@ TASKS = {
     ENV_ID_3D: make_task3d,
     ENV_ID_V1: make_task_v1,
     ENV_ID_3D_V1: make_task3d_v1,
+    ENV_ID_3D_V2: make_task3d_v2,
 }
 #: keywords ``gymnasium.make`` takes for itself, not the env's task
 _MAKE_KWARGS = ("max_episode_steps", "render_mode", "disable_env_checker")

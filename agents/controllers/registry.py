@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flexrocket_env import ENV_ID, ENV_ID_3D, ENV_ID_3D_V1, ENV_ID_V1
+from flexrocket_env import ENV_ID, ENV_ID_3D, ENV_ID_3D_V1, ENV_ID_3D_V2, ENV_ID_V1
 from flexrocket_env.dynamics.params import ConfigError, to_dict
 
 from .base import Controller, ZeroController
@@ -27,9 +27,9 @@ from .pid_lr import PIDLRConfig, PIDLRController
 
 __all__ = ["ENV_IDS", "REGISTRY", "ControllerEntry", "make_controller", "register", "label"]
 
-ENV_IDS = (ENV_ID, ENV_ID_3D, ENV_ID_V1, ENV_ID_3D_V1)
+ENV_IDS = (ENV_ID, ENV_ID_3D, ENV_ID_V1, ENV_ID_3D_V1, ENV_ID_3D_V2)
 #: the 3-D envs (two gimbal axes)
-ENV_IDS_3D = (ENV_ID_3D, ENV_ID_3D_V1)
+ENV_IDS_3D = (ENV_ID_3D, ENV_ID_3D_V1, ENV_ID_3D_V2)
 
 #: build(env_kwargs, configs, env_id, n) -> (controller, resolved config for the reports)
 Builder = Callable[[dict[str, Any], Mapping[str, str], str, int], tuple[Controller, dict]]

@@ -39,7 +39,7 @@ from ._jit import njit
 from ._small_linalg import inv2, solve_aug
 from .kinematics3d import gimbal_dcm_into, quat_rate, quat_to_dcm_into
 from .loads import mass_flow, thrust
-from .loads3d import aero3d, air_data3d
+from .loads3d import aero3d, air_data3d, air_data3d_at, cp_state
 
 __all__ = ["rhs3d", "rhs3d_ws", "work3d", "Work3", "body_terms"]
 
@@ -155,7 +155,16 @@ def _body_into(
         t0, t1, t2 = _cx(XCM, 0.0, 0.0, m1 * gv0, m1 * gv1, m1 * gv2)
     else:
         t0, t1, t2 = _cx(s0, s1, s2, gv0, gv1, gv2)  # distributed: sum r m g = s x g
-    qbar, alpha_t, n2, n3 = air_data3d(C, y[lx.VEL : lx.VEL + 3], y[lx.POS + 1], p, wind)
+    if p[lx.ALPHA_CP3] == 0.0:
+        qbar, alpha_t, n2, n3 = air_data3d(C, y[lx.VEL : lx.VEL + 3], y[lx.POS + 1], p, wind)
+    else:
+        # option alpha_point (v2): the air data of the deformed body at x_cp, the planar
+        # loads.air_data_at (Eq. 9) in both lateral planes (loads3d.air_data3d_at)
+        r0, r1, r2, e0, e1, e2, sy, sz = cp_state(md, oCP, o.slopecp, y, p)
+        qbar, alpha_t, n2, n3 = air_data3d_at(
+            C, y[lx.VEL : lx.VEL + 3], y[lx.OMG : lx.OMG + 3], y[lx.POS + 1], p, wind,
+            r0, r1, r2, e0, e1, e2, sy, sz,
+        )  # fmt: skip
     fx, fn, mp = aero3d(qbar, alpha_t, n2, n3, p)
     fl1, fl2 = fn * n2, fn * n3  # lateral force (0, fn n2, fn n3)
     f0 += fx
@@ -224,7 +233,9 @@ def _body_into(
     X1[3], X1[4], X1[5] = c0 + 2.0 * nq0 - t0, c1 + 2.0 * nq1 - t1, c2 + 2.0 * nq2 - t2
     # Eq. (21): A1 = [b^t, G^t] (G^t filled above)
     # Eqs. (31)-(32): Z1 = -w^t D_i w + 2 w . sum_j d_ji qdot_j + K q + C qdot
-    #   - (T Kg_T + fx Kg_D) q - phi^t f_ext   (geometric stiffness softens, erratum 2)
+    #   - (T Kg_T + fx Kg_D) q - phi^t f_ext   (geometric stiffness softens, erratum 2);
+    #   Kg_D per unit axial aero force fx at the nose (FE) or, option axial_load_drag (v2),
+    #   at x_cp (modal3d.drag_axial_load_fe; the planar axial_load.py per plane)
     for i in range(mu):
         A1[i, 0], A1[i, 1], A1[i, 2] = md[oB + i], md[oB + mu + i], md[oB + 2 * mu + i]
         kq = cq = gq = dq = 0.0

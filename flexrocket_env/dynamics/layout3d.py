@@ -41,6 +41,10 @@ NQ0 = _s.q
 J2X = PARAMS_3D.at.nozzle_roll_inertia_kgm2  # nozzle inertia about its axis x2 (kg m^2)
 O_AXALPHA = PARAMS_3D.at.total_alpha_axial  # 0: Cx with the pitch-plane alpha, 1: total
 MU3 = PARAMS_3D.at.n_modes_total  # number of modes mu (both planes)
+# option alpha_point = center_of_pressure, option axial_load_drag (FlexRocket3D-v2); the
+# planar flags ix.ALPHA_CP, ix.DRAG_KG lie outside the shared scalar block
+ALPHA_CP3 = PARAMS_3D.at.air_data_at_cp
+DRAG_KG3 = PARAMS_3D.at.drag_in_axial_load
 NP3 = len(PARAMS_3D)
 
 #: kernel modes (same values as the planar kernel)
@@ -94,14 +98,14 @@ def modal_offsets(mu: int) -> ModalOffsets:
     """Start of each block of the modal-data vector by name (and its total length, ``end``):
     M1, S0 (3), I0 (3x3), B (3, mu) Eq. 23, G (3, mu) Eq. 24, N (mu, 3, 3) Eq. 26,
     E (mu, mu) Eq. 30, P (mu, mu, 3, 3), D (mu, mu, 3) Eq. 34, K, C, KGT, KGD (mu, mu),
-    RC0 (3), PHIC (3, mu), XCM, PHICM, PHIMID, PHICP (3, mu); see ``MODAL_3D.table()``.
+    RC0 (3), PHIC (3, mu), XCM, PHICM, PHIMID, PHICP, SLOPECP (3, mu); see ``MODAL_3D.table()``.
     """
     bs, b = ix.block_start, _MB
     return ModalOffsets(
         bs(b.m1, mu), bs(b.s0, mu), bs(b.i0, mu), bs(b.b, mu), bs(b.g, mu), bs(b.n, mu),
         bs(b.e, mu), bs(b.p, mu), bs(b.d, mu), bs(b.k, mu), bs(b.c, mu), bs(b.kgt, mu),
         bs(b.kgd, mu), bs(b.rc0, mu), bs(b.phic, mu), bs(b.xcm, mu), bs(b.phicm, mu),
-        bs(b.phimid, mu), bs(b.phicp, mu), bs(_END, mu),
+        bs(b.phimid, mu), bs(b.phicp, mu), bs(b.slopecp, mu), bs(_END, mu),
     )  # fmt: skip
 
 
@@ -124,4 +128,6 @@ def pack3d(vehicle, options) -> NDArray[np.float64]:
     p[J2X] = vehicle.nozzle.roll_inertia_kgm2
     p[O_AXALPHA] = 0.0 if vehicle.aero.axial_alpha == "signed_pitch" else 1.0
     p[MU3] = vehicle.n_modes_total
+    p[ALPHA_CP3] = base[ix.ALPHA_CP]
+    p[DRAG_KG3] = base[ix.DRAG_KG]
     return p

@@ -50,6 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import fe_beam as fb
+from .axial_load import drag_geometric_stiffness
 from .basis import TIME_VARIATIONS, FEBasis, ModeBasis, TimeVariation, cantilever_basis
 from .layout import modal_stiffness
 from .layout3d import modal_offsets
@@ -67,6 +68,7 @@ __all__ = [
     "FEFamily",
     "modal_source",
     "cantilever_modal_data",
+    "drag_axial_load_fe",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -78,9 +80,13 @@ class ModalData:
 
     Shapes: ``mu`` modes, pitch-plane first.  See the module table for B..D; further:
     K, C (mu, mu) modal stiffness and damping; kg_thrust, kg_drag (mu, mu) geometric stiffness
-    per unit thrust and per unit nose axial force (subtracted); rc0 (3,), phi_c (3, mu) the
+    per unit thrust and per unit axial aerodynamic force f_x (subtracted: Z1 gains
+    -(T kg_thrust + f_x kg_drag) q); f_x acts at the nose in the FE beam's axial load (v0), at
+    the centre of pressure with the option ``axial_load_drag`` (:func:`drag_axial_load_fe`; the
+    closed-form source has no drag part without it); rc0 (3,), phi_c (3, mu) the
     thrust centroid (Eq. 28/62); x_cm and phi_cm the undeformed mass-centre station;
     phi_mid, phi_cp, phi_tip (3, mu) at L/2, the centre of pressure and the nose;
+    slope_cp (3, mu) the slopes d phi / dx at the centre of pressure (option ``alpha_point``);
     root_moment (mu,) EI phi''(0) (N m per m of q) in each mode's own plane; plane (mu,) 0/1.
     """
 
@@ -106,6 +112,7 @@ class ModalData:
     phi_tip: FloatArray
     root_moment: FloatArray
     plane: NDArray[np.int64]
+    slope_cp: FloatArray
 
     @property
     def mu(self) -> int:
@@ -169,6 +176,7 @@ def pack_modal(d: ModalData) -> FloatArray:
         d.phi_cm,
         d.phi_mid,
         d.phi_cp,
+        d.slope_cp,
     )
     out = np.concatenate([np.ravel(np.asarray(a, dtype=float)) for a in parts])
     assert out.size == modal_offsets(d.mu)[-1]
@@ -248,6 +256,10 @@ def cantilever_modal_data(
 
     xcp = min(max(vehicle.aero.center_of_pressure_m, 0.0), L)
     ei = b.bending_stiffness_Nm2[0]
+    kgd = np.zeros((mu, mu))
+    if options.axial_load_drag:
+        # the planar drag block per plane (dynamics/axial_load.py, per unit drag D = -f_x)
+        kgd[:n, :n] = kgd[n:, n:] = -drag_geometric_stiffness(cm, xcp)
     return ModalData(
         m1=m1,
         s0=s0,
@@ -261,7 +273,7 @@ def cantilever_modal_data(
         K=K,
         C=_damping(K, E, zeta),
         kg_thrust=kg,
-        kg_drag=np.zeros((mu, mu)),
+        kg_drag=kgd,
         rc0=np.array([0.5 * L, 0.0, 0.0]),
         phi_c=at(cm.phi_mid),
         x_cm=0.5 * L,
@@ -271,7 +283,25 @@ def cantilever_modal_data(
         phi_tip=at(cm.phi_tip),
         root_moment=np.tile(ei * cm.curv_root / L**2, 2),
         plane=plane,
+        slope_cp=at(cm.phi(xcp, deriv=1)),
     )
+
+
+def drag_axial_load_fe(x_nodes: FloatArray, n_thrust: FloatArray, x_a: float) -> FloatArray:
+    """Element compressive force per unit axial aerodynamic force f_x acting at ``x_a`` (m):
+    the FE beam's axial balance (:func:`.fe_beam.axial_load_per_unit_force`) with f_x at x_a
+    instead of at the nose (option ``axial_load_drag``, docs/paper-notes.md "FlexRocket-v1
+    fidelity terms" in 3-D).
+
+    The vehicle accelerates by (T + f_x) / m_tot, so the part forward of element e carries
+    its share m_fwd / m_tot of T + f_x and, if f_x acts forward of it, reacts f_x itself:
+    N_e = (m_fwd / m_tot)(T + f_x) - f_x H_e, with H_e the fraction of the element aft of x_a
+    (the element mean of H(x_a - x); 1 for every element with x_a = L, the nose form).
+    ``n_thrust`` (n,) = m_fwd / m_tot; returns (n,) the f_x column ``n_thrust - H_e``.
+    """
+    x = np.asarray(x_nodes, dtype=float)
+    h = np.clip((x_a - x[:-1]) / (x[1:] - x[:-1]), 0.0, 1.0)
+    return np.asarray(n_thrust, dtype=float) - h
 
 
 # -- the lumped-mass FE body ----------------------------------------------------------------
@@ -376,18 +406,21 @@ def fe_modal_data(
         K[s, s] = modes[pl].w[1:].T @ Kc @ modes[pl].w[1:]
     K = 0.5 * (K + K.T)
 
-    def station(x: float) -> FloatArray:
+    def station(x: float, deriv: int = 0) -> FloatArray:
         return np.concatenate(
-            [_lateral(fb.hermite_at(mesh, modes[pl], x)[None, :], pl)[0] for pl in (0, 1)],
+            [_lateral(fb.hermite_at(mesh, modes[pl], x, deriv)[None, :], pl)[0] for pl in (0, 1)],
             axis=1,
         )
 
     phi_tip = station(L)
+    xcp = min(max(v.aero.center_of_pressure_m, 0.0), L)
     kgt, kgd = np.zeros((mu, mu)), np.zeros((mu, mu))
     if options.geometric_stiffness == "tip_load":
         kgt = 6.0 / (5.0 * L) * phi_tip.T @ phi_tip  # Eq. (65), erratum 2
     elif options.geometric_stiffness == "axial_load":
         nt, nd = fb.axial_load_per_unit_force(masses, float(masses.sum()) + v.nozzle.mass_kg)
+        if options.axial_load_drag:
+            nd = drag_axial_load_fe(mesh.x, nt, xcp)
         for pl in (0, 1):
             s = slice(pl * n, (pl + 1) * n)
             kgt[s, s] = fb.modal_geometric_stiffness(mesh, nt, modes[pl])
@@ -397,7 +430,6 @@ def fe_modal_data(
     x_cm = float(ints["s0"][0] / m1)
     prop = body.prop
     x_c = float(prop @ mesh.x / prop.sum()) if prop.sum() > 0 else 0.5 * L
-    xcp = min(max(v.aero.center_of_pressure_m, 0.0), L)
     ei0 = np.array([mesh.ei_pitch[0], mesh.ei_yaw[0]])
     root = np.concatenate([ei0[pl] * fb.hermite_at(mesh, modes[pl], 0.0, deriv=2) for pl in (0, 1)])
     return ModalData(
@@ -423,6 +455,7 @@ def fe_modal_data(
         phi_tip=phi_tip,
         root_moment=root,
         plane=np.repeat([0, 1], n),
+        slope_cp=station(xcp, deriv=1),
     )
 
 

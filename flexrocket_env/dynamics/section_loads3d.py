@@ -46,7 +46,7 @@ from . import layout3d as lx
 from ._jit import njit
 from .kinematics3d import gimbal_dcm_into, quat_to_dcm_into
 from .loads import mass_flow, thrust
-from .loads3d import aero3d, air_data3d
+from .loads3d import aero3d, air_data3d, air_data3d_at, cp_state
 
 __all__ = [
     "LoadTables3D",
@@ -310,7 +310,29 @@ def _point_loads(t, y, p, TAB, j, f, o, Cm, C12, gv0, gv1, gv2, wind, lt, out) -
         xcm = _lerp(TAB, j, f, o.xcm)
         _add_point(out, lt, j, f, y, mu, xcm, xcm, 0.0, 0.0,
                    m1 * gv0, m1 * gv1, m1 * gv2, 0.0, 0.0, 0.0)  # fmt: skip
-    qbar, alpha_t, n2, n3 = air_data3d(Cm, y[lx.VEL : lx.VEL + 3], y[lx.POS + 1], p, wind)
+    if p[lx.ALPHA_CP3] == 0.0:
+        qbar, alpha_t, n2, n3 = air_data3d(Cm, y[lx.VEL : lx.VEL + 3], y[lx.POS + 1], p, wind)
+    else:  # the kernel's air data at the deformed cp (kernel3d._body_into, loads3d.cp_state)
+        qd0 = q0 + mu
+        r0, r1, r2 = p[ix.XCP], 0.0, 0.0
+        e0 = e1 = e2 = sy = sz = 0.0
+        for i in range(mu):
+            qi, qdi = y[q0 + i], y[qd0 + i]
+            a0 = _lerp(TAB, j, f, o.phicp + i)
+            a1 = _lerp(TAB, j, f, o.phicp + mu + i)
+            a2 = _lerp(TAB, j, f, o.phicp + 2 * mu + i)
+            r0 += a0 * qi
+            r1 += a1 * qi
+            r2 += a2 * qi
+            e0 += a0 * qdi
+            e1 += a1 * qdi
+            e2 += a2 * qdi
+            sy += _lerp(TAB, j, f, o.slopecp + mu + i) * qi
+            sz += _lerp(TAB, j, f, o.slopecp + 2 * mu + i) * qi
+        qbar, alpha_t, n2, n3 = air_data3d_at(
+            Cm, y[lx.VEL : lx.VEL + 3], y[lx.OMG : lx.OMG + 3], y[lx.POS + 1], p, wind,
+            r0, r1, r2, e0, e1, e2, sy, sz,
+        )  # fmt: skip
     fx, fn, mp = aero3d(qbar, alpha_t, n2, n3, p)
     fl1, fl2 = fn * n2, fn * n3
     if p[ix.O_AERO] == 0.0:
@@ -429,7 +451,13 @@ def bending_moments3d(
     zero = np.zeros(3)
     if p[ix.O_GRAV] == 0.0:
         points.append((np.array([md[o.xcm], 0.0, 0.0]), m1 * gvec, zero))
-    qbar, alpha_t, n2, n3 = air_data3d(C, y[lx.VEL : lx.VEL + 3], y[lx.POS + 1], p, wind)
+    if p[lx.ALPHA_CP3] == 0.0:
+        qbar, alpha_t, n2, n3 = air_data3d(C, y[lx.VEL : lx.VEL + 3], y[lx.POS + 1], p, wind)
+    else:  # option alpha_point: the kernel's air data at the deformed cp
+        cp = cp_state(md, o.phicp, o.slopecp, y, p)
+        qbar, alpha_t, n2, n3 = air_data3d_at(
+            C, y[lx.VEL : lx.VEL + 3], y[lx.OMG : lx.OMG + 3], y[lx.POS + 1], p, wind, *cp
+        )
     fx, fn, mp = aero3d(qbar, alpha_t, n2, n3, p)
     flat_ = np.array([0.0, fn * n2, fn * n3])
     L = p[ix.L]

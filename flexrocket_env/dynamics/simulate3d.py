@@ -42,7 +42,7 @@ from ._jit import njit
 from .kernel3d import rhs3d, rhs3d_ws, work3d
 from .kinematics3d import euler_from_dcm, quat_to_dcm
 from .loads import thrust
-from .loads3d import aero3d, air_data3d
+from .loads3d import aero3d, air_data3d, air_data3d_at, cp_state
 from .modal3d import ModalSource, modal_source
 from .modal_table3d import modal_table, table_coordinate, table_row
 from .params import ModelOptions, model_options, to_dict
@@ -193,7 +193,14 @@ class Trajectory3D:
             md = self.source.data(ti)
             C = quat_to_dcm(yi[lx.QUAT : lx.QUAT + 4])
             pitch, yaw, roll = euler_from_dcm(C)
-            qbar, al, n2, n3 = air_data3d(C, yi[lx.VEL : lx.VEL + 3], yi[1], p, self.wind)
+            if p[lx.ALPHA_CP3] == 0.0:
+                qbar, al, n2, n3 = air_data3d(C, yi[lx.VEL : lx.VEL + 3], yi[1], p, self.wind)
+            else:  # option alpha_point: the aerodynamic force's air data at the deformed cp
+                o = lx.modal_offsets(mu)
+                cp = cp_state(self.source.flat(ti), o.phicp, o.slopecp, yi, p)
+                qbar, al, n2, n3 = air_data3d_at(
+                    C, yi[lx.VEL : lx.VEL + 3], yi[lx.OMG : lx.OMG + 3], yi[1], p, self.wind, *cp
+                )
             fx = aero3d(qbar, al, n2, n3, p)[0]
             q = yi[lx.NQ0 : lx.NQ0 + mu]
             T = thrust(ti, p)

@@ -30,7 +30,7 @@ from ..dynamics._jit import njit, prange
 from ..dynamics.gimbal_stop3d import MODE_TORQUE_STOP, rhs3d_stop_ws
 from ..dynamics.kernel3d import Work3, rhs3d_ws, work3d
 from ..dynamics.kinematics3d import quat_to_dcm
-from ..dynamics.loads3d import air_data3d
+from ..dynamics.loads3d import air_data3d, air_data3d_at, cp_state
 from ..dynamics.modal_table3d import table_coordinate, table_row
 from ..dynamics.section_loads3d import LoadTables3D, max_load3d, station_moments3d
 from ..records import (
@@ -253,6 +253,13 @@ def _measure3(
     phy, phz = vy * sc, vz * sc
     e_p, e_y = -phz, -phy
     qbar, alpha, _n2, _n3 = air_data3d(Cm, y[lx.VEL : lx.VEL + 3], y[lx.POS + 1], p, wind)
+    qbar_a = qbar  # flight dynamic pressure at O (observation, info qbar_Pa)
+    if p[lx.ALPHA_CP3] != 0.0:  # v2: alpha and q-alpha of the aerodynamic force's air data
+        om = lx.modal_offsets(mu)
+        cp = cp_state(md, om.phicp, om.slopecp, y, p)
+        qbar_a, alpha, _n2, _n3 = air_data3d_at(
+            Cm, y[lx.VEL : lx.VEL + 3], y[lx.OMG : lx.OMG + 3], y[lx.POS + 1], p, wind, *cp
+        )
     # elastic station quantities (deflection d, its acceleration, section rotations)
     n_p = mu // 2
     dv1 = dv2 = da1 = da2 = vd1 = vd2 = 0.0
@@ -371,7 +378,7 @@ def _measure3(
     info[IN.attitude_error_rad] = math.sqrt(e_p * e_p + e_y * e_y)
     info[IN.qbar_Pa] = qbar
     info[IN.alpha_rad] = alpha
-    info[IN.qalpha_Pa_rad] = qbar * abs(alpha)
+    info[IN.qalpha_Pa_rad] = qbar_a * abs(alpha)
     info[IN.root_moment_Nm] = mroot
     info[IN.root_moment_pitch_Nm] = mp
     info[IN.root_moment_yaw_Nm] = my

@@ -20,7 +20,6 @@ from numpy.typing import NDArray
 from ..dynamics.basis import planar_basis
 from ..dynamics.modal3d import modal_source
 from ..dynamics.modal_table3d import ModalTable, modal_table
-from ..dynamics.params import model_options
 from ..dynamics.section_loads import N_STATIONS, station_columns
 from ..dynamics.section_loads3d import LoadTables3D, empty_load_tables3d
 from ..models import PLANAR, SPATIAL, Model
@@ -41,7 +40,13 @@ from ..records import (
 from . import _kernels as K
 from . import _kernels3d as K3
 from .task import make_task, make_task_v1, sample_episodes, task_constants
-from .task3d import make_task3d, make_task3d_v1, sample_episodes3d, task_constants3d
+from .task3d import (
+    make_task3d,
+    make_task3d_v1,
+    make_task3d_v2,
+    sample_episodes3d,
+    task_constants3d,
+)
 
 __all__ = [
     "AscentModel",
@@ -50,6 +55,7 @@ __all__ = [
     "PLANAR_ASCENT_V1",
     "SPATIAL_ASCENT",
     "SPATIAL_ASCENT_V1",
+    "SPATIAL_ASCENT_V2",
     "TABLE_ROWS",
 ]
 
@@ -154,11 +160,11 @@ PLANAR_ASCENT_V1 = replace(
 # -- spatial ---------------------------------------------------------------------------------
 @lru_cache(maxsize=16)
 def _vehicle_data(
-    vehicle: str, model: str, station: float, damping: float
+    vehicle: str, opts: Any, station: float, damping: float
 ) -> tuple[Any, NDArray[np.float64], ModalTable, float]:
-    """(vehicle, packed parameters, modal table, highest free-flight frequency at burnout)."""
+    """(vehicle, packed parameters, modal table, highest free-flight frequency at burnout)
+    for the model options ``opts`` (:class:`~flexrocket_env.dynamics.params.ModelOptions`)."""
     v = SPATIAL.load_vehicle(vehicle)
-    opts = model_options(model)
     p3 = SPATIAL.pack(v, opts)
     p3.setflags(write=False)
     src = modal_source(v, opts)
@@ -167,8 +173,9 @@ def _vehicle_data(
 
 
 def _prepare_spatial(task: Any) -> Prepared:
+    opts = task.model_options()  # 3-D v1/v2: with the fidelity switches
     v, p3, t, ffmax = _vehicle_data(
-        task.vehicle, task.model, task.sensor_station, task.structural_damping
+        task.vehicle, opts, task.sensor_station, task.structural_damping
     )
     tabs = K3.Tables(
         np.ascontiguousarray(t.flat),
@@ -179,7 +186,7 @@ def _prepare_spatial(task: Any) -> Prepared:
     )
     C = task_constants3d(task, p3, ffmax, t.n)
     lt = _empty_loads(t.n)
-    return Prepared(v, p3, SPATIAL.n_modes(v), C, (tabs, lt), None, t, ffmax)
+    return Prepared(v, p3, SPATIAL.n_modes(v), C, (tabs, lt), None, t, ffmax, options=opts)
 
 
 @lru_cache(maxsize=4)
@@ -188,22 +195,18 @@ def _empty_loads(nt: int) -> LoadTables3D:
 
 
 @lru_cache(maxsize=16)
-def _load_data(vehicle: str, model: str) -> LoadTables3D:
+def _load_data(vehicle: str, opts: Any) -> LoadTables3D:
     """The v1 station-load and sensor-grid tables of a 3-D vehicle, at the modal table's rows."""
     v = SPATIAL.load_vehicle(vehicle)
-    src = modal_source(v, model_options(model))
+    src = modal_source(v, opts)
     times = np.linspace(0.0, v.propulsion.burn_time_s, TABLE_ROWS)
     return SPATIAL.load_stations(v, src, N_STATIONS, times=times)[0]
 
 
 def _prepare_spatial_v1(task: Any) -> Prepared:
     prep = _prepare_spatial(task)
-    lt = _load_data(task.vehicle, task.model)
-    tabs = prep.extra[0]
-    return Prepared(
-        prep.vehicle, prep.p0, prep.mu, prep.C, (tabs, lt), None, prep.table,
-        prep.free_flight_hz_max,
-    )  # fmt: skip
+    lt = _load_data(task.vehicle, prep.options)
+    return replace(prep, extra=(prep.extra[0], lt))
 
 
 def _sample_spatial(
@@ -236,3 +239,7 @@ SPATIAL_ASCENT_V1 = replace(
     episode=EPISODE_3D_V1,
     info=INFO_3D_V1,
 )
+
+#: ``FlexRocket3D-v2``: 3-D v1 with the fidelity terms on by default (the air data at the
+#: deformed centre of pressure, the drag in the geometric stiffness' axial load)
+SPATIAL_ASCENT_V2 = replace(SPATIAL_ASCENT_V1, make_task=make_task3d_v2)

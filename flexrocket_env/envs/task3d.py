@@ -78,8 +78,10 @@ from .task import (
 __all__ = [
     "AscentTask3D",
     "AscentTask3DV1",
+    "AscentTask3DV2",
     "make_task3d",
     "make_task3d_v1",
+    "make_task3d_v2",
     "EPISODE_PARAMETERS_3D_V1",
     "sample_episodes3d",
     "EPISODE_PARAMETERS_3D",
@@ -114,14 +116,52 @@ class AscentTask3DV1(AscentTask3D, AscentTaskV1):
 
     # restated: the dataclass fields of AscentTask3D (v0 levels) come after AscentTaskV1's
     dispersion: str = config_field("nominal", choices=DISPERSION_LEVELS_V1)
-    # the planar v1 fidelity switches, at their v0 values (not in the 3-D kernel; not keywords)
-    alpha_point: str = config_field("gimbal", choices=("gimbal",), doc="3-D: air data at O")
-    axial_load_drag: bool = config_field(False, doc="3-D: thrust only in the axial load")
+    # the planar v1 fidelity switches, at the released 3-D v1 behaviour (FlexRocket3D-v2 turns
+    # them on)
+    alpha_point: str = config_field(
+        "gimbal",
+        choices=("gimbal", "center_of_pressure"),
+        doc="air data of the aerodynamic force and q-alpha: at the gimbal point O (3-D v1) or "
+        "at the deformed centre of pressure with the angular-velocity and elastic velocity "
+        "in both lateral planes (3-D v2); model option alpha_point",
+    )
+    axial_load_drag: bool = config_field(
+        False,
+        doc="axial aerodynamic force in the geometric stiffness' axial load at the centre of "
+        "pressure (3-D v2), or as 3-D v1 (FE beam: at the nose; closed-form modes: thrust "
+        "only); model option axial_load_drag",
+    )
 
     def model_options(self) -> ModelOptions:
-        """The model options of the env: the named set ``model`` (the planar v1 fidelity
-        switches of the air data and the geometric stiffness are not in the 3-D kernel)."""
-        return model_options(self.model)
+        """The model options of the env: the named set ``model`` with the switches that
+        differ from it (none at the 3-D v1 defaults: the very option set v1 was released
+        with, name included)."""
+        base = model_options(self.model)
+        over = {
+            k: getattr(self, k)
+            for k in ("alpha_point", "axial_load_drag")
+            if getattr(self, k) != getattr(base, k)
+        }
+        return model_options(base, **over) if over else base
+
+
+@dataclass(frozen=True)
+class AscentTask3DV2(AscentTask3DV1):
+    """The keyword arguments of ``FlexRocket3D-v2``: those of ``FlexRocket3D-v1`` with both
+    fidelity terms on by default (``alpha_point="center_of_pressure"``,
+    ``axial_load_drag=True``)."""
+
+    alpha_point: str = config_field(
+        "center_of_pressure",
+        choices=("center_of_pressure", "gimbal"),
+        doc="air data of the aerodynamic force and q-alpha: at the deformed centre of pressure "
+        "(3-D v2) or at the gimbal point O (3-D v1); model option alpha_point",
+    )
+    axial_load_drag: bool = config_field(
+        True,
+        doc="axial aerodynamic force in the geometric stiffness' axial load at the centre of "
+        "pressure (3-D v2) or as 3-D v1; model option axial_load_drag",
+    )
 
 
 def make_task3d(**kwargs: Any) -> AscentTask3D:
@@ -129,13 +169,14 @@ def make_task3d(**kwargs: Any) -> AscentTask3D:
     return build_task(AscentTask3D, "FlexRocket3D-v0", kwargs)
 
 
-#: FlexRocket-v1 keywords the 3-D v1 env does not take (planar fidelity terms)
-V1_PLANAR_ONLY = ("alpha_point", "axial_load_drag")
-
-
 def make_task3d_v1(**kwargs: Any) -> AscentTask3DV1:
     """Build an :class:`AscentTask3DV1` (``FlexRocket3D-v1``)."""
-    return build_task(AscentTask3DV1, "FlexRocket3D-v1", kwargs, V1_REMOVED + V1_PLANAR_ONLY)
+    return build_task(AscentTask3DV1, "FlexRocket3D-v1", kwargs, V1_REMOVED)
+
+
+def make_task3d_v2(**kwargs: Any) -> AscentTask3DV2:
+    """Build an :class:`AscentTask3DV2` (``FlexRocket3D-v2``)."""
+    return build_task(AscentTask3DV2, "FlexRocket3D-v2", kwargs, V1_REMOVED)
 
 
 def is_v1(task: AscentTask) -> bool:

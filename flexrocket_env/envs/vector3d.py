@@ -12,10 +12,10 @@ from typing import Any
 
 from gymnasium.vector import AutoresetMode
 
-from .ascent import SPATIAL_ASCENT, SPATIAL_ASCENT_V1
+from .ascent import SPATIAL_ASCENT, SPATIAL_ASCENT_V1, SPATIAL_ASCENT_V2
 from .vector import FlexRocketVectorEnv
 
-__all__ = ["FlexRocket3DVectorEnv", "FlexRocket3DV1VectorEnv"]
+__all__ = ["FlexRocket3DVectorEnv", "FlexRocket3DV1VectorEnv", "FlexRocket3DV2VectorEnv"]
 
 
 class FlexRocket3DVectorEnv(FlexRocketVectorEnv):
@@ -39,3 +39,10 @@ class FlexRocket3DV1VectorEnv(FlexRocket3DVectorEnv):
 
     def __init__(self, num_envs: int = 1, *, numeric_info: bool = True, **kwargs: Any) -> None:
         super().__init__(num_envs, numeric_info=numeric_info, **kwargs)
+
+
+class FlexRocket3DV2VectorEnv(FlexRocket3DV1VectorEnv):
+    """``num_envs`` rockets of :class:`~flexrocket_env.envs.flex_rocket3d_v2.FlexRocket3DV2Env`
+    (``FlexRocket3D-v2``), same conventions as the 3-D v1 vector env."""
+
+    _model = SPATIAL_ASCENT_V2

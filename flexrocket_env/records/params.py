@@ -80,6 +80,9 @@ PARAMS_3D = Record(
         Field("nozzle_roll_inertia_kgm2", unit="kg m^2", doc="nozzle inertia about x2"),
         Field("total_alpha_axial", doc="flag: Cx with the total alpha (else pitch alpha)"),
         Field("n_modes_total", doc="number of modes mu (both planes)"),
+        # the planar v1 flags alpha_at_cp, drag_axial_load (not in the shared scalar block)
+        Field("air_data_at_cp", doc="flag: aero air data at the deformed cp (3-D v2)"),
+        Field("drag_in_axial_load", doc="flag: f_x at x_cp in the geometric stiffness (3-D v2)"),
     ),
 )
 
@@ -117,12 +120,18 @@ MODAL_3D = Record(
         Field("k", _mu2, doc="stiffness K (mu, mu)"),
         Field("c", _mu2, doc="damping C (mu, mu)"),
         Field("kgt", _mu2, doc="geometric stiffness per unit thrust (mu, mu)"),
-        Field("kgd", _mu2, doc="geometric stiffness per unit nose axial force (mu, mu)"),
+        Field(
+            "kgd",
+            _mu2,
+            doc="geometric stiffness per unit axial aero force f_x (mu, mu): at the nose (FE), "
+            "at x_cp (option axial_load_drag)",
+        ),
         Field("rc0", 3, "m", doc="thrust centroid"),
         Field("phic", _3mu, doc="mode shapes at the thrust centroid (3, mu)"),
         Field("xcm", unit="m", doc="mass-centre station"),
         Field("phicm", _3mu, doc="mode shapes at the mass-centre station (3, mu)"),
         Field("phimid", _3mu, doc="mode shapes at L/2 (3, mu)"),
         Field("phicp", _3mu, doc="mode shapes at x_cp (3, mu)"),
+        Field("slopecp", _3mu, "1/m", doc="mode slopes d phi / dx at x_cp (3, mu)"),
     ),
 )
