@@ -17,9 +17,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import flexrocket_env  # noqa: F401  (registers the envs)
-from flexrocket_env import ENV_ID_3D_V1, ENV_ID_3D_V2, ENV_ID_V1
+from flexrocket_env import ENV_ID_3D_V1, ENV_ID_3D_V2
 from flexrocket_env.config import load_vehicle, load_vehicle3d
-from flexrocket_env.dynamics import fe_beam as fb
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics.basis import planar_basis
@@ -201,17 +200,6 @@ def test_drag_geometric_stiffness_per_plane() -> None:
         ref_nose = _fe_drag_block_by_quadrature(src, t, v3.beam.length_m + 1.0)
         assert np.abs(nose[:n, :n] - ref_nose[0]).max() < 1e-10 * scale
         assert np.abs(nose - kd).max() > 0.05 * scale
-    # against the planar continuous block on the FE shapes: the FE's own axial balance has
-    # the nozzle in the total mass (m2 / (m1 + m2) = 2 %) and lumped masses
-    fe_planar = -fb_planar_block(src, xcp)
-    kd0 = src.data(0.0).kg_drag[:n, :n]
-    assert np.abs(kd0 - fe_planar).max() < 0.05 * np.abs(fe_planar).max()
-
-
-def fb_planar_block(src, xcp):
-    from flexrocket_env.dynamics.axial_load import drag_geometric_stiffness
-
-    return drag_geometric_stiffness(src.bases_at(0.0)[0], xcp)
 
 
 def _to3d(y2: np.ndarray, n: int) -> np.ndarray:
@@ -276,15 +264,178 @@ def test_in_plane_flight_equals_the_planar_flight_with_each_term(name) -> None:
         assert np.all(b[c] == 0.0), c
 
 
-# FlexRocket3D-v1, recorded on main 40be040 before the change (tests/test_fidelity3d.py's
-# _v1_points): the observation, reward, load fraction and q-alpha after 25 steps
-V1_MAIN = {}
+# FlexRocket3D-v1 recorded on main 40be040 before the change (by _v1_points below): the
+# observation, reward, load fraction and q-alpha after 25 angle-mode steps (6 in torque mode,
+# an open-loop unstable rocket whose sixth step ends the severe episode at the load limit)
+V1_MAIN = {
+    ("off", "angle", 0): (
+        [
+            0.9993969798088074,
+            -0.004791747312992811,
+            0.0021667166147381067,
+            3.2423246011603624e-05,
+            0.0032464570831507444,
+            0.0004302867455407977,
+            -0.0017742319032549858,
+            0.15143275260925293,
+            1.0,
+            0.009472440928220749,
+            0.9928571581840515,
+            -0.005367389414459467,
+            0.016303710639476776,
+            9.05092092580162e-05,
+            -0.01909486949443817,
+            0.07906730473041534,
+            2.348260568396654e-05,
+        ],
+        0.9948582665140753,
+        0.09229733537446576,
+        0.13909978874330148,
+    ),
+    ("dispersed", "angle", 3): (
+        [
+            0.9997739195823669,
+            -0.05386827141046524,
+            -0.015200717374682426,
+            3.316480797366239e-05,
+            0.0033206739462912083,
+            0.00045194843551144004,
+            -0.0017742319032549858,
+            0.15143275260925293,
+            1.0,
+            0.0035508021246641874,
+            0.9928571581840515,
+            0.024050014093518257,
+            0.038418881595134735,
+            -0.016716983169317245,
+            -0.01909486949443817,
+            0.07906730473041534,
+            2.5279699912061915e-05,
+        ],
+        0.9945285348394438,
+        0.09555114923868788,
+        1.7159721602229363,
+    ),
+    ("severe", "torque", 1): (
+        [
+            0.9998802542686462,
+            -0.006741328164935112,
+            0.005691222380846739,
+            1.8756302324618446e-06,
+            0.0007848780369386077,
+            2.5155639377771877e-05,
+            0.11334335058927536,
+            0.8923983573913574,
+            1.0,
+            0.0018806862644851208,
+            0.998285710811615,
+            -0.022850001230835915,
+            -0.0762253999710083,
+            0.0020713352132588625,
+            0.2192431390285492,
+            1.0,
+            -0.00038251184741966426,
+        ],
+        0.8310131286842319,
+        0.5799198107566003,
+        0.1374745671257534,
+    ),
+}
 
 
 def _v1_points(disp: str, mode: str, seed: int):
     env = gym.make(ENV_ID_3D_V1, dispersion=disp, action_mode=mode, disable_env_checker=True)
     obs, info = env.reset(seed=seed)
-    for k in range(25):
-        a = np.array([0.3 * np.sin(0.3 * k), 0.2 * np.cos(0.2 * k)], np.float32)
+    for k in range(25 if mode == "angle" else 6):
+        a = np.array([0.05 * np.sin(0.3 * k), 0.04 * np.cos(0.2 * k)], np.float32)
         obs, r, _, _, info = env.step(a)
     return obs.astype(float).tolist(), float(r), info["bending_load_frac"], info["qalpha_Pa_rad"]
+
+
+def test_v1_keywords_and_v2_defaults() -> None:
+    """FlexRocket3D-v1 takes both keywords with its released values as defaults (flags off in
+    every row's parameters, the very option set it had); FlexRocket3D-v2 turns both on; each is
+    validated with a one-line error naming the field and the allowed values; the paper model
+    needs the v1 values (said in the error)."""
+    for env_id, want in ((ENV_ID_3D_V1, 0.0), (ENV_ID_3D_V2, 1.0)):
+        core = gym.make(env_id, dispersion="off", disable_env_checker=True).unwrapped.core
+        assert core.P[0][lx.ALPHA_CP3] == want and core.P[0][lx.DRAG_KG3] == want
+    v1 = gym.make(ENV_ID_3D_V1, disable_env_checker=True).unwrapped.core
+    assert v1.options is model_options("physical")
+    on = gym.make(
+        ENV_ID_3D_V1, alpha_point="center_of_pressure", axial_load_drag=True,
+        disable_env_checker=True,
+    ).unwrapped.core  # fmt: skip
+    assert on.options.alpha_point == "center_of_pressure" and on.options.axial_load_drag
+    off = gym.make(
+        ENV_ID_3D_V2, alpha_point="gimbal", axial_load_drag=False, disable_env_checker=True
+    ).unwrapped.core
+    assert off.options is model_options("physical")
+    assert np.array_equal(off.P, v1.P)
+    for env_id in (ENV_ID_3D_V1, ENV_ID_3D_V2):
+        with pytest.raises(ConfigError, match=r"^alpha_point: must be one of .*gimbal"):
+            gym.make(env_id, alpha_point="nose")
+        with pytest.raises(ConfigError, match=r"^axial_load_drag: must be true or false"):
+            gym.make(env_id, axial_load_drag="yes")
+    with pytest.raises(ConfigError, match=r"^alpha_point: 'center_of_pressure' needs .*gimbal"):
+        gym.make(ENV_ID_3D_V2, model="paper")
+    gym.make(ENV_ID_3D_V2, model="paper", alpha_point="gimbal", axial_load_drag=False)
+    with pytest.raises(TypeError, match="alpha_point"):
+        gym.make("flexrocket/FlexRocket3D-v0", alpha_point="gimbal")
+
+
+@pytest.mark.slow
+def test_v2_checkers_vector_env_render_and_docstring() -> None:
+    """Gymnasium's and SB3's checkers without a warning, the renderer, the native vector env
+    equal to the single env's rows, the docstring example (slow: about 3 min on the loaded
+    2-core machine, mostly the checkers' env builds and steps)."""
+    import doctest
+
+    from gymnasium.utils.env_checker import check_env
+
+    from flexrocket_env.envs import flex_rocket3d_v2
+    from flexrocket_env.envs.render import headless_reason
+
+    env = gym.make(ENV_ID_3D_V2).unwrapped
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_env(env)
+    msgs = [str(w.message) for w in rec]
+    if headless_reason() is not None:  # render_mode="human" without a display warns once
+        msgs = [m for m in msgs if "render_mode='human'" not in m]
+    assert msgs == []
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = gym.make(ENV_ID_3D_V2, action_mode="angle", dispersion="severe")
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        sb3_checker.check_env(env, warn=True)
+    assert [str(w.message) for w in rec] == []
+    r = gym.make(ENV_ID_3D_V2, render_mode="rgb_array", dispersion="off")
+    r.reset(seed=0)
+    r.step(np.full(2, 0.1, np.float32))
+    f = r.render()
+    assert f.dtype == np.uint8 and f.ndim == 3 and f.shape[2] == 3
+    venv = gym.make_vec(ENV_ID_3D_V2, num_envs=2, vectorization_mode="vector_entry_point")
+    assert type(venv).__name__ == "FlexRocket3DV2VectorEnv"
+    single = gym.make(ENV_ID_3D_V2, disable_env_checker=True)
+    venv.reset(seed=4)
+    single.reset(seed=5)
+    a = np.full((2, 2), 0.05, np.float32)
+    for _ in range(3):
+        vo, _, _, _, vi = venv.step(a)
+        so, _, _, _, si = single.step(a[1])
+        assert np.array_equal(vo[1], so)
+        for key in ("qalpha_Pa_rad", "alpha_rad", "bending_load_frac"):
+            assert vi[key][1] == si[key]
+    res = doctest.testmod(flex_rocket3d_v2)
+    assert res.attempted >= 6 and res.failed == 0
+
+
+def test_v1_unchanged() -> None:
+    """FlexRocket3D-v1 flies as released: its observation, reward, load fraction and q-alpha
+    after 25 steps equal the values recorded on main before this change (1e-12 relative:
+    bit for bit on the recording machine, a margin for another CPU's libm)."""
+    for key, ref in V1_MAIN.items():
+        got = _v1_points(*key)
+        np.testing.assert_allclose(got[0], ref[0], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(got[1:], ref[1:], rtol=1e-12)

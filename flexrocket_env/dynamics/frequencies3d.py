@@ -42,7 +42,10 @@ def frequencies3d(
     md = src.data(t)
     nat, eff = _frequencies(md, thrust(t, p), 0.0, mu // 2)
     # free flight: the same vehicle at its mass of time t, with every external load off
-    free = model_options(opts, thrust=False, gravity="off", aero="off")
+    # (no air: the air-data point and the drag in the axial load do not apply)
+    free = model_options(
+        opts, thrust=False, gravity="off", aero="off", alpha_point="gimbal", axial_load_drag=False
+    )
     pf = lx.pack3d(vehicle, free)
     mdf = modal_source(vehicle, free).flat(t)
     y = lx.initial_state(mu)

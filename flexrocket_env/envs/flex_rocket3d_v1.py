@@ -58,7 +58,12 @@ class FlexRocket3DV1Env(FlexRocket3DEnv):
     ## Arguments
     Those of 3-D v0 except `bending_limit_Nm` (an error in v1), plus `bending_load_limit` (1,
     in (0, 10]), `accelerometer_axis` (`"deformed"` (default) or `"undeformed"`) and
-    `dispersion="severe"` (:mod:`flexrocket_env.envs.task3d`).  A vehicle without a
+    `dispersion="severe"` (:mod:`flexrocket_env.envs.task3d`), and the two load-fidelity
+    switches of `FlexRocket-v1` at their 3-D v1 values: `alpha_point` (`"gimbal"` (default):
+    the air data at O; `"center_of_pressure"`) and `axial_load_drag` (False (default): the
+    axial aerodynamic force at the nose of the FE beam's axial load, none on the closed-form
+    modes; True: at the centre of pressure); `FlexRocket3D-v2`
+    (:mod:`.flex_rocket3d_v2`) has both on by default.  A vehicle without a
     `structure` section raises `ValueError` naming `structure.allowable_moment_Nm`.
 
     ## Version History

@@ -36,6 +36,10 @@ v1 design wind (:mod:`.task`) blowing along the drawn azimuth: the same uniforms
 wind give the peak U(0.8, 1) x 30 m/s at U(7.5, 9.5) km, width 2 km, and a 9 m/s 1-cosine gust
 along the wind's azimuth (start and duration as drawn), on the dispersed vehicle with the
 dispersed sensor noise.
+
+``FlexRocket3D-v2`` (:class:`AscentTask3DV2`) is the v1 task with the two load-fidelity
+switches (``alpha_point``, ``axial_load_drag``, keywords of both) on by default; its draws are
+v1's.
 """
 
 from __future__ import annotations
