@@ -17,7 +17,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import flexrocket_env  # noqa: F401  (registers the envs)
-from flexrocket_env import ENV_ID_3D_V1, ENV_ID_3D_V2
+from flexrocket_env import ENV_ID_3D_V1, ENV_ID_3D_V2, ENV_ID_V1
 from flexrocket_env.config import load_vehicle, load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics import layout3d as lx
@@ -439,3 +439,46 @@ def test_v1_unchanged() -> None:
         got = _v1_points(*key)
         np.testing.assert_allclose(got[0], ref[0], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(got[1:], ref[1:], rtol=1e-12)
+
+
+def test_in_plane_v2_env_flight_gives_the_planar_v1_env_flight(tmp_path) -> None:
+    """FlexRocket3D-v2 on the closed-form modes, no wind, no yaw input, flies FlexRocket-v1's
+    flight with both terms (the 3-D kernel in the plane is the planar kernel): per step the
+    q-alpha, |alpha| of the cp air data (the step kernel's info) and the pitch error equal the
+    planar env's to 1e-6 of their peak over 4 s of PID flight, the station-load maximum to
+    1e-5 (round-off of two kernels grown along the flight and two quadratures of the loads;
+    measured 1e-8, 1e-8, 9e-7, 2e-8; tests/test_station_loads3d.py allows 1e-4 for 3-D v1)."""
+    from pathlib import Path
+
+    from agents.controllers.pid import PIDController
+    from agents.controllers.pid3d import PID3DController
+
+    vehicles = Path(flexrocket_env.__file__).parent.parent / "configs" / "vehicles"
+    text = (vehicles / "paper_high_flex_3d.yaml").read_text()
+    yml = tmp_path / "phf3d_cantilever.yaml"
+    yml.write_text(text.replace("source: fe ", "source: cantilever "))
+    task = {"dispersion": "off", "pitch_vertical_s": 0.5, "pitch_kick_end_s": 3.0}
+    e2 = gym.make(ENV_ID_V1, disable_env_checker=True, **task)
+    e3 = gym.make(ENV_ID_3D_V2, disable_env_checker=True, vehicle=str(yml), **task)
+    assert e2.unwrapped.core.P[0][ix.ALPHA_CP] == 1.0 and e2.unwrapped.core.P[0][ix.DRAG_KG] == 1.0
+    c2, c3 = PIDController.from_env(e2), PID3DController.from_env(e3)
+    o2, _ = e2.reset(seed=0)
+    o3, _ = e3.reset(seed=0)
+    c2.reset()
+    c3.reset()
+    keys = ("qalpha_Pa_rad", "alpha_rad", "bending_moment_max_Nm", "pitch_error_rad")
+    rows2, rows3 = [], []
+    for _ in range(200):
+        o2, _, t2, _, i2 = e2.step(c2.act(o2[None])[0])
+        o3, _, t3, _, i3 = e3.step(c3.act(o3[None])[0])
+        assert not t2 and not t3
+        rows2.append([i2[k] for k in keys])
+        rows3.append([i3[k] for k in keys])
+    a2, a3 = np.array(rows2), np.array(rows3)
+    peak = np.abs(a2).max(axis=0)
+    assert peak[0] > 10.0 and peak[2] > 1e3  # a loaded flight
+    a2[:, 1] = np.abs(a2[:, 1])  # the 3-D alpha_rad is the total angle of attack, >= 0
+    err = np.abs(a3 - a2).max(axis=0) / peak
+    print(f"\nv2 in plane vs planar v1, max error / peak: {err}")
+    assert np.all(err < [1e-6, 1e-6, 1e-5, 1e-6])
+    assert np.all(np.abs(a3 - a2).max(axis=0) < 1e-6 * peak)
