@@ -364,8 +364,10 @@ class RecordView:
 
     def __setitem__(self, name: str, value: Any) -> None:
         sl, scalar = self._record._slot(name, self._mu)
-        v = np.asarray(value)
-        self._arr[..., sl] = v[..., None] if scalar else v
+        if scalar:  # one entry: an integer index takes the value as it is (no copy)
+            self._arr[..., sl.start] = value
+        else:
+            self._arr[..., sl] = value
 
     def __getattr__(self, name: str) -> Any:
         try:
