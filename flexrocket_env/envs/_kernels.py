@@ -377,17 +377,21 @@ def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray)
     n = y.shape[0]
     mu = int(p[ix.MU])
     nst = st.STAB.shape[0]
+    nsub = int(C[T.substeps])
+    nkeep = nsub if nst else 0
     # one scratch block per rocket-step: RK4 stages (5, n), the new and the saved state, the
-    # station moments (nst) and the step's load maxima (3)
-    work = np.empty(7 * n + nst + 3)
+    # station moments (nst), the step's load maxima (3) and (v1) each substep's start state
+    # and rhs (2 n per substep)
+    work = np.empty(7 * n + nst + 3 + 2 * n * nkeep)
     k = work[: 5 * n].reshape((5, n))
     ynew = work[5 * n : 6 * n]
     ysave = work[6 * n : 7 * n]
     for j in range(n):
         ysave[j] = y[j]
     M = work[7 * n : 7 * n + nst]
-    loads = work[7 * n + nst :]
+    loads = work[7 * n + nst : 7 * n + nst + 3]
     loads[:] = 0.0  # max |M| (N m), its station (m), max |M| / M_allow
+    keep = work[7 * n + nst + 3 :].reshape((nkeep, 2 * n))
     t0 = Tm[r]
     a = min(max(action[r, 0], -1.0), 1.0)
     wind = wind_speed(y[ix.Y], t0, d)
@@ -398,15 +402,17 @@ def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray)
         mode = ix.MODE_TORQUE
         u = a * C[T.torque_limit_Nm]
     h = C[T.substep_s]
-    nsub = int(C[T.substeps])
     rl = C[T.rate_limit_radps]
     acc = 0.0
     ok = True
+    done = 0
     for s in range(nsub):
         acc += rk4_step(t0 + s * h, y, p, mode, u, u, u, wind, h, ynew, k)
-        if nst:  # station loads at the substep's start, k[0] = rhs there (the step's input)
-            station_moments(t0 + s * h, y, k[0], p, wind, st.STAB, math.nan, M)
-            max_load(M, st.ALLOW, st.STAB, loads)
+        done += 1
+        if nkeep:  # v1: the substep's start state and rhs k[0] for the station loads below
+            for j in range(n):
+                keep[s, j] = y[j]
+                keep[s, n + j] = k[0, j]
         if not _finite_row(ynew):
             ok = False
             break
@@ -417,6 +423,11 @@ def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray)
                 y[ix.TH2D] = rl
             elif y[ix.TH2D] < -rl:
                 y[ix.TH2D] = -rl
+    # station loads at every substep's start (k[0] = rhs there, with the step's input); out
+    # of the substep loop, which stays as lean as v0's
+    for s in range(done if nkeep else 0):
+        station_moments(t0 + s * h, keep[s, :n], keep[s, n:], p, wind, st.STAB, math.nan, M)
+        max_load(M, st.ALLOW, st.STAB, loads)
     tau = acc / nsub
     if ok:
         for i in range(mu):  # small-deflection validity of the modal model
