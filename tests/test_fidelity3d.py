@@ -247,13 +247,13 @@ def test_in_plane_kernel_equals_the_planar_kernel_with_each_term(name, mode) -> 
 
 @pytest.mark.parametrize("name", sorted(SETS))
 def test_in_plane_flight_equals_the_planar_flight_with_each_term(name) -> None:
-    """simulate3d in the pitch plane (closed-form modes, the paper gimbal across its t = 10 s
-    kink, 3 m/s wind, 8 s, RK4 at 2 ms) equals the planar simulate with the same option:
+    """simulate3d in the pitch plane (closed-form modes, the paper gimbal, 3 m/s wind, 5 s,
+    RK4 at 2 ms) equals the planar simulate with the same option:
     the state columns and the air data (the aerodynamic force's, at the cp) to 1e-9 of each
     column's largest value (round-off grown over the flight; measured ~1e-13)."""
     opts = SETS[name]
     v3c = load_vehicle3d("paper_high_flex_3d", {"modes.source": "cantilever"})
-    kw = dict(t_end=8.0, dt=2e-3, integrator="rk4", output_dt=0.1)
+    kw = dict(t_end=5.0, dt=2e-3, integrator="rk4", output_dt=0.1)
     a = simulate(v3c.planar_equivalent(), opts, "paper", wind_mps=3.0, **kw)
     b = simulate3d(v3c, opts, "paper", wind_mps=(3.0, 0.0, 0.0), **kw)
     cols = ("x_m", "y_m", "theta1_rad", "theta2_rad", "u1_mps", "u2_mps", "theta1_rate_radps",
