@@ -795,7 +795,7 @@ def render_identify(dirs: list[Path], current: str) -> str:
             ]
         )
     table = _table(["flight", "fitted", "EI error", "damping error"], body)
-    return f"{table}\n\n(`{IDENTIFY}`, {when}.)"
+    return f"{table}\n\n(Measured by `{IDENTIFY}` on {when[1:-1]}.)"
 
 
 BLOCKS: dict[str, Block] = {
