@@ -6,6 +6,7 @@
     python tests/mutation.py --job task --max-children 2 --list   # also list survivors
     python tests/mutation.py --job task --again --list   # rerun the survivors (new tests)
     python tests/mutation.py --job task --sample 150     # a seeded random sample of mutants
+    python tests/mutation.py --job agents --only '*linear_controller*'   # one method's mutants
 
 Each job copies the packages, the configs and its test files into ``.mutation/<job>/`` (a
 scratch folder, git-ignored) with a ``[tool.mutmut]`` section naming the files to mutate and
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import fnmatch
 import os
 import re
 import shutil
@@ -93,7 +95,9 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
          "tests/test_task_spec.py::test_servo_torque_and_output_stage_follow_the_documented_law",
          "tests/test_task_spec.py::test_pid_bending_filter_per_action_mode",
          "tests/test_task_spec.py::test_pid_integrates_when_not_saturated_and_holds_only_into_saturation",
-         "tests/test_agents_mutants.py"],
+         "tests/test_agents_mutants.py",
+         # the small-signal law of the design study's margins, against command()
+         "tests/test_linear_controller.py"],
         {},
         {
             "agents/controllers/pid.py": ["PIDController", "bending_filter"],
@@ -236,7 +240,17 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="rerun only the survivors of the earlier run, against the current test files",
     )
+    ap.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        metavar="GLOB",
+        help="run (and score) only the mutants whose mutmut name matches GLOB (fnmatch, e.g. "
+        "'*linear_controller*'); repeatable; not with --sample",
+    )
     a = ap.parse_args(argv)
+    if a.only and a.sample:
+        ap.error("--only: not with --sample (a sample is drawn from the whole job)")
     if a.max_children < 1:
         ap.error(f"--max-children: must be >= 1, got {a.max_children}")
     work = ROOT / ".mutation" / a.job
@@ -263,13 +277,18 @@ def main(argv: list[str] | None = None) -> int:
             work = prepare(a.job, a.max_children)
             if a.sample:  # generate the mutants only (no name matches: mutmut stops there)
                 subprocess.run([*run, "no-such-mutant"], cwd=work, env=env, capture_output=True)
-        names = sample(work, JOBS[a.job][0], a.sample, a.seed) if a.sample else []
-        if names:  # sampled mutants an earlier run of the same files already decided stand
+        names = sample(work, JOBS[a.job][0], a.sample, a.seed) if a.sample else list(a.only)
+        if names and a.sample:  # sampled mutants an earlier run of these files decided stand
             done = {n for k, v in results(work).items() if k != "not checked" for n in v}
             names = [n for n in names if n not in done]
         if names or not a.sample:
             subprocess.run([*run, *names], cwd=work, env=env, check=False)
     res = results(work)
+    if a.only:
+        res = {
+            k: [n for n in v if any(fnmatch.fnmatch(n, g) for g in a.only)] for k, v in res.items()
+        }
+        print(f"mutants matching {a.only}")
     if (work / "sample.txt").exists():
         chosen = set((work / "sample.txt").read_text().split())
         res = {k: [n for n in v if n in chosen] for k, v in res.items()}
