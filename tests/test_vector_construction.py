@@ -11,10 +11,13 @@ import sys
 import pytest
 
 from flexrocket_env.envs.vector import FlexRocketV1VectorEnv, FlexRocketVectorEnv
-from flexrocket_env.envs.vector3d import FlexRocket3DVectorEnv
+from flexrocket_env.envs.vector3d import FlexRocket3DV1VectorEnv, FlexRocket3DVectorEnv
 
 
-@pytest.mark.parametrize("cls", [FlexRocketVectorEnv, FlexRocketV1VectorEnv, FlexRocket3DVectorEnv])
+@pytest.mark.parametrize(
+    "cls",
+    [FlexRocketVectorEnv, FlexRocketV1VectorEnv, FlexRocket3DVectorEnv, FlexRocket3DV1VectorEnv],
+)
 @pytest.mark.parametrize(
     "kw, match",
     [
