@@ -782,6 +782,61 @@ BLOCKS: dict[str, Block] = {
 }
 
 
+# -- line coverage per module (docs/measurements/coverage.json, from tests/coverage_report.py)
+COVERAGE = "python tests/coverage_report.py"
+
+
+def _layer(module: str) -> str:
+    parts = module.split("/")
+    return "/".join(parts[:2]) if len(parts) > 2 else parts[0] + " (top level)"
+
+
+def render_coverage(dirs: list[Path], current: str) -> str:
+    """Overall and per-layer line coverage, the modules under 80 % with their reason, and
+    the full per-module table (folded), from the committed measurement."""
+    data = json.loads((MEASUREMENTS / "coverage.json").read_text())
+    m, mods = data["machine"], data["modules"]
+    layers: dict[str, list[int]] = {}
+    for name, r in mods.items():
+        acc = layers.setdefault(_layer(name), [0, 0])
+        acc[0] += r["lines"]
+        acc[1] += r["covered"]
+    rows = [[f"`{k}`", f"{n:,}", f"{c:,}", f"{100 * c / n:.0f} %"] for k, (n, c) in layers.items()]
+    low = sorted((r["percent"], k) for k, r in mods.items() if r["percent"] < 80)
+    missing = [k for _, k in low if not mods[k].get("reason")]
+    if missing:
+        raise ValueError(f"coverage.json: modules under 80 % without a reason: {missing}")
+    low_rows = [[f"`{k}`", f"{p:.0f} %", mods[k]["reason"]] for p, k in low]
+    every = [
+        [f"`{k}`", f"{r['lines']:,}", f"{r['percent']:.0f} %", r["measured"]]
+        for k, r in sorted(mods.items())
+    ]
+    jit = sum(r["measured"] != "suite" for r in mods.values())
+    return f"""Line coverage {data["percent"]:.1f} % ({data["covered"]:,} of {data["lines"]:,} lines
+of `flexrocket_env` and `agents`; `{COVERAGE}`, {m["cores"]} x {m["cpu"]}, coverage
+{m["coverage"]}, {data["date"]}). Each module is measured by the default test run
+(`{data["runs"]["suite"]}`); the {jit} numba-compiled modules also by their unit tests with
+the JIT off (`{data["runs"]["jit-off"]}`), their figure being the union of the lines
+executed in the two runs.
+
+{_table(["layer", "lines", "covered", "line coverage"], rows)}
+
+{len(low)} modules under 80 %, each with its reason:
+
+{_table(["module", "line coverage", "why"], low_rows)}
+
+<details><summary>every module ({len(mods)})</summary>
+
+{_table(["module", "lines", "line coverage", "measured by"], every)}
+
+</details>"""
+
+
+BLOCKS["coverage"] = Block(
+    "coverage", render_coverage, doc="line coverage per module, from docs/measurements"
+)
+
+
 # -- the command ----------------------------------------------------------------------------
 def rewrite(path: Path, new: dict[int, str]) -> None:
     """Replace the bodies of the regions starting at the given marker lines."""

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from protocol_check import follows
 
 from flexrocket_env.config import load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
@@ -52,7 +53,7 @@ def _tabulated(n_stations: int, n: int = 3) -> ModeBasis:
 
 def test_every_implementation_satisfies_the_protocol() -> None:
     for b in (cantilever_basis(3, L, EI), fe_plane_basis(3, L, EI, n_elements=24), _tabulated(21)):
-        assert isinstance(b, ModeBasis)
+        assert isinstance(b, ModeBasis) and follows(b, ModeBasis) == []  # names and parameters
         assert b.n == 3 and b.length_m == pytest.approx(L, rel=1e-15)
         x = np.array([[0.0, 0.3 * L], [0.7 * L, L]])
         for deriv in (0, 1, 2):
@@ -176,7 +177,7 @@ def test_time_variations_compose_with_each_basis_family(variation: str) -> None:
         assert np.abs(f - f0).max() < 1e-9 * np.abs(f0).max()
         for pl in (0, 1):
             b_fe, b_c = fe.bases_at(t)[pl], cant.bases_at(t)[pl]
-            assert isinstance(b_fe, ModeBasis) and isinstance(b_c, ModeBasis)
+            assert follows(b_fe, ModeBasis) == [] and follows(b_c, ModeBasis) == []
             for k in ("b_hat", "g_hat", "phi_tip", "phi_mid"):
                 assert _rel(b_fe, b_c, k) < 5e-3, (k, pl)
         s_fe, s_c = fe.station(t, 0.4 * v.beam.length_m), cant.station(t, 0.4 * v.beam.length_m)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from protocol_check import follows
 
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics.kernel import rhs
@@ -17,7 +18,8 @@ CASES = [(PLANAR, "paper_high_flex"), (SPATIAL, "paper_high_flex_3d")]
 
 @pytest.mark.parametrize(("model", "vehicle"), CASES, ids=["planar", "spatial"])
 def test_both_models_follow_the_interface(model: Model, vehicle: str) -> None:
-    assert isinstance(model, Model)
+    # the Protocol's members with its parameters (isinstance alone checks only the names)
+    assert isinstance(model, Model) and follows(model, Model) == []
     v = model.load_vehicle(vehicle)
     mu = model.n_modes(v)
     assert mu > 0
@@ -71,3 +73,17 @@ def test_ascent_bindings_share_one_naming(asc) -> None:  # noqa: ANN001
     assert asc.sensors.names[:11] == PLANAR_ASCENT.sensors.names
     assert asc.n_actions == asc.model.n_gimbal_axes
     assert asc.observation("full_state") is asc.full_state
+
+
+def test_protocol_check_sees_a_changed_signature() -> None:
+    """follows() (tests/protocol_check.py) fails on what isinstance lets through: a method
+    whose parameters differ from the Protocol's, a wrong attribute type."""
+
+    class Drifted(type(PLANAR)):
+        def initial_state(self, n_modes: int):  # renamed parameter
+            return super().initial_state(n_modes)
+
+    bad = Drifted()
+    assert isinstance(bad, Model)  # the names are all there
+    got = follows(bad, Model)
+    assert len(got) == 1 and got[0].startswith("initial_state: parameters")

@@ -1,0 +1,197 @@
+"""Line coverage per module, measured and kept in ``docs/measurements/coverage.json``.
+
+    python tests/coverage_report.py            # measure (both runs below, 30+ min), write the file
+    python tests/coverage_report.py --from SUITE.json KERNELS.json   # from two earlier reports
+    python tests/readme_figures.py coverage    # then re-render the README block from the file
+
+Two runs, each a coverage.py JSON report (``--cov-report=json``; settings in
+``pyproject.toml``: the library layers, the CLI subprocesses of the tests included):
+
+1. ``suite``: the default test run (not ``slow``) under pytest-cov, :data:`SUITE`.
+2. ``jit-off``: the unit tests of the numba-compiled kernels with ``NUMBA_DISABLE_JIT=1``
+   (:data:`KERNELS`): coverage.py cannot trace inside a compiled function, so in the suite
+   run only the module-level lines of a kernel module count; with the JIT off the same
+   kernels run as plain Python and their bodies are traced.
+
+A kernel module's figure is the union of the lines executed in the two runs (both are real
+executions of the same source); every other module's figure is the suite's.  Modules under
+80 % carry the reason of :data:`REASONS` (or tests are added for them).  A plain file beside
+``tests/mutation.py`` (a development tool), not part of the installed package.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from datetime import UTC, datetime
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs" / "measurements" / "coverage.json"
+
+#: the numba-compiled modules (their JIT bodies are measured by the jit-off run)
+JIT_MODULES = (
+    "flexrocket_env/dynamics/kernel.py",
+    "flexrocket_env/dynamics/kernel3d.py",
+    "flexrocket_env/dynamics/integrators.py",
+    "flexrocket_env/dynamics/_small_linalg.py",
+    "flexrocket_env/dynamics/loads.py",
+    "flexrocket_env/dynamics/loads3d.py",
+    "flexrocket_env/dynamics/kinematics3d.py",
+    "flexrocket_env/dynamics/section_loads.py",
+    "flexrocket_env/dynamics/section_loads3d.py",
+    "flexrocket_env/envs/_kernels.py",
+    "flexrocket_env/envs/_kernels3d.py",
+)
+
+#: run 1: the default test run
+SUITE = "python -m pytest -p no:cacheprovider -n 2 --dist loadfile --cov --cov-report=json:{out}"
+
+#: run 2: the kernels' unit tests with the JIT off (plain-Python kernels: a few minutes); the
+#: end-rule tests call the reward/end rule directly, the others one right-hand side, a few
+#: RK4 steps or a station-load evaluation at a time against the dense Kane formulation
+KERNEL_TESTS = (
+    "tests/test_dense_vs_ordern.py",
+    "tests/test_3d_dense.py",
+    "tests/test_section_loads.py",
+    "tests/test_task_spec.py::test_caps_at_their_boundary",
+    "tests/test_task_spec.py::test_nan_quantities_give_a_finite_reward",
+    "tests/test_task_spec.py::test_end_rule_at_every_boundary_and_in_the_documented_order",
+    "tests/test_task_spec.py::test_reward_ratios_are_capped_at_ten",
+)
+KERNELS = (
+    "NUMBA_DISABLE_JIT=1 python -m pytest -p no:cacheprovider -n 2 -W ignore::RuntimeWarning "
+    "--cov --cov-report=json:{out} " + " ".join(KERNEL_TESTS)
+)
+
+#: why a module stays under 80 % (module -> reason); checked by tests/test_readme.py's block
+REASONS: dict[str, str] = {}
+
+
+def _run(command: str, out: Path) -> None:
+    env = dict(os.environ)
+    words = command.format(out=out).split()
+    while "=" in words[0]:
+        k, v = words.pop(0).split("=", 1)
+        env[k] = v
+    words[0] = sys.executable if words[0] == "python" else words[0]
+    print("$", command.format(out=out), file=sys.stderr)
+    subprocess.run(words, cwd=ROOT, env=env, check=False)  # a failing test still measures
+    if not out.exists():
+        raise SystemExit(f"coverage_report: {out} was not written by: {command}")
+
+
+def _files(report: Path) -> dict[str, dict]:
+    data = json.loads(report.read_text())
+    return {
+        Path(k).as_posix().split(f"{ROOT.as_posix()}/")[-1]: v for k, v in data["files"].items()
+    }
+
+
+def combine(suite: Path, kernels: Path) -> dict:
+    """The per-module table of the two reports (see the module docstring)."""
+    a, b = _files(suite), _files(kernels)
+    modules = {}
+    for name in sorted(a):
+        fa = a[name]
+        n = fa["summary"]["num_statements"]
+        if n == 0:
+            continue
+        executed = set(fa["executed_lines"])
+        how = "suite"
+        if name in JIT_MODULES and name in b:
+            executed |= set(b[name]["executed_lines"])
+            how = "suite + jit-off"
+        covered = len(executed)
+        row = {
+            "lines": n,
+            "covered": covered,
+            "percent": round(100.0 * covered / n, 1),
+            "measured": how,
+        }
+        if how != "suite":
+            row["percent_suite_only"] = round(fa["summary"]["percent_covered"], 1)
+        if name in REASONS:
+            row["reason"] = REASONS[name]
+        modules[name] = row
+    lines = sum(r["lines"] for r in modules.values())
+    covered = sum(r["covered"] for r in modules.values())
+    return {
+        "lines": lines,
+        "covered": covered,
+        "percent": round(100.0 * covered / lines, 1),
+        "modules": modules,
+    }
+
+
+def machine() -> dict:
+    cpu = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import coverage
+
+    return {
+        "cpu": cpu or platform.machine(),
+        "cores": os.cpu_count(),
+        "load_1min": round(os.getloadavg()[0], 2),
+        "python": platform.python_version(),
+        "coverage": coverage.__version__,
+    }
+
+
+def write(data: dict, out: Path = OUT) -> None:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1) + "\n")
+    tmp.replace(out)  # atomic
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument(
+        "--from",
+        dest="reports",
+        nargs=2,
+        metavar=("SUITE", "KERNELS"),
+        type=Path,
+        help="build from two earlier coverage JSON reports instead of measuring",
+    )
+    ap.add_argument("--date", default="", help="date of the --from reports (default: now)")
+    ap.add_argument("--out", type=Path, default=OUT)
+    a = ap.parse_args(argv)
+    if a.reports:
+        for p in a.reports:
+            if not p.is_file():
+                ap.error(f"--from: no coverage report {p}")
+        suite, kernels = a.reports
+        tables = combine(suite, kernels)
+    else:
+        with tempfile.TemporaryDirectory() as work:
+            suite, kernels = Path(work) / "suite.json", Path(work) / "kernels.json"
+            _run(SUITE, suite)
+            _run(KERNELS, kernels)
+            tables = combine(suite, kernels)
+    data = {
+        "date": a.date or datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "machine": machine(),
+        "runs": {"suite": SUITE.format(out="SUITE.json"), "jit-off": KERNELS.format(out="K.json")},
+        **tables,
+    }
+    write(data, a.out)
+    low = {k: r["percent"] for k, r in tables["modules"].items() if r["percent"] < 80}
+    print(f"{tables['percent']} % of {tables['lines']} lines; under 80 %: {low}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
