@@ -151,6 +151,7 @@ def test_linear_controller_structure(actuators, case):
     assert lin.dt == act.dt
     assert list(lin.input_labels) == INPUTS
     assert list(lin.output_labels) == ["theta2_cmd_rad"]
+    assert lin.name == "pid"  # the name python-control reports the system under
     nf = _filter_order(cfg, mode)
     n_pi = 1 if max(cfg.ki) > 0 else 0
     n_acc = nf if cfg.load_relief_gain != 0 or cls is ScheduledRelief else 0
