@@ -56,8 +56,10 @@ SUITE = "python -m pytest -p no:cacheprovider -n 2 --dist loadfile --cov --cov-r
 #: end-rule tests call the reward/end rule directly, the others one right-hand side, a few
 #: RK4 steps or a station-load evaluation at a time against the dense Kane formulation
 KERNEL_TESTS = (
-    "tests/test_dense_vs_ordern.py",
-    "tests/test_3d_dense.py",
+    "tests/test_dense_vs_ordern.py::test_derivatives_and_torque_agree",
+    "tests/test_dense_vs_ordern.py::test_mass_matrix_is_spd_and_matches_closed_forms",
+    "tests/test_3d_dense.py::test_order_n_matches_dense_on_random_states",
+    "tests/test_3d_dense.py::test_dense_mass_matrix_is_symmetric_positive_definite",
     "tests/test_section_loads.py::test_root_moment_equals_the_hinge_torque",
     "tests/test_section_loads.py::test_rigid_beam_closed_form",
     "tests/test_station_loads.py::test_jit_station_moments_equal_the_offline_force_summation",
