@@ -1,7 +1,7 @@
 """Line coverage per module, measured and kept in ``docs/measurements/coverage.json``.
 
     python tests/coverage_report.py            # measure (both runs below, 30+ min), write the file
-    python tests/coverage_report.py --from SUITE.json KERNELS.json   # from two earlier reports
+    python tests/coverage_report.py --from SUITE.json KERNELS.json  # from earlier reports
     python tests/readme_figures.py coverage    # then re-render the README block from the file
 
 Two runs, each a coverage.py JSON report (``--cov-report=json``; settings in
@@ -70,6 +70,11 @@ KERNEL_TESTS = (
     "tests/test_task_spec.py::test_planar_sensors_against_the_true_state",
     "tests/test_task_spec.py::test_3d_sensors_against_the_true_state",
     "tests/test_task_spec.py::test_caps_at_their_boundary",
+    "tests/test_dense_vs_ordern.py::test_burnout_and_nozzle_stop_agree",
+    "tests/test_flight.py::test_batched_rk4_equals_the_single_rocket_integrator",
+    "tests/test_fidelity.py::test_dense_formulation_agrees_with_the_order_n_kernel",
+    "tests/test_fidelity.py::test_alpha_at_the_centre_of_pressure_in_a_pure_pitch_rate",
+    "tests/test_fidelity.py::test_alpha_at_the_centre_of_pressure_with_elastic_motion",
     "tests/test_task_spec.py::test_nan_quantities_give_a_finite_reward",
     "tests/test_task_spec.py::test_end_rule_at_every_boundary_and_in_the_documented_order",
     "tests/test_task_spec.py::test_reward_ratios_are_capped_at_ten",
@@ -103,9 +108,13 @@ def _files(report: Path) -> dict[str, dict]:
     }
 
 
-def combine(suite: Path, kernels: Path) -> dict:
-    """The per-module table of the two reports (see the module docstring)."""
-    a, b = _files(suite), _files(kernels)
+def combine(suite: Path, *kernels: Path) -> dict:
+    """The per-module table of the suite's report and the jit-off report(s) (see the module
+    docstring; the jit-off run may come in parts, their executed lines are united)."""
+    a, b = _files(suite), {}
+    for k in kernels:
+        for name, f in _files(k).items():
+            b.setdefault(name, {"executed_lines": []})["executed_lines"] += f["executed_lines"]
     modules = {}
     for name in sorted(a):
         fa = a[name]
@@ -171,20 +180,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--from",
         dest="reports",
-        nargs=2,
-        metavar=("SUITE", "KERNELS"),
+        nargs="+",
+        metavar="REPORT",
         type=Path,
-        help="build from two earlier coverage JSON reports instead of measuring",
+        help="build from earlier coverage JSON reports instead of measuring: the suite's, then "
+        "the jit-off run's (one or more parts)",
     )
     ap.add_argument("--date", default="", help="date of the --from reports (default: now)")
+    ap.add_argument(
+        "--note", default="", help="what the figures do not cover (e.g. an interrupted run)"
+    )
     ap.add_argument("--out", type=Path, default=OUT)
     a = ap.parse_args(argv)
     if a.reports:
         for p in a.reports:
             if not p.is_file():
                 ap.error(f"--from: no coverage report {p}")
-        suite, kernels = a.reports
-        tables = combine(suite, kernels)
+        if len(a.reports) < 2:
+            ap.error("--from: the suite's report and at least one jit-off report")
+        tables = combine(*a.reports)
     else:
         with tempfile.TemporaryDirectory() as work:
             suite, kernels = Path(work) / "suite.json", Path(work) / "kernels.json"
@@ -195,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
         "date": a.date or datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "machine": machine(),
         "runs": {"suite": SUITE.format(out="SUITE.json"), "jit-off": KERNELS.format(out="K.json")},
+        "kernel_tests": list(KERNEL_TESTS),
+        "note": a.note,
         **tables,
     }
     write(data, a.out)

@@ -804,26 +804,31 @@ def render_coverage(dirs: list[Path], current: str) -> str:
     rows = [[f"`{k}`", f"{n:,}", f"{c:,}", f"{100 * c / n:.0f} %"] for k, (n, c) in layers.items()]
     low = sorted((r["percent"], k) for k, r in mods.items() if r["percent"] < 80)
     missing = [k for _, k in low if not mods[k].get("reason")]
-    if missing:
+    if missing and not data.get("note"):  # a complete measurement states every reason
         raise ValueError(f"coverage.json: modules under 80 % without a reason: {missing}")
-    low_rows = [[f"`{k}`", f"{p:.0f} %", mods[k]["reason"]] for p, k in low]
+    partial = "not stated: the measurement is partial (see above)"
+    low_rows = [[f"`{k}`", f"{p:.0f} %", mods[k].get("reason") or partial] for p, k in low]
     every = [
         [f"`{k}`", f"{r['lines']:,}", f"{r['percent']:.0f} %", r["measured"]]
         for k, r in sorted(mods.items())
     ]
     jit = sum(r["measured"] != "suite" for r in mods.values())
+    note = f" **{data['note']}**" if data.get("note") else ""
+    low_text = "No module under 80 %."
+    if low:
+        low_text = f"{len(low)} modules under 80 %, each with its reason:\n\n" + _table(
+            ["module", "line coverage", "why"], low_rows
+        )
     return f"""Line coverage {data["percent"]:.1f} % ({data["covered"]:,} of {data["lines"]:,} lines
 of `flexrocket_env` and `agents`; `{COVERAGE}`, {m["cores"]} x {m["cpu"]}, coverage
 {m["coverage"]}, {data["date"]}). Each module is measured by the default test run
-(`{data["runs"]["suite"]}`); the {jit} numba-compiled modules also by their unit tests with
-the JIT off (`{data["runs"]["jit-off"]}`), their figure being the union of the lines
-executed in the two runs.
+(`{data["runs"]["suite"]}`); the {jit} numba-compiled modules also by {len(data["kernel_tests"])}
+of their unit tests with `NUMBA_DISABLE_JIT=1` (`KERNEL_TESTS` in `tests/coverage_report.py`),
+their figure being the union of the lines executed in the two runs.{note}
 
 {_table(["layer", "lines", "covered", "line coverage"], rows)}
 
-{len(low)} modules under 80 %, each with its reason:
-
-{_table(["module", "line coverage", "why"], low_rows)}
+{low_text}
 
 <details><summary>every module ({len(mods)})</summary>
 
