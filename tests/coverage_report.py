@@ -13,8 +13,8 @@ Two runs, each a coverage.py JSON report (``--cov-report=json``; settings in
    run only the module-level lines of a kernel module count; with the JIT off the same
    kernels run as plain Python and their bodies are traced.
 
-A kernel module's figure is the union of the lines executed in the two runs (both are real
-executions of the same source); every other module's figure is the suite's.  Modules under
+A module's figure is the union of the lines executed in the two runs (both are real
+executions of the same source; only the kernels' bodies need the second).  Modules under
 80 % carry the reason of :data:`REASONS` (or tests are added for them).  A plain file beside
 ``tests/mutation.py`` (a development tool), not part of the installed package.
 """
@@ -85,7 +85,15 @@ KERNELS = (
 )
 
 #: why a module stays under 80 % (module -> reason); checked by tests/test_readme.py's block
-REASONS: dict[str, str] = {}
+REASONS: dict[str, str] = {
+    "flexrocket_env/envs/_kernels3d.py": (
+        "numba kernel: the jit-off selection misses the 3-D v1 station loads and deformed-axis "
+        "accelerometer, the gust and re-solved-mode branches, the 3-D full-state observation "
+        "and the threaded step; the env-level tests that fly them (test_station_loads3d.py, "
+        "test_3d_time_varying.py, test_env3d.py) take minutes each as plain Python and run "
+        "with the JIT on in the suite, where coverage cannot trace the kernel"
+    ),
+}
 
 
 def _run(command: str, out: Path) -> None:
@@ -122,10 +130,11 @@ def combine(suite: Path, *kernels: Path) -> dict:
         if n == 0:
             continue
         executed = set(fa["executed_lines"])
-        how = "suite"
-        if name in JIT_MODULES and name in b:
-            executed |= set(b[name]["executed_lines"])
-            how = "suite + jit-off"
+        how = "tests"
+        extra = set(b.get(name, {"executed_lines": []})["executed_lines"]) - executed
+        if extra or name in JIT_MODULES:
+            executed |= extra
+            how = "tests + jit-off"
         covered = len(executed)
         row = {
             "lines": n,
@@ -133,8 +142,10 @@ def combine(suite: Path, *kernels: Path) -> dict:
             "percent": round(100.0 * covered / n, 1),
             "measured": how,
         }
-        if how != "suite":
-            row["percent_suite_only"] = round(fa["summary"]["percent_covered"], 1)
+        if name in JIT_MODULES:
+            row["numba"] = True
+        if how != "tests":
+            row["percent_first_run_only"] = round(fa["summary"]["percent_covered"], 1)
         if name in REASONS:
             row["reason"] = REASONS[name]
         modules[name] = row
@@ -190,6 +201,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--note", default="", help="what the figures do not cover (e.g. an interrupted run)"
     )
+    ap.add_argument(
+        "--suite-command", default="", help="the command of a --from suite report, if not SUITE"
+    )
     ap.add_argument("--out", type=Path, default=OUT)
     a = ap.parse_args(argv)
     if a.reports:
@@ -208,7 +222,10 @@ def main(argv: list[str] | None = None) -> int:
     data = {
         "date": a.date or datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "machine": machine(),
-        "runs": {"suite": SUITE.format(out="SUITE.json"), "jit-off": KERNELS.format(out="K.json")},
+        "runs": {
+            "suite": a.suite_command or SUITE.format(out="SUITE.json"),
+            "jit-off": KERNELS.format(out="K.json"),
+        },
         "kernel_tests": list(KERNEL_TESTS),
         "note": a.note,
         **tables,

@@ -806,25 +806,29 @@ def render_coverage(dirs: list[Path], current: str) -> str:
     missing = [k for _, k in low if not mods[k].get("reason")]
     if missing and not data.get("note"):  # a complete measurement states every reason
         raise ValueError(f"coverage.json: modules under 80 % without a reason: {missing}")
-    partial = "not stated: the measurement is partial (see above)"
-    low_rows = [[f"`{k}`", f"{p:.0f} %", mods[k].get("reason") or partial] for p, k in low]
+    low_rows = [[f"`{k}`", f"{p:.0f} %", mods[k].get("reason", "")] for p, k in low]
     every = [
         [f"`{k}`", f"{r['lines']:,}", f"{r['percent']:.0f} %", r["measured"]]
         for k, r in sorted(mods.items())
     ]
-    jit = sum(r["measured"] != "suite" for r in mods.values())
+    jit = sum(bool(r.get("numba")) for r in mods.values())
     note = f" **{data['note']}**" if data.get("note") else ""
     low_text = "No module under 80 %."
-    if low:
+    if data.get("note"):
+        low_text = (
+            f"{len(low)} modules under 80 % in this partial measurement (table below); "
+            "their reasons are not established."
+        )
+    elif low:
         low_text = f"{len(low)} modules under 80 %, each with its reason:\n\n" + _table(
             ["module", "line coverage", "why"], low_rows
         )
     return f"""Line coverage {data["percent"]:.1f} % ({data["covered"]:,} of {data["lines"]:,} lines
 of `flexrocket_env` and `agents`; `{COVERAGE}`, {m["cores"]} x {m["cpu"]}, coverage
-{m["coverage"]}, {data["date"]}). Each module is measured by the default test run
-(`{data["runs"]["suite"]}`); the {jit} numba-compiled modules also by {len(data["kernel_tests"])}
-of their unit tests with `NUMBA_DISABLE_JIT=1` (`KERNEL_TESTS` in `tests/coverage_report.py`),
-their figure being the union of the lines executed in the two runs.{note}
+{m["coverage"]}, {data["date"]}). A module's figure is the union of the lines executed by
+`{data["runs"]["suite"]}` and by {len(data["kernel_tests"])} kernel unit tests run with
+`NUMBA_DISABLE_JIT=1` (`KERNEL_TESTS` in `tests/coverage_report.py`), which trace the bodies
+of the {jit} numba-compiled modules that coverage cannot see with the JIT on.{note}
 
 {_table(["layer", "lines", "covered", "line coverage"], rows)}
 
