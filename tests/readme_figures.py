@@ -782,6 +782,70 @@ BLOCKS: dict[str, Block] = {
 }
 
 
+# -- line coverage per module (docs/measurements/coverage.json, from tests/coverage_report.py)
+COVERAGE = "python tests/coverage_report.py"
+
+
+def _layer(module: str) -> str:
+    parts = module.split("/")
+    return "/".join(parts[:2]) if len(parts) > 2 else parts[0] + " (top level)"
+
+
+def render_coverage(dirs: list[Path], current: str) -> str:
+    """Overall and per-layer line coverage, the modules under 80 % with their reason, and
+    the full per-module table (folded), from the committed measurement."""
+    data = json.loads((MEASUREMENTS / "coverage.json").read_text())
+    m, mods = data["machine"], data["modules"]
+    layers: dict[str, list[int]] = {}
+    for name, r in mods.items():
+        acc = layers.setdefault(_layer(name), [0, 0])
+        acc[0] += r["lines"]
+        acc[1] += r["covered"]
+    rows = [[f"`{k}`", f"{n:,}", f"{c:,}", f"{100 * c / n:.0f} %"] for k, (n, c) in layers.items()]
+    low = sorted((r["percent"], k) for k, r in mods.items() if r["percent"] < 80)
+    missing = [k for _, k in low if not mods[k].get("reason")]
+    if missing and not data.get("note"):  # a complete measurement states every reason
+        raise ValueError(f"coverage.json: modules under 80 % without a reason: {missing}")
+    low_rows = [[f"`{k}`", f"{p:.0f} %", mods[k].get("reason", "")] for p, k in low]
+    every = [
+        [f"`{k}`", f"{r['lines']:,}", f"{r['percent']:.0f} %", r["measured"]]
+        for k, r in sorted(mods.items())
+    ]
+    jit = sum(bool(r.get("numba")) for r in mods.values())
+    note = f" **{data['note']}**" if data.get("note") else ""
+    low_text = "No module under 80 %."
+    if data.get("note"):
+        low_text = (
+            f"{len(low)} modules under 80 % in this partial measurement (table below); "
+            "their reasons are not established."
+        )
+    elif low:
+        low_text = f"{len(low)} modules under 80 %, each with its reason:\n\n" + _table(
+            ["module", "line coverage", "why"], low_rows
+        )
+    return f"""Line coverage {data["percent"]:.1f} % ({data["covered"]:,} of {data["lines"]:,} lines
+of `flexrocket_env` and `agents`; `{COVERAGE}`, {m["cores"]} x {m["cpu"]}, coverage
+{m["coverage"]}, {data["date"]}). A module's figure is the union of the lines executed by
+`{data["runs"]["suite"]}` and by {len(data["kernel_tests"])} kernel unit tests run with
+`NUMBA_DISABLE_JIT=1` (`KERNEL_TESTS` in `tests/coverage_report.py`), which trace the bodies
+of the {jit} numba-compiled modules that coverage cannot see with the JIT on.{note}
+
+{_table(["layer", "lines", "covered", "line coverage"], rows)}
+
+{low_text}
+
+<details><summary>every module ({len(mods)})</summary>
+
+{_table(["module", "lines", "line coverage", "measured by"], every)}
+
+</details>"""
+
+
+BLOCKS["coverage"] = Block(
+    "coverage", render_coverage, doc="line coverage per module, from docs/measurements"
+)
+
+
 # -- the command ----------------------------------------------------------------------------
 def rewrite(path: Path, new: dict[int, str]) -> None:
     """Replace the bodies of the regions starting at the given marker lines."""
