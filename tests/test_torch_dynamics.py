@@ -24,7 +24,12 @@ from flexrocket_env.config import load_vehicle  # noqa: E402
 from flexrocket_env.dynamics import integrators, kernel  # noqa: E402
 from flexrocket_env.dynamics import layout as ix  # noqa: E402
 from flexrocket_env.dynamics.linearize import jacobians  # noqa: E402
-from flexrocket_env.dynamics.params import ModelOptions, model_options, with_overrides  # noqa: E402
+from flexrocket_env.dynamics.params import (  # noqa: E402
+    ConfigError,
+    ModelOptions,
+    model_options,
+    with_overrides,
+)
 from flexrocket_env.records import (  # noqa: E402
     EPISODE,
     INFO,
@@ -50,7 +55,9 @@ def _one_torch_thread():
 LIM = 0.1  # nozzle angle stops (rad) of the random-state batches
 RTOL = 1e-12  # the agreement asked for (issue 18)
 
-# every value of every model switch (2 x 3 x 3 x 3 x 2^4 = 432 option sets)
+# every value of every model switch (2 x 3 x 3 x 3 x 2^4 = 864 v0 option sets), with the
+# FlexRocket-v1 fidelity switches where they are valid (alpha_point needs aero=normal_force,
+# axial_load_drag also geometric_stiffness=axial_load): 864 + 288 + 2 x 96 = 1344 sets
 CHOICES = {
     "thrust_path": ("centroid", "gimbal"),
     "geometric_stiffness": ("tip_load", "axial_load", "off"),
@@ -60,10 +67,20 @@ CHOICES = {
     "mass_loss": (True, False),
     "modal_damping": (True, False),
     "jet_damping": (False, True),
+    "alpha_point": ("gimbal", "center_of_pressure"),
+    "axial_load_drag": (False, True),
 }
-ALL_OPTIONS = [
-    ModelOptions(**dict(zip(CHOICES, combo))) for combo in itertools.product(*CHOICES.values())
-]
+
+
+def _valid(combo: tuple) -> ModelOptions | None:
+    try:
+        return ModelOptions(**dict(zip(CHOICES, combo)))
+    except ConfigError:
+        return None
+
+
+ALL_OPTIONS = [o for o in map(_valid, itertools.product(*CHOICES.values())) if o is not None]
+V1_OPTIONS = [o for o in ALL_OPTIONS if o.alpha_point != "gimbal" or o.axial_load_drag]
 NAMED = ("paper", "physical")
 
 
@@ -148,8 +165,18 @@ def rel_diff_entry(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.where(d == 0.0, 0.0, d / np.maximum(np.abs(b), 1e-300)), initial=0.0))
 
 
+_PACKED: dict[tuple[int, ModelOptions], np.ndarray] = {}
+
+
 def option_rows(vehicle, options) -> np.ndarray:
-    return np.stack([ix.pack(vehicle, o, theta2_limit_rad=LIM) for o in options])
+    """Packed parameter rows, one per option set (packed once per vehicle and option set)."""
+    rows = []
+    for o in options:
+        key = (id(vehicle), o)
+        if key not in _PACKED:
+            _PACKED[key] = ix.pack(vehicle, o, theta2_limit_rad=LIM)
+        rows.append(_PACKED[key])
+    return np.stack(rows)
 
 
 @pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
@@ -177,13 +204,20 @@ def test_rhs_equals_numba_on_every_option_set(vname: str, mode: int) -> None:
 @pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
 @pytest.mark.parametrize("vname", ["rigid", "high_flex_4"])
 def test_rk4_steps_equal_numba(vname: str, mode: int) -> None:
-    """50 steps of the env's RK4 (h = 5 ms) from random states, the named option sets and a
-    random sample of the others, inputs varying over the stages: same states and torques."""
+    """50 steps of the env's RK4 (h = 5 ms) from random states, the named option sets, a
+    random sample of the other v0 sets and of the v1 sets, inputs varying over the stages:
+    same states and torques.  Some random states of the v1 sets are violent enough to diverge
+    within the 0.25 s (at high dynamic pressure, the air data of the bending nose section):
+    those rows go non-finite in both kernels at the same step, the others agree to 1e-12."""
     rng = np.random.default_rng(7)
     v = VEHICLES[vname]
+    v0 = [o for o in ALL_OPTIONS if o not in V1_OPTIONS]
     opts = [model_options(n) for n in NAMED] + [
-        ALL_OPTIONS[i] for i in rng.choice(len(ALL_OPTIONS), 30, replace=False)
+        v0[i] for i in rng.choice(len(v0), 30, replace=False)
     ]
+    n_v0 = len(opts)
+    rng1 = np.random.default_rng(8)
+    opts += [V1_OPTIONS[i] for i in rng1.choice(len(V1_OPTIONS), 30, replace=False)]
     P = option_rows(v, opts)
     Y, t, u, wind = random_batch(P, mode, rng)
     t = np.minimum(t, 60.0)  # keep the burnout (a step in thrust) out of the 0.25 s window
@@ -201,11 +235,13 @@ def test_rk4_steps_equal_numba(vname: str, mode: int) -> None:
             )
             Yn[r] = out
         Yt, tau_t = td.rk4_step(*as_t(ts), Yt, *as_t(Pr), mode, *as_t(u0, uh, u1, wind), h)
-        assert rel_diff(tau_t.numpy(), tau_n) < RTOL
-    assert np.all(np.isfinite(Yn))
+        ok = np.isfinite(Yn).all(axis=1)
+        assert np.array_equal(np.isfinite(Yt.numpy()).all(axis=1), ok)  # diverged alike
+        assert rel_diff(tau_t.numpy()[ok], tau_n[ok]) < RTOL
+    assert ok[:n_v0].all() and ok.sum() >= len(ok) - 10
     # the stop held the nozzle inside +-LIM in both
-    assert np.all(np.abs(Yn[:, ix.TH2]) <= LIM) and np.all(np.abs(Yt[:, ix.TH2].numpy()) <= LIM)
-    assert rel_diff(Yt.numpy(), Yn) < RTOL
+    assert np.all(np.abs(Yn[ok, ix.TH2]) <= LIM) and np.all(np.abs(Yt[ok, ix.TH2].numpy()) <= LIM)
+    assert rel_diff(Yt.numpy()[ok], Yn[ok]) < RTOL
 
 
 def test_rk4_steps_equal_the_batched_numba_integrator() -> None:
@@ -459,19 +495,31 @@ def test_bad_arguments_name_the_argument() -> None:
         td.rhs(0.0, y.double(), p, 7, 0.0)
 
 
-@pytest.mark.parametrize(
-    "option", [{"alpha_point": "center_of_pressure"}, {"axial_load_drag": True}]
-)
-def test_v1_fidelity_options_are_refused_not_ignored(option: dict) -> None:
-    """FlexRocket-v1's fidelity terms are not in the torch kernel: a packed vector asking for
-    one is an error naming the option (flying the v0 physics instead would be a silent
-    change of what the user asked for)."""
-    opts = model_options("physical", **option)
-    p = torch.as_tensor(ix.pack(VEHICLES["low_flex_2"], opts, theta2_limit_rad=LIM))
-    y = torch.zeros(3, STATE.size(2), dtype=torch.float64)
-    name = next(iter(option))
-    with pytest.raises(NotImplementedError, match=name):
-        td.rhs(0.0, y, p, ACCEL, 0.0)
+@pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
+def test_v1_fidelity_options_are_flown_not_ignored(mode: int) -> None:
+    """FlexRocket-v1's fidelity terms (air data at the deformed centre of pressure, drag in
+    the axial load) in the torch kernel: equal to numba with them on, and the difference they
+    make is far above the agreement (so neither is silently the v0 physics)."""
+    rng = np.random.default_rng(31 + mode)
+    v = VEHICLES["high_flex_4"]
+    base = model_options("physical")
+    opts = [
+        model_options(base, alpha_point=a, axial_load_drag=dr)
+        for a in ("gimbal", "center_of_pressure")
+        for dr in (False, True)
+    ] * 16
+    P = option_rows(v, opts)
+    Y, t, u, wind = random_batch(P, mode, rng)
+    D, tau = numba_rhs(t, Y, P, mode, u, wind)
+    dy, tau_t = td.rhs(*as_t(t, Y, P), mode, *as_t(u, wind))
+    assert rel_diff(dy.numpy(), D) < RTOL and rel_diff(tau_t.numpy(), tau) < RTOL
+    for flag in (ix.ALPHA_CP, ix.DRAG_KG):
+        off = P.copy()
+        off[:, flag] = 0.0
+        d_off, _ = td.rhs(*as_t(t, Y, off), mode, *as_t(u, wind))
+        on = P[:, flag] != 0.0
+        q_rate = STATE.slice("q_rate", 4)
+        assert rel_diff(d_off.numpy()[on][:, q_rate], D[on][:, q_rate]) > 1e-6
 
 
 def test_dynamics_and_envs_do_not_import_torch() -> None:

@@ -25,6 +25,8 @@ __all__ = [
     "param_block",
     "state_block",
     "assemble",
+    "dot",
+    "matvec",
 ]
 
 #: scalar parameter indices (records.PARAMS), e.g. ``P.length_m``
@@ -102,3 +104,21 @@ def assemble(n: int, pieces: dict[int, Tensor]) -> Tensor:
     if pos != n:
         raise ValueError(f"assemble: pieces cover {pos} entries, expected {n}")
     return torch.cat([pieces[s] for s in starts], dim=-1)
+
+
+def dot(a: Tensor, b: Tensor) -> Tensor:
+    """sum_i a_i b_i over the last axis of two (N, mu) batches, one term after the other from
+    0 (the numba kernel's order: sums of large terms agree to the last bits)."""
+    acc = torch.zeros(a.shape[0], dtype=a.dtype, device=a.device)
+    for i in range(a.shape[1]):
+        acc = acc + a[:, i] * b[:, i]
+    return acc
+
+
+def matvec(K: Tensor, q: Tensor) -> Tensor:
+    """(N, mu) products sum_j K_ij q_j of (N, mu, mu) and (N, mu) batches, summed over j in
+    order from 0 as the numba kernel does."""
+    acc = torch.zeros_like(q)
+    for j in range(q.shape[1]):
+        acc = acc + K[:, :, j] * q[:, j : j + 1]
+    return acc

@@ -13,7 +13,8 @@ inputs, the time and every packed parameter, on the CPU or a GPU, in float64.
 ``tau`` is the torque applied *by the body on the nozzle* about +z; Eq. (72) returns
 ``-tau`` (erratum 4).  Body 1 is the beam (frame 1 at the gimbal point O), body 2 the rigid
 nozzle hinged at O.  The model switches packed in the parameter vector (thrust path,
-gravity and aero forms, jet damping, geometric stiffness, modal damping) are chosen per row
+gravity and aero forms, jet damping, geometric stiffness, modal damping, and FlexRocket-v1's
+air data at the deformed centre of pressure and drag in the axial load) are chosen per row
 with ``torch.where``, and so is the angle-stop lock of the torque mode: no Python branch on
 a tensor value, no host synchronisation.
 """
@@ -24,8 +25,8 @@ import torch
 from torch import Tensor
 
 from ..dynamics.layout import MODE_ACCEL, MODE_TORQUE
-from ._batch import STATE, P, S, as_batch, assemble, param_block, state_block
-from .loads import aero_force, air_data, body_mass, mass_flow, thrust
+from ._batch import STATE, P, S, as_batch, assemble, dot, matvec, param_block, state_block
+from .loads import aero_air_data, aero_force, body_mass, mass_flow, thrust
 
 __all__ = ["rhs", "MODE_ACCEL", "MODE_TORQUE"]
 
@@ -138,17 +139,6 @@ def rhs(
             f"mode: must be MODE_ACCEL ({MODE_ACCEL}) or MODE_TORQUE ({MODE_TORQUE}), got {mode}"
         )
     y, p, mu, sc = as_batch(y, p, t=t, u=u, wind=wind)
-    for name, option in (
-        ("alpha_at_cp", 'alpha_point="center_of_pressure"'),
-        ("drag_axial_load", "axial_load_drag=True"),
-    ):
-        if bool((p[:, getattr(P, name)] != 0.0).any()):
-            # FlexRocket-v1's fidelity terms are not mirrored here: refuse them rather than
-            # fly the v0 physics in their place
-            raise NotImplementedError(
-                f"torchdyn.rhs: the model option {option} (FlexRocket-v1) is not implemented "
-                "in the torch kernel; pack the parameters with the v0 options"
-            )
     t, u, wind = sc["t"], sc["u"], sc["wind"]
     Lb = p[:, P.length_m]
     m1 = body_mass(t, p)
@@ -165,6 +155,7 @@ def rhs(
     bh, gh = param_block(p, "b_hat", mu), param_block(p, "g_hat", mu)
     phimid, phicp = param_block(p, "phi_mid", mu), param_block(p, "phi_cp", mu)
     kg = param_block(p, "kg", mu).reshape(y.shape[0], mu, mu)  # row-major K_g[i, j]
+    kgd = param_block(p, "kg_drag", mu).reshape(y.shape[0], mu, mu)  # per unit drag (v1)
     q, qd = state_block(y, "q", mu), state_block(y, "q_rate", mu)
     flag = {n: p[:, getattr(P, n)] != 0.0 for n in ("thrust_at_gimbal", "distributed_gravity")}
     m1c = m1[:, None]
@@ -173,17 +164,18 @@ def rhs(
     # g_i = m1 L g_hat_i (Eq. 58); s2 = sum b_i q_i (Eq. 63)
     b = m1c * bh
     gi = m1c * Lb[:, None] * gh
-    s2 = (b * q).sum(-1)
-    bqd = (b * qd).sum(-1)  # sum b_i qdot_i
-    qqd = (q * qd).sum(-1)  # sum q_i qdot_i
-    qsq = (q * q).sum(-1)  # sum q_i^2
-    wmid = (phimid * q).sum(-1)  # w(L/2) = sum phi_i(L/2) q_i
+    s2 = dot(b, q)
+    bqd = dot(b, qd)  # sum b_i qdot_i
+    qqd = dot(q, qd)  # sum q_i qdot_i
+    qsq = dot(q, q)  # sum q_i^2
+    wmid = dot(phimid, q)  # w(L/2) = sum phi_i(L/2) q_i
     s1 = 0.5 * m1 * Lb  # Eq. (63)
     # J1 about O: m1 L^2/3 plus the deformation term int d^2 dm = m1 |q|^2 (Eq. 27)
     J1 = m1 * Lb * Lb / 3.0 + m1 * qsq
 
-    # External loads on body 1 in frame-1 axes (Eq. 64)
-    qbar, alpha, _ua1, _ua2 = air_data(y, p, wind)
+    # External loads on body 1 in frame-1 axes (Eq. 64); the air data at O, or (flag
+    # alpha_at_cp, option alpha_point, v1) at the deformed centre of pressure, per row
+    qbar, alpha = aero_air_data(y, p, wind)
     fax, fay, maz = aero_force(qbar, alpha, p)
     gx, gy = -g * sn1, -g * c1
     fx = fax + m1 * gx
@@ -197,7 +189,7 @@ def rhs(
     centroid = ~flag["thrust_at_gimbal"]
     fx = torch.where(centroid, fx + T * C, fx)
     fy = torch.where(centroid, fy + T * S_, fy)
-    tz = torch.where(centroid, tz + 0.5 * Lb * T * S_ - wmid * T * C, tz)
+    tz = torch.where(centroid, tz + (0.5 * Lb * T * S_ - wmid * T * C), tz)
     # jet damping -|mdot| l_e^2 w, l_e from the system mass centre to the nozzle exit
     xcg = (s1 - m2 * r2) / (m1 + m2)
     le = xcg + p[:, P.exit_m]
@@ -215,7 +207,11 @@ def rhs(
     #   - T sum_j Kg_ij q_j - (modal external force)
     wc = w[:, None]
     Z1 = (k - m1c * wc * wc) * q + 2.0 * zeta * torch.sqrt(k * m1c) * qd
-    Z1 = Z1 - T[:, None] * (kg @ q[:, :, None])[:, :, 0]
+    Z1 = Z1 - T[:, None] * matvec(kg, q)
+    # option axial_load_drag (flag drag_axial_load, v1): the axial load adds the drag
+    #   D = -f_x at x_cp, - D sum_j Kg_D,ij q_j (dynamics/axial_load.py)
+    drag = torch.where(p[:, P.drag_axial_load] != 0.0, -fax, torch.zeros_like(fax))
+    Z1 = Z1 - drag[:, None] * matvec(kgd, q)
     Z1 = torch.where(
         flag["distributed_gravity"][:, None],
         Z1 - gy[:, None] * b,  # distributed: int phi_i g_y dm
