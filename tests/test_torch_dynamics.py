@@ -21,8 +21,9 @@ torch = pytest.importorskip("torch", reason="torch (the 'diff' or 'rl' extra) no
 
 from flexrocket_env import torchdyn as td  # noqa: E402
 from flexrocket_env.config import load_vehicle  # noqa: E402
-from flexrocket_env.dynamics import integrators, kernel  # noqa: E402
+from flexrocket_env.dynamics import integrators, kernel, section_loads  # noqa: E402
 from flexrocket_env.dynamics import layout as ix  # noqa: E402
+from flexrocket_env.dynamics.basis import planar_basis  # noqa: E402
 from flexrocket_env.dynamics.linearize import jacobians  # noqa: E402
 from flexrocket_env.dynamics.params import (  # noqa: E402
     ConfigError,
@@ -31,16 +32,20 @@ from flexrocket_env.dynamics.params import (  # noqa: E402
     with_overrides,
 )
 from flexrocket_env.records import (  # noqa: E402
+    ENDS,
     EPISODE,
     INFO,
+    INFO_V1,
     PARAMS,
     REWARDS,
     SENSORS,
     STATE,
+    TASK,
 )
 from flexrocket_env.torchdyn import bench  # noqa: E402
 
 ACCEL, TORQUE = ix.MODE_ACCEL, ix.MODE_TORQUE
+K_TASK = TASK.at
 
 
 @pytest.fixture(autouse=True)
@@ -462,6 +467,240 @@ def test_sensors_equal_the_env_measurement(nominal) -> None:
         for k in td.OUTPUTS[3:]:
             assert rel_diff(m[k].numpy(), info[:, INFO.index(k)]) < RTOL, k
         assert np.all(np.abs(info[:, INFO.index("root_moment_Nm")]) > 0.0)
+
+
+# -- station loads, sensors, the env's control step (FlexRocket-v1) --------------------
+def peak_rel(a: np.ndarray, b: np.ndarray) -> float:
+    """Max over a batch of moment rows of |a - b| / max_k |b_k|: the error relative to the
+    rocket's peak bending moment.  The moment near O is a small difference of the distributed
+    loads (at O it is the gimbal torque), so entry by entry it carries the round-off of those
+    loads (torch's and libm's exp/atan2 differ in the last bit), not of itself."""
+    return float(np.max(np.abs(a - b) / np.abs(b).max(axis=1, keepdims=True)))
+
+
+def stations(vehicle, n: int = 41) -> np.ndarray:
+    mu = vehicle.body.n_modes
+    L = vehicle.body.length_m
+    return section_loads.station_table(planar_basis(vehicle.body) if mu else None, L,
+                                       np.linspace(0.0, L, n))  # fmt: skip
+
+
+@pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
+@pytest.mark.parametrize("vname", list(VEHICLES))
+def test_station_loads_equal_numba_on_every_option_set(vname: str, mode: int) -> None:
+    """The force-summation moments at FlexRocket-v1's 41 stations, the torch batch against
+    numba's station_moments row by row (random states of every option set, v1 ones too), to
+    1e-12 of the peak moment; max |M|, its station and max |M| / M_allow (max_load) to 1e-12
+    and the same station; at O the moment is the gimbal torque (an identity of the equations
+    of motion, independent of both implementations) off the stops."""
+    rng = np.random.default_rng(41 + mode)
+    v = VEHICLES[vname]
+    P = option_rows(v, ALL_OPTIONS)
+    Y, t, u, wind = random_batch(P, mode, rng)
+    tab = stations(v)
+    allow = load_vehicle("paper_high_flex").structure.allowable(tab[:, 0] / tab[-1, 0])
+    D, tau = numba_rhs(t, Y, P, mode, u, wind)
+    M = np.empty((len(Y), tab.shape[0]))
+    best = np.zeros((len(Y), 3))
+    for r in range(len(Y)):
+        section_loads.station_moments(t[r], Y[r], D[r], P[r], wind[r], tab, np.nan, M[r])
+        section_loads.max_load(M[r], allow, tab, best[r])
+    Mt, tau_t = td.station_loads(*as_t(t, Y, P), mode, *as_t(u, wind), tab)
+    Mt = Mt.numpy()
+    assert peak_rel(Mt, M) < RTOL
+    assert np.median(np.abs(M).max(axis=1)) > 1e4  # real loads (some sets switch most off)
+    bt = td.max_load(torch.as_tensor(Mt), allow, tab).numpy()
+    assert np.array_equal(bt[:, 1], best[:, 1])  # the same station
+    assert rel_diff_entry(bt[:, [0, 2]], best[:, [0, 2]]) < RTOL
+    free = (mode == ACCEL) | (np.abs(Y[:, ix.TH2]) < LIM)  # the stop reacts the rest
+    scale = np.abs(M).max(axis=1)
+    assert np.all(np.abs(Mt[free, 0] - tau_t.numpy()[free]) < 1e-9 * scale[free])
+    assert np.all(Mt[:, -1] == 0.0)  # nothing forward of the nose
+
+
+def _v1_core(action_mode: str, n: int):
+    """A FlexRocket-v1 vector core (dispersed draws, seeded noise) at perturbed states of
+    the nominal flight: its rows, kernel arguments and task constants."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401
+
+    venv = gym.make_vec(
+        "flexrocket/FlexRocket-v1", num_envs=n, vectorization_mode="vector_entry_point",
+        dispersion="dispersed", action_mode=action_mode,
+    )  # fmt: skip
+    venv.reset(seed=3)
+    return venv.unwrapped.core if hasattr(venv.unwrapped, "core") else venv.core
+
+
+@pytest.mark.parametrize("action_mode", ["torque", "angle"])
+def test_env_control_step_equals_the_v1_env(nominal, action_mode: str) -> None:
+    """Three control steps of FlexRocket-v1 (its numba step kernel, float64 observations)
+    from 16 perturbed mid-flight states in the dispersed winds, replayed in torch:
+    rk4_steps_loads (the substeps, the rate saturation of the torque mode, the station-load
+    maxima) and observation/measure with the env's own noise draws (sensor_noise): states,
+    mean torque, load maxima, every sensors observation entry (both accelerometer axes: the
+    v1 deformed one here, the undeformed one in the sensor test) and the info entries equal
+    to 1e-12."""
+    from flexrocket_env.envs import _kernels as K
+
+    core = _v1_core(action_mode, 16)
+    rng = np.random.default_rng(12)
+    N, mu = core.num_envs, core.mu
+    ts = rng.uniform(5.0, 65.0, N)
+    core.Y[:] = np.stack([nominal.state_at(t) for t in ts])
+    core.Y[:, ix.NQ0 :] += rng.normal(0.0, 0.01, (N, 2 * mu))
+    core.T[:] = ts
+    args = list(core._args)
+    obs = np.zeros((N, core.n_obs))  # float64 observations (the env's are float32)
+    args[list(K.Batch._fields).index("obs")] = obs
+    C = core.C
+    h, nsub = C[K.T.substep_s], int(C[K.T.substeps])
+    tab, allow = args[len(K.Batch._fields)], args[len(K.Batch._fields) + 1]
+    mode = ACCEL if action_mode == "angle" else TORQUE
+    for _ in range(3):
+        Y0, T0, P, D = core.Y.copy(), core.T.copy(), core.P.copy(), core.D.copy()
+        a = rng.uniform(-0.5, 0.5, (N, 1))
+        K.step_serial(a, *args)
+        assert not np.any(core.code == ENDS.at.diverged)  # no row rolled back
+        wind = np.array([K.wind_speed(Y0[r, ix.Y], T0[r], D[r]) for r in range(N)])
+        if mode == TORQUE:
+            u = a[:, 0] * C[K.T.torque_limit_Nm]
+        else:
+            lim = C[K.T.theta2_limit_rad]
+            u = np.array([K._servo_accel(Y0[r, ix.TH2], Y0[r, ix.TH2D], a[r, 0] * lim, C)
+                          for r in range(N)])  # fmt: skip
+        rl = C[K.T.rate_limit_radps] if mode == TORQUE else None
+        y1, tau, loads = td.rk4_steps_loads(
+            *as_t(T0, Y0, P), mode, *as_t(u, wind), h, nsub, tab, allow, rate_limit=rl
+        )
+        assert rel_diff(y1.numpy(), core.Y) < RTOL
+        info = core.info
+        col = {n: INFO_V1.index(n) for n in INFO_V1.names}
+        assert rel_diff(tau.numpy(), info[:, col["gimbal_torque_Nm"]]) < RTOL
+        got = loads.numpy()
+        assert np.array_equal(got[:, 1], info[:, col["bending_moment_station_m"]])
+        for j, name in ((0, "bending_moment_max_Nm"), (2, "bending_load_frac")):
+            assert rel_diff_entry(got[:, j], info[:, col[name]]) < RTOL, name
+        noise = td.sensor_noise(core.seeds, core.steps)
+        T1 = torch.as_tensor(core.T.copy())
+        o = td.observation(T1, y1, *as_t(P, D, C), mode, *as_t(u, wind), noise=noise).numpy()
+        assert rel_diff(o, obs) < RTOL
+        assert np.abs(o[:, SENSORS.index("lateral_accelerometer")]).max() > 0.05
+        m = td.measure(T1, y1, *as_t(P, D), mode, *as_t(u, wind), deformed_axis=True)
+        for k in td.OUTPUTS[3:]:
+            assert rel_diff(m[k].numpy(), info[:, col[k]]) < RTOL, k
+    assert np.abs(info[:, col["bending_moment_max_Nm"]]).min() > 1e3  # real loads
+    assert np.abs(noise).max() > 0.5  # the noise is on (drawn), and is the env's
+
+
+def test_gradcheck_v1_loads_and_sensors() -> None:
+    """Autograd equals finite differences for the v1 paths on a small case (two rockets, two
+    modes, six stations, every v1 switch on): the rhs, the station moments, the load
+    maxima and the deformed-axis observation with noise, with respect to the state, the input,
+    the wind and the continuous parameters the v1 terms read (slope_cp, kg_drag, xcp_m, ...)."""
+    rng = np.random.default_rng(13)
+    v = VEHICLES["low_flex_2"]
+    opts = model_options("physical", alpha_point="center_of_pressure", axial_load_drag=True,
+                         jet_damping=True)  # fmt: skip
+    P = option_rows(v, [opts] * 2)
+    Y, t, u, wind = random_batch(P, TORQUE, rng)
+    Y[:, ix.TH2] = [0.02, -0.03]  # away from the stops
+    Y[:, ix.U1] = [300.0, 700.0]  # moving
+    Y[:, ix.NQ0 :] *= 0.2  # moderate bending: accelerations of the size of a flight's
+    u = np.array([3e3, -2e3])
+    t = np.array([20.0, 45.0])
+    tab = stations(v, 6)
+    allow = np.linspace(2e5, 5e4, 6)
+    mu = 2
+    idx = np.concatenate([np.arange(PARAMS.size(mu))[PARAMS.slice(n, mu)]
+                          for n in ("xcp_m", "cy_alpha", "cx0", "phi_cp", "slope_cp", "kg_drag",
+                                    "stiffness_Npm")]).tolist()  # fmt: skip
+    from flexrocket_env.envs.task import make_task, task_constants
+
+    C = task_constants(make_task(dispersion="off"), P[0])
+    C[K_TASK.accel_deformed_axis] = 1.0
+    d = torch.as_tensor(EPISODE.pack(
+        mu, sensor_station_m=9.0, station_slope=[0.1, 0.4], station_phi=[-1.0, 1.0],
+        root_moment_per_q=[1e6, 4e6], gyro_noise_radps=1e-3, attitude_noise_rad=1e-3,
+        accel_noise_mps2=0.05,
+    ))  # fmt: skip
+    noise = torch.as_tensor(rng.normal(size=(2, 3)))
+    T_ = lambda a: torch.as_tensor(np.asarray(a, dtype=float))  # noqa: E731
+    base = T_(P[0])
+    sp = T_(np.maximum(np.abs(P[0][idx]), 1e-3))
+    sy = T_(np.maximum(np.abs(Y), 1e-2))
+    x0 = (T_(Y), T_(u), T_(wind))
+    sx = (sy, T_(np.maximum(np.abs(u), 1.0)), T_(np.maximum(np.abs(wind), 1.0)))
+    zs = [torch.zeros_like(x, requires_grad=True) for x in x0] + [
+        torch.zeros(len(idx), dtype=torch.float64, requires_grad=True)
+    ]
+    tt = T_(t)
+
+    def point(zy, zu, zw, zp):
+        y, uu, ww = (x + s * z for x, s, z in zip(x0, sx, (zy, zu, zw)))
+        return y, uu, ww, base.index_put((torch.tensor(idx),), base[idx] + sp * zp)
+
+    def f_rhs(y, uu, ww, p):
+        return td.rhs(tt, y, p, TORQUE, uu, ww)
+
+    with torch.no_grad():  # the rockets' peak moments at the base point (a constant)
+        peak = td.station_loads(tt, *point(*zs)[:1], base, TORQUE, x0[1], x0[2], tab)[0]
+        peak = peak.abs().amax(1, keepdim=True)
+
+    def f_loads(y, uu, ww, p):
+        M, tau = td.station_loads(tt, y, p, TORQUE, uu, ww, tab)
+        best = td.max_load(M, allow, tab)
+        # the moments relative to the rocket's peak: near O they are small differences of
+        # the distributed loads, and the finite difference's rounding would dominate
+        # relative to themselves (M(0) = tau is the torque output)
+        return M[:, 1:] / peak, tau, best[:, 0], best[:, 2]
+
+    def f_obs(y, uu, ww, p):
+        return (td.observation(tt, y, p, d, C, TORQUE, uu, ww, noise=noise),)
+
+    for f in (f_rhs, f_loads, f_obs):
+        with torch.no_grad():
+            out_scale = [torch.clamp_min(o.abs(), 1e-6) for o in f(*point(*zs))]
+
+        def g(*z, f=f, out_scale=out_scale):
+            return tuple(o / s for o, s in zip(f(*point(*z)), out_scale))
+
+        assert torch.autograd.gradcheck(g, tuple(zs), eps=1e-6, atol=1e-5, rtol=1e-4)
+
+
+@pytest.mark.parametrize("mode", [ACCEL, TORQUE], ids=["accel", "torque"])
+def test_v1_jacobians_equal_linearize(nominal, mode: int) -> None:
+    """With the v1 options (air data at the deformed centre of pressure, drag in the axial
+    load), autograd's state and input Jacobians at max-q of the nominal flight against the
+    central differences of dynamics.linearize (as test_jacobians_equal_linearize, eps 1e-5)."""
+    from flexrocket_env.dynamics.linearize import operating_steps
+
+    t = 34.0
+    v = load_vehicle("paper_high_flex")
+    p = ix.pack(v, model_options("physical", alpha_point="center_of_pressure",
+                                 axial_load_drag=True))  # fmt: skip
+    assert p.shape == nominal.p.shape
+    y = nominal.state_at(t)
+    u = nominal.theta2_ddot_at(t) if mode == ACCEL else 3.0e3
+    pr = torch.as_tensor(p)
+
+    def f(z):
+        dy, tau = td.rhs(t, z[None, :-2], pr, mode, z[-2:-1], z[-1:])
+        return torch.cat([dy[0], tau])
+
+    z = torch.as_tensor(np.concatenate([y, [u, 5.0]]))
+    J = torch.autograd.functional.jacobian(f, z).numpy()
+    s = operating_steps(p, z.numpy(), 1.0)
+    row = np.max(np.abs(J) * s, axis=1, keepdims=True)
+    A, B, dtau = jacobians(p, t, y, mode, u, 5.0, eps=1e-5)
+    fd = np.vstack([np.hstack([A, B]), dtau[None]])
+    assert float(np.max(np.abs(J - fd) * s / row)) < 1e-8
+    # the v1 terms act on the Jacobian (the aeroelastic coupling of the modes)
+    p0 = ix.pack(v, model_options("physical"))
+    A0, _, _ = jacobians(p0, t, y, mode, u, 5.0, eps=1e-5)
+    n = y.size
+    assert np.max(np.abs(A0 - J[:n, :n])) > 1e-3 * np.max(np.abs(J[:n, :n]))
 
 
 # -- devices, layering, benchmark ----------------------------------------------------------
