@@ -777,6 +777,7 @@ def test_benchmark_reports_both_kernels(capsys) -> None:
     rows = bench.run(n=64, repeats=1, devices=("cpu",))
     names = {r["kernel"] for r in rows}
     assert {"numba rhs (rows)", "torch rhs", "numba rk4 (rk4_batch)", "torch rk4"} <= names
+    assert {"numba rhs v1 (rows)", "torch rhs v1", "numba loads (rows)", "torch loads"} <= names
     assert all(r["rockets_per_s"] > 0 and r["n"] == 64 for r in rows)
     bench.main(["--n", "32", "--repeats", "1"])
     out = capsys.readouterr().out

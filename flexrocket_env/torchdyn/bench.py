@@ -9,7 +9,12 @@ rockets of the ``physical`` high-flexibility vehicle at random flight states:
   in one JIT-compiled loop (one thread), and ``numba rk4 (rk4_batch)``: the same with
   :func:`~flexrocket_env.dynamics.integrators.rk4_batch` (numba threads over the rows);
 - ``torch rhs``, ``torch rhs + grad`` (a backward pass to the states), ``torch rk4`` (one
-  :func:`.rk4_step`) on the CPU, and on CUDA when a device is present.
+  :func:`.rk4_step`) on the CPU, and on CUDA when a device is present;
+- FlexRocket-v1's model: ``numba rhs v1 (rows)`` / ``torch rhs v1`` (the ``physical`` options
+  with the air data at the deformed centre of pressure and the drag in the axial load), and
+  the force-summation loads at the 41 stations, ``numba loads (rows)``
+  (:func:`~flexrocket_env.dynamics.section_loads.station_moments` after the rhs, per row)
+  beside ``torch loads`` (:func:`.section_loads.station_loads`).
 
 Each figure is the best of ``repeats`` timed calls after a warm-up call.
 """
@@ -17,6 +22,7 @@ Each figure is the best of ``repeats`` timed calls after a warm-up call.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -28,10 +34,13 @@ from ..config import load_vehicle
 from ..dynamics import integrators, kernel
 from ..dynamics import layout as ix
 from ..dynamics._jit import HAVE_NUMBA, njit
+from ..dynamics.basis import planar_basis
 from ..dynamics.params import model_options
+from ..dynamics.section_loads import N_STATIONS, station_moments, station_table
 from ..records import STATE
 from .integrators import rk4_step
 from .kernel import MODE_ACCEL, rhs
+from .section_loads import station_loads
 
 __all__ = ["run", "main"]
 
@@ -53,11 +62,24 @@ def _rhs_rows(t: float, Y: np.ndarray, P: np.ndarray, mode: int, U: np.ndarray,
         kernel.rhs(t, Y[r], P[r], mode, U[r], W[r], D[r])
 
 
-def _batch(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Random flight states (n, 8 + 2 mu), the packed parameters of the numba kernel, inputs
-    and winds."""
+@njit
+def _loads_rows(t: float, Y: np.ndarray, P: np.ndarray, mode: int, U: np.ndarray,
+                W: np.ndarray, D: np.ndarray, tab: np.ndarray, M: np.ndarray) -> None:  # fmt: skip
+    for r in range(Y.shape[0]):
+        kernel.rhs(t, Y[r], P[r], mode, U[r], W[r], D[r])
+        station_moments(t, Y[r], D[r], P[r], W[r], tab, np.nan, M[r])
+
+
+_V1 = {"alpha_point": "center_of_pressure", "axial_load_drag": True}
+
+
+def _batch(
+    n: int, seed: int = 0, v1: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Random flight states (n, 8 + 2 mu), the packed parameters of the numba kernel
+    (``physical``, with the v1 fidelity options if ``v1``), inputs and winds."""
     rng = np.random.default_rng(seed)
-    p = ix.pack(load_vehicle("paper_high_flex"), model_options("physical"))
+    p = ix.pack(load_vehicle("paper_high_flex"), model_options("physical", **(_V1 if v1 else {})))
     mu = int(p[ix.MU])
     Y = np.zeros((n, STATE.size(mu)))
     Y[:, ix.Y] = rng.uniform(0.0, 3e4, n)
@@ -83,9 +105,17 @@ def _best(f: Callable[[], Any], repeats: int, sync: Callable[[], None]) -> float
 
 
 def _torch_rows(
-    dev: str, Y: np.ndarray, pr: np.ndarray, U: np.ndarray, W: np.ndarray, repeats: int
+    dev: str,
+    Y: np.ndarray,
+    pr: np.ndarray,
+    U: np.ndarray,
+    W: np.ndarray,
+    repeats: int,
+    pr1: np.ndarray | None = None,
+    tab: np.ndarray | None = None,
 ) -> list[dict[str, Any]]:
-    """The torch figures on one device."""
+    """The torch figures on one device (``pr1``, ``tab``: the v1 parameters and the station
+    table, for the v1 rows)."""
     n = Y.shape[0]
     sync = torch.cuda.synchronize if dev.startswith("cuda") else (lambda: None)
     th = torch.get_num_threads() if dev == "cpu" else 0
@@ -104,8 +134,22 @@ def _torch_rows(
         dy, tau = rhs(30.0, yg, p, MODE_ACCEL, u, w)
         torch.autograd.grad(dy.sum() + tau.sum(), yg)
 
+    cases = [("torch rhs", f_rhs), ("torch rk4", f_rk4), ("torch rhs + grad", f_grad)]
+    if pr1 is not None and tab is not None:
+        p1 = torch.as_tensor(pr1, dtype=torch.float64, device=dev)
+        tb = torch.as_tensor(tab, dtype=torch.float64, device=dev)
+
+        def f_rhs1() -> None:
+            with torch.no_grad():
+                rhs(30.0, y, p1, MODE_ACCEL, u, w)
+
+        def f_loads() -> None:
+            with torch.no_grad():
+                station_loads(30.0, y, p1, MODE_ACCEL, u, w, tb)
+
+        cases += [("torch rhs v1", f_rhs1), ("torch loads", f_loads)]
     out = []
-    for name, f in (("torch rhs", f_rhs), ("torch rk4", f_rk4), ("torch rhs + grad", f_grad)):
+    for name, f in cases:
         sec = _best(f, repeats, sync)
         out.append(_row(name, dev, n, sec, th))
     return out
@@ -169,11 +213,29 @@ def run(
         integrators.rk4_batch(30.0, Yc, P, MODE_ACCEL, U, W, _H, 1, np.empty(n))
 
     add("numba rk4 (rk4_batch)", "cpu", _best(numba_rk4, repeats, lambda: None), nthreads)
+    _Y1, P1, _U1, _W1 = _batch(n, v1=True)  # the same states, the v1 parameters
+    v = load_vehicle("paper_high_flex")
+    L = v.body.length_m
+    tab = station_table(planar_basis(v.body), L, np.linspace(0.0, L, N_STATIONS))
+    add(
+        "numba rhs v1 (rows)",
+        "cpu",
+        _best(lambda: _rhs_rows(30.0, Y, P1, MODE_ACCEL, U, W, D), repeats, lambda: None),
+        1,
+    )
+    M = np.empty((n, N_STATIONS))
+    add(
+        "numba loads (rows)",
+        "cpu",
+        _best(lambda: _loads_rows(30.0, Y, P1, MODE_ACCEL, U, W, D, tab, M), repeats,
+              lambda: None),
+        1,
+    )  # fmt: skip
     saved = torch.get_num_threads()
     torch.set_num_threads(torch_threads)
     try:
         for dev in devices:
-            rows += _torch_rows(dev, Y, P[0], U, W, repeats)
+            rows += _torch_rows(dev, Y, P[0], U, W, repeats, P1[0], tab)
     finally:
         torch.set_num_threads(saved)
     return rows
@@ -189,7 +251,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--torch-threads", type=int, default=1, help="torch CPU threads")
     a = ap.parse_args(argv)
     rows = run(a.n, a.repeats, a.device, a.torch_threads)
-    print(f"planar kernel throughput, N = {a.n}, float64 (best of {a.repeats})")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"planar kernel throughput, N = {a.n}, float64 (best of {a.repeats}); "
+          f"load average {load:.1f} on {os.cpu_count()} cores")  # fmt: skip
     for r in rows:
         thr = f"{r['threads']} thread(s)" if r["threads"] else "GPU"
         print(f"  {r['kernel']:<24} {r['device']:<6} {r['rockets_per_s']:>12.3e} rockets/s  "
