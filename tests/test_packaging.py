@@ -101,6 +101,7 @@ def test_console_scripts_point_into_the_package(wheel: Path) -> None:
         "flexrocket-montecarlo": "flexrocket_env.cli.montecarlo:main",
         "flexrocket-video": "flexrocket_env.cli.video:main",
         "flexrocket-identify": "flexrocket_env.cli.identify:main",
+        "flexrocket-tune": "flexrocket_env.cli.tune:main",
     }
 
 

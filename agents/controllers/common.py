@@ -11,10 +11,10 @@ raises
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -25,7 +25,9 @@ from flexrocket_env.envs.task import make_task, make_task_v1
 from flexrocket_env.envs.task3d import make_task3d, make_task3d_v1
 
 __all__ = [
+    "NUMPY_OPS",
     "Actuator",
+    "ArrayOps",
     "check_dt",
     "config_from_mapping",
     "load_config",
@@ -57,6 +59,52 @@ def task_of(env_kwargs: Mapping[str, Any], env_id: str = ENV_ID) -> Any:
 
 
 T = TypeVar("T")
+
+
+class ArrayOps(Protocol):
+    """The few array operations a control law's per-step arithmetic needs besides + - * /
+    and comparisons, so the one law runs on numpy arrays (the controllers) or on another
+    array library's tensors (torch, for gradients through a closed loop:
+    :mod:`flexrocket_env.torchdyn.closed_loop`)."""
+
+    def as_float64(self, x: Any) -> Any:
+        """``x`` as a float64 array (no copy where it already is one)."""
+
+    def as_float32(self, x: Any) -> Any:
+        """``x`` rounded to float32 (the env's action dtype)."""
+
+    def clip(self, x: Any, lo: Any, hi: Any) -> Any:
+        """min(max(x, lo), hi), elementwise."""
+
+    def where(self, cond: Any, a: Any, b: Any) -> Any:
+        """``a`` where ``cond``, else ``b``, elementwise."""
+
+    def interp(self, s: Any, x: Sequence[float], values: Any) -> Any:
+        """Piecewise-linear interpolation of ``values`` at the breakpoints ``x`` (held at the
+        ends), at the points ``s`` (``numpy.interp``)."""
+
+
+class _NumpyOps:
+    """:class:`ArrayOps` of numpy (the controllers' default, their arithmetic unchanged)."""
+
+    @staticmethod
+    def as_float64(x: Any) -> Any:
+        return np.asarray(x, dtype=np.float64)
+
+    @staticmethod
+    def as_float32(x: Any) -> Any:
+        return np.asarray(x, dtype=np.float32)
+
+    @staticmethod
+    def clip(x: Any, lo: Any, hi: Any) -> Any:
+        return np.minimum(np.maximum(x, lo), hi)
+
+    where = staticmethod(np.where)
+    interp = staticmethod(np.interp)
+
+
+#: the numpy :class:`ArrayOps`
+NUMPY_OPS: ArrayOps = _NumpyOps()
 
 
 def config_from_mapping(cls: type[T], data: Mapping[str, Any], where: str) -> T:
@@ -134,19 +182,33 @@ def check_dt(dt: Any) -> float:
     return float(dt)
 
 
-def servo_torque(cmd: Any, th2: Any, th2d: Any, act: Actuator, wn: float, zeta: float) -> Any:
+def servo_torque(
+    cmd: Any,
+    th2: Any,
+    th2d: Any,
+    act: Actuator,
+    wn: float,
+    zeta: float,
+    ops: ArrayOps = NUMPY_OPS,
+) -> Any:
     """Inner gimbal servo of the torque mode, as a scaled action in [-1, 1].
 
     tau = J2 wn^2 (cmd - theta2) - 2 zeta J2 wn theta2_dot, clipped to the torque limit.
-    Scalars or arrays (one value per rocket).
+    Scalars or arrays (one value per rocket), of the array library of ``ops``.
     """
     j2 = act.nozzle_inertia_kgm2
     tau = j2 * wn * wn * (cmd - th2) - 2.0 * zeta * j2 * wn * th2d
-    return np.minimum(np.maximum(tau / act.torque_limit_Nm, -1.0), 1.0)
+    return ops.clip(tau / act.torque_limit_Nm, -1.0, 1.0)
 
 
 def output_stage(
-    cmd: Any, theta2_rad: Any, theta2_rate_radps: Any, act: Actuator, wn: float, zeta: float
+    cmd: Any,
+    theta2_rad: Any,
+    theta2_rate_radps: Any,
+    act: Actuator,
+    wn: float,
+    zeta: float,
+    ops: ArrayOps = NUMPY_OPS,
 ) -> Any:
     """The autopilots' last stage: a nozzle-angle command (rad, within the limit) to the
     scaled action, ``cmd / limit`` in angle mode, the inner servo :func:`servo_torque` in
@@ -155,4 +217,4 @@ def output_stage(
     """
     if act.action_mode == "angle":
         return cmd / act.theta2_limit_rad
-    return servo_torque(cmd, theta2_rad, theta2_rate_radps, act, wn, zeta)
+    return servo_torque(cmd, theta2_rad, theta2_rate_radps, act, wn, zeta, ops)

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from flexrocket_env.records import FULL_STATE, SENSORS, SENSORS_3D
 
-from .common import Actuator
+from .common import NUMPY_OPS, Actuator, ArrayOps
 
 __all__ = ["N_SENSORS", "N_SENSORS_3D", "full_state", "sensors", "yaw_view"]
 
@@ -42,11 +42,18 @@ def _batch(obs: NDArray[np.floating], k: int, what: str) -> NDArray[np.float64]:
     return o
 
 
-def sensors(obs: NDArray[np.floating], act: Actuator) -> dict[str, Any]:
+def sensors(obs: NDArray[np.floating], act: Actuator, ops: ArrayOps = NUMPY_OPS) -> dict[str, Any]:
     """``{SENSORS field: value (N,) in SI units}`` of an (N, 11) planar ``sensors`` batch,
-    plus ``burn_fraction`` (N,)."""
-    o = _batch(obs, N_SENSORS, "planar sensors")
-    v = SENSORS.unscale(o, 0, _symbols(act))
+    plus ``burn_fraction`` (N,); ``obs`` of the array library of ``ops`` (default numpy)."""
+    if ops is NUMPY_OPS:
+        o = _batch(obs, N_SENSORS, "planar sensors")
+        v = SENSORS.unscale(o, 0, _symbols(act))
+    else:  # another array library: the same products, entry by entry
+        o = ops.as_float64(obs)
+        if o.ndim != 2 or o.shape[1] != N_SENSORS:
+            raise ValueError(f"obs: planar sensors of shape (N, {N_SENSORS}), got {o.shape}")
+        sc = SENSORS.scales(0, _symbols(act))
+        v = {n: o[:, i] * float(sc[i]) for i, n in enumerate(SENSORS.names)}
     v["burn_fraction"] = 1.0 - o[:, _TTB]
     return v
 

@@ -41,7 +41,7 @@ from flexrocket_env.dynamics.params import ConfigError, check_fields, config_fie
 
 from ..filters import Biquad, bending_filter_tf
 from .base import reset_rows
-from .common import Actuator, check_dt, load_config, output_stage
+from .common import NUMPY_OPS, Actuator, ArrayOps, check_dt, load_config, output_stage
 from .observations import sensors
 
 __all__ = ["PIDConfig", "PIDController", "bending_filter"]
@@ -133,13 +133,29 @@ class PIDController:
     actuator : action mode, limits and nozzle inertia (:meth:`Actuator.from_task`).
     dt : control interval (s), finite and in (0, 1]; must equal the env's.
     n : number of rows N (rockets flown at once).
+    ops : the array operations of the law (default numpy).  With another library's
+        (:class:`~agents.controllers.common.ArrayOps`; torch in
+        :mod:`flexrocket_env.torchdyn.closed_loop`) the same law runs on its tensors, with
+        ``gain_table`` (kp, ki, kd at the schedule's breakpoints) replaceable by tensors to
+        differentiate through; the state (``xi``, the filters') is then set from a numpy
+        controller's mid-flight state (a first step, which starts the filters, is numpy only).
     """
 
     name = "pid"
     observation_mode = "sensors"
 
-    def __init__(self, config: PIDConfig, actuator: Actuator, dt: float, n: int = 1) -> None:
+    def __init__(
+        self,
+        config: PIDConfig,
+        actuator: Actuator,
+        dt: float,
+        n: int = 1,
+        ops: ArrayOps = NUMPY_OPS,
+    ) -> None:
         self.config = config
+        self.ops = ops
+        #: (kp, ki, kd) at the breakpoints of ``schedule_burn_fraction`` (the config's)
+        self.gain_table: tuple[Any, Any, Any] = (config.kp, config.ki, config.kd)
         self.actuator = actuator
         self.dt = check_dt(dt)
         if actuator.observation_mode != "sensors":
@@ -180,8 +196,8 @@ class PIDController:
     def command(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
         """Nozzle-angle commands (N,) in rad, within the limit, for (N, 11) sensors
         observations; advances the integrators and filters (also sets ``last_cmd``)."""
-        cfg = self.config
-        o = sensors(obs, self.actuator)
+        cfg, ops = self.config, self.ops
+        o = sensors(obs, self.actuator, ops)
         att = o["attitude_at_sensor"]
         if att.shape[0] != self.n:
             raise ValueError(f"obs: {self.n} rows expected, got {att.shape[0]}")
@@ -201,20 +217,20 @@ class PIDController:
         if cfg.filter_attitude:
             e = e + att - self.attitude_filter(att)
         x = cfg.schedule_burn_fraction
-        kp = np.interp(s, x, cfg.kp)
-        ki = np.interp(s, x, cfg.ki)
-        kd = np.interp(s, x, cfg.kd)
+        kp = ops.interp(s, x, self.gain_table[0])
+        ki = ops.interp(s, x, self.gain_table[1])
+        kd = ops.interp(s, x, self.gain_table[2])
         base = -kp * e + kd * g_f + self.load_relief(s) * a_f
         xlim, lim = self.integrator_limit_rad, self.limit_rad
         xi = self.xi + ki * e * self.dt
-        xi = np.minimum(np.maximum(xi, -xlim), xlim)
+        xi = ops.clip(xi, -xlim, xlim)
         cmd = base - xi
         # conditional integration (anti-windup): do not wind further into saturation
         hold = ((cmd > lim) & (xi < self.xi)) | ((cmd < -lim) & (xi > self.xi))
-        xi = np.where(hold, self.xi, xi)
-        cmd = np.where(hold, base - xi, cmd)
+        xi = ops.where(hold, self.xi, xi)
+        cmd = ops.where(hold, base - xi, cmd)
         self.xi = xi
-        cmd = np.minimum(np.maximum(cmd, -lim), lim)
+        cmd = ops.clip(cmd, -lim, lim)
         self.last_cmd = cmd
         return cmd
 
@@ -237,10 +253,10 @@ class PIDController:
         """Scaled actions (N, 1) float32 of nozzle-angle commands ``cmd`` (N,), rad, clipped
         to the limit (``angle``: cmd / limit; ``torque``: the inner servo on the measured
         nozzle angle and rate of ``obs``)."""
-        cfg = self.config
+        cfg, ops = self.config, self.ops
         lim = self.limit_rad
-        cmd = np.minimum(np.maximum(np.asarray(cmd, dtype=np.float64), -lim), lim)
-        o = sensors(obs, self.actuator)
+        cmd = ops.clip(ops.as_float64(cmd), -lim, lim)
+        o = sensors(obs, self.actuator, ops)
         a = output_stage(
             cmd,
             o["nozzle_angle"],
@@ -248,8 +264,9 @@ class PIDController:
             self.actuator,
             cfg.servo_wn_radps,
             cfg.servo_zeta,
+            ops,
         )
-        return np.asarray(a, dtype=np.float32).reshape(-1, 1)
+        return ops.as_float32(a).reshape(-1, 1)
 
     def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """Scaled actions, shape (N, 1) float32, for sensors observations of shape (N, 11)."""

@@ -30,6 +30,7 @@ SUBCOMMANDS: dict[str, str] = {
     "montecarlo": "flexrocket_env.cli.montecarlo:main",
     "video": "flexrocket_env.cli.video:main",
     "identify": "flexrocket_env.cli.identify:main",
+    "tune": "flexrocket_env.cli.tune:main",
 }
 
 USAGE = (
@@ -43,7 +44,8 @@ USAGE = (
     "  train      train an RL controller (Stable-Baselines3 PPO/SAC/TD3)\n"
     "  montecarlo Monte Carlo dispersion campaigns (local or on a Dask cluster)\n"
     "  video      an mp4 of one episode of a controller (the video extra)\n"
-    "  identify   fit vehicle fields to a recorded flight (the diff extra)\n\n"
+    "  identify   fit vehicle fields to a recorded flight (the diff extra)\n"
+    "  tune       tune the PID gains by gradient through the torch closed loop (diff extra)\n\n"
     "flexrocket SUBCOMMAND --help for its options; --debug (or FLEXROCKET_DEBUG=1) prints\n"
     "the traceback of an unexpected error, which is otherwise one line and exit status 1;\n"
     "a bad option is one line naming it and exit status 2"
