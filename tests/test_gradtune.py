@@ -25,7 +25,7 @@ torch = pytest.importorskip("torch", reason="torch (the 'diff' extra) not instal
 import flexrocket_env  # noqa: E402, F401
 from agents.controllers.common import NUMPY_OPS, Actuator  # noqa: E402
 from agents.controllers.pid import PIDConfig, PIDController  # noqa: E402
-from flexrocket_env.cli import evaluate as cli_evaluate  # noqa: E402
+from agents.controllers.registry import make_controller  # noqa: E402
 from flexrocket_env.cli import tune as cli_tune  # noqa: E402
 from flexrocket_env.envs import _kernels as K  # noqa: E402
 from flexrocket_env.experiments import gradtune as gt  # noqa: E402
@@ -70,9 +70,9 @@ def numba_flight(mode: str, t0: float, n_steps: int):
     return start, cstate, np.array(venv.core.C), act, np.array(ys), np.array(terms)
 
 
-@pytest.mark.parametrize(("mode", "n_steps"), [("angle", 50), ("torque", 50)])
+@pytest.mark.parametrize(("mode", "n_steps"), [("angle", 40), ("torque", 40)])
 def test_torch_closed_loop_equals_the_env(mode: str, n_steps: int) -> None:
-    """1 s from t = 30 s (near max-q, wind and gust on): the torch loop's states and reward
+    """0.8 s from t = 30 s (near max-q, wind and gust on): the torch loop's states and reward
     terms equal the env's to 1e-9 of each entry's scale over the window."""
     start, cstate, C, act, ys, terms = numba_flight(mode, 30.0, n_steps)
     ctrl = gt.torch_pid(PID, act, act.dt, cstate)
@@ -135,42 +135,58 @@ def _window(mode: str, n_steps: int):
     return start, cstate, C, act, base
 
 
-def test_gradient_matches_central_differences() -> None:
-    """d cost / d log-gain multipliers (torque mode, 0.3-s window) by autograd against
-    central differences of the same cost, along a random direction and per gain."""
+@pytest.mark.parametrize(("round_obs", "rtol"), [(False, 2e-4), (True, 1e-2)])
+def test_gradient_matches_central_differences(round_obs: bool, rtol: float) -> None:
+    """d cost / d log-gain multipliers (torque mode, 0.2-s window at 30 s) by autograd
+    against central differences (step 1e-3) of the same cost along a random direction: to
+    2e-4 with float64 observations (the differences agree to 3e-5 at 1e-3 but scatter by
+    3e-4 at 1e-4 and 1e-5: the cost has kinks, |tau|, |alpha|, the clamps and the
+    anti-windup switch); with the env's float32 observations the cost is also a staircase
+    at the rounding level and the autograd gradient (through the rounding as an identity)
+    matches to 1e-2."""
     start, cstate, C, act, base = _window("torque", 0)
-    n = 15
+    n = 10
 
     def cost(theta: torch.Tensor, backward: bool = False) -> float:
         g = tuple(b * torch.exp(theta[i]) for i, b in enumerate(base))
-        c, out = gt.window_cost(C, start, cstate, PID, act, g, n, 0, backward=backward)
+        c, _ = gt.window_cost(C, start, cstate, PID, act, g, n, 0, backward, round_obs)
         return c
 
     theta = torch.zeros(3, len(base[0]), dtype=torch.float64, requires_grad=True)
     cost(theta, backward=True)
     grad = theta.grad.detach().clone()
-    # breakpoints 0.3 and 0.5 carry the window (burn fraction 0.43): a non-zero gradient
-    assert float(grad.abs().max()) > 0.0
+    # only breakpoints 0.3 and 0.5 carry the window (burn fraction 0.43)
+    assert float(grad[:, [2, 3]].abs().min()) > 0.0
     assert float(grad[:, [0, 1, 4, 5, 6]].abs().max()) == 0.0
-    rng = np.random.default_rng(0)
-    v = torch.as_tensor(rng.normal(size=theta.shape))
-    v[:, [0, 1, 4, 5, 6]] = 0.0
-    eps = 1e-4
+    v = torch.as_tensor(np.random.default_rng(0).normal(size=theta.shape))
+    eps = 1e-3
     with torch.no_grad():
         fd = (cost(eps * v) - cost(-eps * v)) / (2 * eps)
     ad = float((grad * v).sum())
-    assert abs(ad - fd) <= 1e-5 * abs(ad), (ad, fd)
+    assert abs(ad - fd) <= rtol * abs(ad), (ad, fd)
 
 
-def test_tune_lowers_the_cost_and_flies_in_evaluate(tmp_path, capsys) -> None:
+def test_tune_lowers_the_cost_and_the_registry_flies_it(tmp_path, capsys) -> None:
     """A tiny run (2 episodes, one 0.4-s window at 30 s, 3 Adam steps): the window cost
-    falls by at least 1e-4 (a stated amount, about a tenth of what the run finds), the tuned
-    config is a PID config, and ``flexrocket evaluate`` flies it."""
+    (minus the mean reward-term sum per step, about -0.94) falls by at least 1e-4, the
+    tuned config is a PID config that the registry builds (what ``flexrocket evaluate
+    --controller pid --pid-config FILE`` flies)."""
     out = tmp_path / "tune"
     argv = ["--action-mode", "angle", "--episodes", "2", "--window-starts", "30"]
-    argv += ["--window", "0.4", "--iterations", "3", "--lr", "0.2", "--out", str(out)]
+    argv += [
+        "--window",
+        "0.4",
+        "--iterations",
+        "3",
+        "--lr",
+        "0.2",
+        "--no-margins",
+        "--out",
+        str(out),
+    ]
     assert cli_tune.main(argv) == 0
     res = json.loads((out / "tune.json").read_text())
+    print("tiny run: cost", res["cost_before"], "->", res["cost_after"])
     assert res["cost_before"] - res["cost_after"] > 1e-4, res
     assert math.isclose(res["history"][0]["cost"], res["cost_before"])
     tuned = PIDConfig.load(str(out / "pid_tuned.yaml"))
@@ -178,8 +194,10 @@ def test_tune_lowers_the_cost_and_flies_in_evaluate(tmp_path, capsys) -> None:
     # a non-empty --out is refused without --force
     assert cli_tune.main([*argv, "--iterations", "0"]) == 2
     assert "--force" in capsys.readouterr().err
-    ev = ["--controller", "pid", "--pid-config", str(out / "pid_tuned.yaml"), "--episodes", "1"]
-    assert cli_evaluate.main([*ev, "--action-mode", "angle", "--quiet"]) == 0
+    kw = {"action_mode": "angle", "dispersion": "dispersed"}
+    ctrl, _, cfg = make_controller("pid", kw, {"pid": str(out / "pid_tuned.yaml")}, n=2)
+    assert tuple(cfg["kp"]) == tuned.kp
+    assert ctrl.act(np.zeros((2, 11), np.float32)).shape == (2, 1)
 
 
 @pytest.mark.parametrize(

@@ -4,12 +4,14 @@ differentiable closed loop (issue 18 item 3; :mod:`flexrocket_env.experiments.gr
 Writes into ``--out`` (a non-empty folder only with ``--force``), each file atomically:
 ``pid_tuned.yaml`` (a PID config: fly it with ``flexrocket evaluate --controller pid
 --pid-config OUT/pid_tuned.yaml``), ``tune.json`` (cost before and after, the history, the
-gains, the command) and ``config.yaml`` (the resolved tuning settings and the starting PID
-config).  Every flag is checked before the run starts.  Needs torch (the ``diff`` extra).
+gains, the command), ``config.yaml`` (the resolved tuning settings and the starting PID
+config) and ``margins.md`` (gain and phase margins of the starting and the tuned design,
+``flexrocket design``'s table; not with ``--no-margins``).  Every flag is checked before the
+run starts.  Needs torch (the ``diff`` extra).
 
 Example::
 
-    flexrocket tune --action-mode angle --episodes 16 --iterations 8 --out results/tune_angle
+    flexrocket tune --action-mode angle --episodes 16 --iterations 6 --out results/tune_angle
 """
 
 from __future__ import annotations
@@ -26,7 +28,12 @@ from agents.controllers.pid import PIDConfig
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import dump_yaml
 from flexrocket_env.dynamics.params import to_dict
-from flexrocket_env.experiments.gradtune import TuneConfig, tune
+from flexrocket_env.experiments.gradtune import (
+    TuneConfig,
+    margins_markdown,
+    margins_rows,
+    tune,
+)
 
 from .args import Parser, check_output_dir, command, integer, real
 from .common import config_ref
@@ -88,6 +95,11 @@ def build_parser() -> Parser:
         default="pid",
         help="the starting PID config: built-in name or YAML path",
     )
+    ap.add_argument(
+        "--no-margins",
+        action="store_true",
+        help="skip margins.md (the starting and the tuned design's gain and phase margins)",
+    )
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     return ap
 
@@ -133,6 +145,13 @@ def main(argv: list[str]) -> int:
         out / "config.yaml",
         dump_yaml({"command": cmd, "tune": to_dict(cfg), "start_pid": to_dict(pid)}),
     )
+    if not a.no_margins:
+        rows = margins_rows({"start": pid, "tuned": res.config}, cfg.action_mode)
+        write_atomic(
+            out / "margins.md",
+            f"# Margins of the starting and the tuned PID ({cfg.action_mode} mode)\n\n"
+            + margins_markdown(rows),
+        )
     print(
         f"cost {res.cost_before:.6f} -> {res.cost_after:.6f} ({res.seconds:.0f} s); wrote "
         f"pid_tuned.yaml, tune.json, config.yaml to {a.out}"

@@ -35,7 +35,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from agents.controllers.common import Actuator
+from agents.controllers.common import Actuator, task_of
 from agents.controllers.pid import PIDConfig, PIDController
 from flexrocket_env import ENV_ID
 from flexrocket_env.dynamics.params import ConfigError, check_fields, config_field, to_dict
@@ -221,12 +221,14 @@ def window_cost(
     n_steps: int,
     truncate_steps: int = 0,
     backward: bool = False,
+    round_obs: bool = True,
 ) -> tuple[float, dict[str, Any]]:
     """Mean cost per row and step (minus the mean reward-term sum, success term excluded)
     of ``n_steps`` steps of the torch closed loop from ``start`` with the PID ``gains``.
 
     ``backward``: back-propagate the cost into the gains' leaves (chunk by chunk, state cut
     every ``truncate_steps`` steps); else return the cost tensor as ``info["cost"]``.
+    ``round_obs``: as :func:`~flexrocket_env.torchdyn.closed_loop.rollout`.
     """
     ctrl = torch_pid(config, act, act.dt, cstate, gains)
     N = start.Y.shape[0]
@@ -241,12 +243,12 @@ def window_cost(
         detach_state(ctrl)
 
     if backward:
-        out = rollout(C, start, ctrl.act, n_steps, truncate_steps, on_chunk=chunk)
+        out = rollout(C, start, ctrl.act, n_steps, truncate_steps, chunk, round_obs)
         return total[0], out
-    out = rollout(C, start, ctrl.act, n_steps, truncate_steps)
+    out = rollout(C, start, ctrl.act, n_steps, truncate_steps, round_obs=round_obs)
     cost = scale * out["terms"].sum()
     out["cost"] = cost
-    return float(cost), out
+    return float(cost.detach()), out
 
 
 @dataclass(frozen=True)
@@ -338,3 +340,51 @@ def tune(
         start.Y.shape[0],
         time.perf_counter() - t_wall,
     )
+
+
+#: columns of the margins comparison (:func:`margins_rows`)
+MARGIN_COLS = (
+    "design",
+    "action_mode",
+    "time",
+    "loop",
+    "closed_loop_stable",
+    "gm_low_db",
+    "gm_high_db",
+    "pm_deg",
+    "crossover_radps",
+    "bending_peak_db",
+    "meets_targets",
+)
+
+
+def margins_rows(designs: dict[str, PIDConfig], action_mode: str) -> list[dict[str, Any]]:
+    """Gain and phase margins (``flexrocket design``'s table,
+    :func:`flexrocket_env.experiments.design.margins_table`) of each named PID config in
+    ``action_mode``, rigid and with bending, at the design study's frozen times."""
+    # imported here: python-control is only needed for the margins, not for the tuning
+    from flexrocket_env.experiments.design import margins_table
+    from flexrocket_env.linear import nominal_trajectory
+
+    nom = nominal_trajectory()
+    task = task_of({"action_mode": action_mode})
+    act = Actuator.from_task(task)
+    rows = []
+    for name, cfg in designs.items():
+        ctrl = PIDController(cfg, act, task.dt)
+        for r in margins_table(nom, {("pid", action_mode): ctrl}):
+            rows.append({"design": name, **{k: r[k] for k in MARGIN_COLS[1:]}})
+    return rows
+
+
+def margins_markdown(rows: list[dict[str, Any]]) -> str:
+    """The rows of :func:`margins_rows` as a markdown table."""
+
+    def f(v: Any) -> str:
+        if isinstance(v, float):
+            return "-" if not math.isfinite(v) else f"{v:.2f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(MARGIN_COLS) + " |", "|" + "---|" * len(MARGIN_COLS)]
+    lines += ["| " + " | ".join(f(r[k]) for k in MARGIN_COLS) + " |" for r in rows]
+    return "\n".join(lines) + "\n"

@@ -173,6 +173,7 @@ def rollout(
     n_steps: int,
     detach_every: int = 0,
     on_chunk: Callable[[Tensor], None] | None = None,
+    round_obs: bool = True,
 ) -> dict[str, Tensor]:
     """Fly ``n_steps`` control steps of the env from ``start`` with ``policy``.
 
@@ -186,6 +187,10 @@ def rollout(
         the graph (0: never); ``on_chunk(cost)`` is called at each cut with the reward-term
         sum of the chunk (N,) so the caller can back-propagate it and free the graph (and
         detach its policy's state, e.g. the PID's integrator and filter states).
+    round_obs : round the observation to float32 as the env does (the gradient passes the
+        rounding as an identity); False keeps it float64, a smooth loop whose gradient
+        central differences can check (the rounding makes the cost a staircase at the
+        1e-7 level).
 
     Returns
     -------
@@ -262,7 +267,9 @@ def rollout(
             OS.time_to_burnout_fraction: torch.as_tensor(tb - t),
         }
         cols = [entries[i] / float(sc[i]) for i in range(len(SENSORS))]
-        obs = torch.clamp(torch.stack(cols, dim=1), -clip, clip).to(torch.float32)
+        obs = torch.clamp(torch.stack(cols, dim=1), -clip, clip)
+        if round_obs:
+            obs = obs.to(torch.float32)
         # reward terms of reward_and_end (the success term, an end bonus, is left out)
         err = ref - th1
         e = err / float(C[T.tracking_scale_rad])
