@@ -135,15 +135,16 @@ def _window(mode: str, n_steps: int):
     return start, cstate, C, act, base
 
 
-@pytest.mark.parametrize(("round_obs", "rtol"), [(False, 2e-4), (True, 1e-2)])
+@pytest.mark.parametrize(("round_obs", "rtol"), [(False, 2e-4), (True, 0.1)])
 def test_gradient_matches_central_differences(round_obs: bool, rtol: float) -> None:
     """d cost / d log-gain multipliers (torque mode, 0.2-s window at 30 s) by autograd
     against central differences (step 1e-3) of the same cost along a random direction: to
     2e-4 with float64 observations (the differences agree to 3e-5 at 1e-3 but scatter by
     3e-4 at 1e-4 and 1e-5: the cost has kinks, |tau|, |alpha|, the clamps and the
     anti-windup switch); with the env's float32 observations the cost is also a staircase
-    at the rounding level and the autograd gradient (through the rounding as an identity)
-    matches to 1e-2."""
+    at the rounding level: the differences scatter by about 5 % (steps 3e-4 to 3e-3), and
+    the autograd gradient (through the rounding as an identity, equal to the float64 loop's
+    to 3e-6) matches them to 10 %."""
     start, cstate, C, act, base = _window("torque", 0)
     n = 10
 
