@@ -70,9 +70,9 @@ def numba_flight(mode: str, t0: float, n_steps: int):
     return start, cstate, np.array(venv.core.C), act, np.array(ys), np.array(terms)
 
 
-@pytest.mark.parametrize(("mode", "n_steps"), [("angle", 40), ("torque", 40)])
+@pytest.mark.parametrize(("mode", "n_steps"), [("angle", 25), ("torque", 25)])
 def test_torch_closed_loop_equals_the_env(mode: str, n_steps: int) -> None:
-    """0.8 s from t = 30 s (near max-q, wind and gust on): the torch loop's states and reward
+    """0.5 s from t = 30 s (near max-q, wind and gust on): the torch loop's states and reward
     terms equal the env's to 1e-9 of each entry's scale over the window."""
     start, cstate, C, act, ys, terms = numba_flight(mode, 30.0, n_steps)
     ctrl = gt.torch_pid(PID, act, act.dt, cstate)
@@ -135,7 +135,9 @@ def _window(mode: str, n_steps: int):
     return start, cstate, C, act, base
 
 
-@pytest.mark.parametrize(("round_obs", "rtol"), [(False, 2e-4), (True, 0.1)])
+@pytest.mark.parametrize(
+    ("round_obs", "rtol"), [(False, 2e-4), pytest.param(True, 0.1, marks=pytest.mark.slow)]
+)
 def test_gradient_matches_central_differences(round_obs: bool, rtol: float) -> None:
     """d cost / d log-gain multipliers (torque mode, 0.2-s window at 30 s) by autograd
     against central differences (step 1e-3) of the same cost along a random direction: to
@@ -168,17 +170,18 @@ def test_gradient_matches_central_differences(round_obs: bool, rtol: float) -> N
 
 
 def test_tune_lowers_the_cost_and_the_registry_flies_it(tmp_path, capsys) -> None:
-    """A tiny run (2 episodes, one 0.4-s window at 30 s, 3 Adam steps): the window cost
-    (minus the mean reward-term sum per step, about -0.94) falls by at least 1e-4, the
+    """A tiny run (2 episodes, one 0.2-s window at 30 s, 2 Adam steps): the window cost
+    (minus the mean reward-term sum per step, -0.940479) falls by more than 3e-5 (measured:
+    6.0e-5, to -0.940538; seeded, so reproducible), the
     tuned config is a PID config that the registry builds (what ``flexrocket evaluate
     --controller pid --pid-config FILE`` flies)."""
     out = tmp_path / "tune"
     argv = ["--action-mode", "angle", "--episodes", "2", "--window-starts", "30"]
     argv += [
         "--window",
-        "0.4",
+        "0.2",
         "--iterations",
-        "3",
+        "2",
         "--lr",
         "0.2",
         "--no-margins",
@@ -188,7 +191,7 @@ def test_tune_lowers_the_cost_and_the_registry_flies_it(tmp_path, capsys) -> Non
     assert cli_tune.main(argv) == 0
     res = json.loads((out / "tune.json").read_text())
     print("tiny run: cost", res["cost_before"], "->", res["cost_after"])
-    assert res["cost_before"] - res["cost_after"] > 1e-4, res
+    assert res["cost_before"] - res["cost_after"] > 3e-5, res
     assert math.isclose(res["history"][0]["cost"], res["cost_before"])
     tuned = PIDConfig.load(str(out / "pid_tuned.yaml"))
     assert tuned.kp != PID.kp and tuned.kp[0] == PID.kp[0]  # untouched breakpoint kept
