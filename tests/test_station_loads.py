@@ -323,7 +323,7 @@ def test_pid_lr_registered_with_margins_from_the_linear_model() -> None:
 
     ctrl, kw, cfg = make_controller("pid_lr", {"dispersion": "off"}, env_id=ENV_ID_V1)
     assert cfg["type"] == "pid_lr" and kw["observation_mode"] == "sensors"
-    assert ctrl.config.relief(0.5)[0] == pytest.approx(0.6) and ctrl.config.relief(0.0)[0] == 0.0
+    assert ctrl.config.relief(0.5)[0] == pytest.approx(0.45) and ctrl.config.relief(0.0)[0] == 0.0
     L, sysc = pid_return_ratio(ctrl, 35.0, True)
     m = margins(L, 35.0, "pid_lr", sysc)
     assert m.meets_targets, m

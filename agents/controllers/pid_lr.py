@@ -30,10 +30,18 @@ severe episodes) and on the linear loop (tests/test_pid_lr.py).  ``k_lr(s)``, ``
 ``c_delta(s)`` are interpolated linearly over ``relief_burn_fraction`` (s = t / t_burn):
 k_lr is zero at lift-off and burnout (low dynamic pressure, no load to relieve and an
 ill-conditioned alpha^) and largest around max-q.  ``F_lr`` is a second-order low-pass at
-``accel_filter_hz`` (0.4 Hz; Tustin, prewarped) in series with the PID's bending filter
-``F``: the accelerometer also reads bending mode 1 (4.1 Hz at max-q) and the nozzle's
-inertial reaction, which a faster path feeds back (trade-offs in the config file).  The
-estimate lags the 1-cosine gusts (2-4 s): the relief acts on the quasi-steady wind.
+``accel_filter_hz`` (0.1 Hz; Tustin, prewarped) in series with the PID's bending filter
+``F``.  Why so slow (the diagnosis in the config file): the v1 peak bending load sits at
+mid-body around max-q and is about 85 % the nozzle's side force (trim theta2 follows
+alpha), so the relief helps through the trim alpha (the pitch program's own 1.5-2 deg and
+the quasi-steady wind); a relief that follows the 2-4 s gusts must swing the nozzle to turn
+the vehicle, and with the lag of a 0.4 Hz estimate (55-108 deg over 0.25-0.5 Hz) it swung
+it out of phase with the gust and raised the dispersed peak load.  At 0.1 Hz the estimate
+is -16 to -28 dB in the gust band: the gust is left to the attitude loop.  The slower
+estimate costs lower gain margin, hence k_lr = 0.45 at max-q; pid_lr's torque-mode bending
+filter is at 2.5 Hz (the PID's 3 Hz lets more attitude and gyro noise on the nozzle, about
+a sixth of the PID's dispersed peak load).  The accelerometer also reads bending mode 1
+(4.1 Hz at max-q) and the nozzle's inertial reaction, which F_lr removes.
 
 Built-in config: ``configs/baselines/pid_lr.yaml`` (the PID gains of ``pid.yaml``; design,
 margins and the evaluation there).  Batch-first like the PID (one filter state per row).
