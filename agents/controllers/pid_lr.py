@@ -32,7 +32,7 @@ k_lr is zero at lift-off and burnout (low dynamic pressure, no load to relieve a
 ill-conditioned alpha^) and largest around max-q.  ``F_lr`` is a second-order low-pass at
 ``accel_filter_hz`` (0.1 Hz; Tustin, prewarped) in series with the PID's bending filter
 ``F``.  Why so slow (the diagnosis in the config file): the v1 peak bending load sits at
-mid-body around max-q and is about 85 % the nozzle's side force (trim theta2 follows
+mid-body around max-q and is about 90 % the nozzle's side force (trim theta2 follows
 alpha), so the relief helps through the trim alpha (the pitch program's own 1.5-2 deg and
 the quasi-steady wind); a relief that follows the 2-4 s gusts must swing the nozzle to turn
 the vehicle, and with the lag of a 0.4 Hz estimate (55-108 deg over 0.25-0.5 Hz) it swung

@@ -13,8 +13,8 @@
 # Why the design is what it is (FlexRocket-v1 flights, 100 dispersed episodes, seeds 0-99):
 # * the peak bending_load_frac sits at mid-body (6.4 m, the station of the peak in most
 #   episodes) at 32-47 s, around max-q, and is set by the nozzle, not by the air: over
-#   15-55 s it fits |0.19 (q alpha / 1e4 Pa rad) - 35.7 theta2| (R^2 0.95), i.e. the thrust's
-#   side force at the tail (trim theta2 ~ 0.23 x alpha) carries about 85 % of the peak load;
+#   15-55 s it fits |0.19 (q alpha / 1e4 Pa rad) - 35.7 theta2 / rad| (R^2 0.95), i.e. the thrust's
+#   side force at the tail (trim theta2 ~ 0.23 x alpha) carries about 90 % of the peak load;
 # * of the PID's mean peak load (0.519) the calm-air flight gives 0.27 (the pitch program's own
 #   alpha, 1.5-2 deg at max-q), the sensor noise through kp and kd about 0.09 (0.433 without
 #   noise) and the 1-cosine gust about 0.05 (0.470 without it);
