@@ -47,6 +47,7 @@ JIT_MODULES = (
     "flexrocket_env/dynamics/section_loads3d.py",
     "flexrocket_env/envs/_kernels.py",
     "flexrocket_env/envs/_kernels3d.py",
+    "flexrocket_env/dynamics/gimbal_stop3d.py",
 )
 
 #: run 1: the default test run
@@ -86,6 +87,56 @@ KERNELS = (
 
 #: why a module stays under 80 % (module -> reason); checked by tests/test_readme.py's block
 REASONS: dict[str, str] = {
+    "flexrocket_env/dynamics/gimbal_stop3d.py": (
+        "numba kernel (the 3-D torque-mode stop lock): not in the jit-off selection; flown with "
+        "the JIT on by tests/test_station_loads3d.py (the locked flight equals the "
+        "prescribed-motion flight with the gimbal held, 1e-8 over 50 steps)"
+    ),
+    "flexrocket_env/dynamics/loads3d.py": (
+        "numba kernel: the jit-off selection misses the v2 cp air data (air_data3d_at, "
+        "cp_state), which tests/test_fidelity3d.py checks with the JIT on against a direct "
+        "vector computation (1e-12)"
+    ),
+    "flexrocket_env/experiments/design.py": (
+        "the design study (margins of every controller at 12 frozen times, planar and 3-D) "
+        "takes minutes per run: its tests (tests/test_linear*.py, test_pid_lr.py margins) are "
+        "marked slow and are not in the default run"
+    ),
+    "flexrocket_env/cli/design.py": (
+        "`flexrocket design`'s run path calls the design study (minutes; slow tests); its "
+        "argument checks are in the default run"
+    ),
+    "agents/learner_benchmark.py": (
+        "a hand-run training benchmark (`python -m agents.learner_benchmark`, minutes to "
+        "hours of training); not imported by the default run"
+    ),
+    "agents/sbx_learner.py": (
+        "needs the `sbx` extra (JAX), which the README's test install does not include"
+    ),
+    "agents/distillation.py": (
+        "the DAgger distillation that trained the shipped stand-alone policy (minutes of "
+        "training); the shipped policy's behaviour is tested, the training is run by hand"
+    ),
+    "flexrocket_env/envs/render_bench.py": (
+        "the render-time measurement behind the README's render-times block, run by "
+        "`python tests/readme_figures.py --refresh render-times` on an idle machine"
+    ),
+    "flexrocket_env/interop/rllib.py": (
+        "needs Ray and trains: tests/test_rllib.py runs one PPO iteration and is marked slow"
+    ),
+    "flexrocket_env/envs/core3d.py": (
+        "AscentCore3D, a thin compatibility class (4 statements) over AscentCore on the "
+        "spatial model, which the envs use directly"
+    ),
+    "agents/controllers/sb3.py": (
+        "the missing lines are the rl-zoo3 run-folder loading (zoo YAML, params folder, "
+        "checkpoint names) and error branches for malformed model files; the zoo path is "
+        "flown in a slow test (tests/test_sb3_models.py trains rl-zoo3 for 2,048 steps)"
+    ),
+    "flexrocket_env/atomic.py": (
+        "the missing lines are operating-system failure branches (an uninspectable target, "
+        "mkstemp or os.replace failing, cleanup on an exception)"
+    ),
     "flexrocket_env/envs/_kernels3d.py": (
         "numba kernel: the jit-off selection misses the 3-D v1 station loads and deformed-axis "
         "accelerometer, the gust and re-solved-mode branches, the 3-D full-state observation "
