@@ -83,7 +83,13 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
         ["tests/test_agents.py::test_pid_act_and_reset",
          "tests/test_agents.py::test_bad_config_is_a_clear_error",
          "tests/test_agents.py::test_pid_rejects_bad_dt",
-         "tests/test_controllers.py",
+         # the registry's protocol check of the planar angle-mode PID and the rollout of a
+         # vector env against single envs; the torque-mode and 3-D cases (3 min of CPU per
+         # mutant on a loaded machine, the 3-D one flying pid3d) are left to the full suite:
+         # the torque-mode law is checked by the batch and dispersed-episode tests below
+         "tests/test_controllers.py::test_registered_controllers_follow_the_protocol"
+         "[pid-flexrocket/FlexRocket-v0-angle]",
+         "tests/test_controllers.py::test_rollout_flies_a_vector_env_like_single_envs",
          "tests/test_agents.py::test_pid_integrator_clamps_and_resets",
          "tests/test_agents.py::test_pid_anti_windup_under_saturation",
          "tests/test_agents.py::test_pid_gains_are_scheduled",
@@ -102,6 +108,45 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
         {
             "agents/controllers/pid.py": ["PIDController", "bending_filter"],
             "agents/controllers/common.py": ["servo_torque", "output_stage"],
+        },
+    ),
+    "experiments": (
+        ["flexrocket_env/experiments/montecarlo/spec.py",
+         "flexrocket_env/experiments/montecarlo/statistics.py",
+         "flexrocket_env/experiments/montecarlo/store.py",
+         "flexrocket_env/experiments/reproduce/cases.py",
+         "flexrocket_env/experiments/design.py",
+         "flexrocket_env/experiments/gradtune.py"],
+        # the direct tests of the decision functions (about 3 s, plus one 26-step flight for
+        # the gradient tuner's pieces, marked slow: the job runs it anyway) and the Monte
+        # Carlo tests of the draws and the interval that take no flight
+        ["tests/test_experiments_mutants.py",
+         "tests/test_montecarlo.py::test_truncated_normal_stays_inside_its_bounds",
+         "tests/test_montecarlo.py::test_run_seed_is_the_spawned_seed_sequence",
+         "tests/test_montecarlo.py::test_wilson_interval_closed_forms",
+         "tests/test_montecarlo.py::test_bad_dispersion_file_names_the_field"],
+        {},
+        {
+            "flexrocket_env/experiments/montecarlo/spec.py": [
+                "Distribution", "parse_distribution", "DispersionSpec",
+                "dispersion_from_mapping", "Campaign", "run_seed_sequence", "run_parameters",
+            ],
+            "flexrocket_env/experiments/montecarlo/statistics.py": [
+                "wilson_interval", "_correlations",
+            ],
+            "flexrocket_env/experiments/montecarlo/store.py": [
+                "config_hash", "new_manifest", "load_manifest", "StoreCheck", "check_store",
+                "done_batches",
+            ],
+            "flexrocket_env/experiments/reproduce/cases.py": [
+                "CaseRun", "_failure_time", "loss_of_control_time", "value_at",
+            ],
+            "flexrocket_env/experiments/design.py": [
+                "transmission_zeros", "frozen_times", "margins_table",
+            ],
+            "flexrocket_env/experiments/gradtune.py": [
+                "controller_state", "torch_pid", "concat_starts", "window_cost",
+            ],
         },
     ),
     "kernel": (
