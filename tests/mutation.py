@@ -161,6 +161,31 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
 }  # fmt: skip
 
 
+#: job -> {mutmut name: why the mutant is equivalent (no test can tell it from the code)};
+#: a survivor listed here is left out of the score and printed with its reason.  The names
+#: hold for the code they were read from (mutmut numbers the mutants of a function in order):
+#: after an edit of a listed function, check them with ``mutmut show NAME``.
+EQUIVALENT: dict[str, dict[str, str]] = {
+    "agents": {
+        "agents.controllers.pid.xǁPIDControllerǁcommand__mutmut_29":
+            "self._first[:] = None: None stored into a bool array is False",
+        "agents.controllers.pid.xǁPIDControllerǁcommand__mutmut_38":
+            "attitude_offset(o, s, None, first): no attitude_offset reads a_f (the plain "
+            "PID's returns None, pid_lr's filters its own relief signal from o)",
+        "agents.controllers.pid.xǁPIDControllerǁcommand__mutmut_103":
+            "xi <= self.xi for xi < self.xi in the hold test: where xi == self.xi, holding "
+            "keeps xi and gives cmd = base - xi, the values not holding gives",
+        "agents.controllers.pid.xǁPIDControllerǁcommand__mutmut_107":
+            "xi >= self.xi for xi > self.xi (the lower limit): as command__mutmut_103",
+        "agents.controllers.pid.xǁPIDControllerǁ__init____mutmut_51":
+            "_first = np.ones(n, dtype=None): a float 1/0 row mask; every reader makes it "
+            "bool (.any(), Biquad.reset's np.asarray(mask, dtype=bool), stores of True/False)",
+        "agents.controllers.pid.xǁPIDControllerǁ__init____mutmut_53":
+            "np.ones(n) without dtype: as __init____mutmut_51",
+    },
+}  # fmt: skip
+
+
 def prepare(job: str, max_children: int) -> Path:
     files, tests, _env, names = JOBS[job]
     work = ROOT / ".mutation" / job
@@ -238,13 +263,20 @@ def mutant_names(work: Path, files: list[str]) -> list[str]:
     return sorted(out)
 
 
-def sample(work: Path, files: list[str], k: int, seed: int) -> list[str]:
+def sample(
+    work: Path, files: list[str], k: int, seed: int, exclude: list[str] | None = None
+) -> list[str]:
     """``k`` mutants drawn without replacement by a seeded generator (a simple random sample:
-    its kill fraction estimates the job's score, with a binomial confidence interval); kept
-    in ``sample.txt`` so that a report or a rerun reads the same sample."""
+    its kill fraction estimates the job's score, with a binomial confidence interval) from
+    the job's mutants whose names match no ``exclude`` glob (those scored in full by
+    ``--only``); kept in ``sample.txt`` so that a report or a rerun reads the same sample."""
     import numpy as np
 
-    names = mutant_names(work, files)
+    names = [
+        n
+        for n in mutant_names(work, files)
+        if not any(fnmatch.fnmatch(n, g) for g in exclude or [])
+    ]
     pick = np.random.default_rng(seed).choice(len(names), size=min(k, len(names)), replace=False)
     chosen = sorted(names[i] for i in pick)
     (work / "sample.txt").write_text("\n".join(chosen) + "\n")
@@ -293,7 +325,17 @@ def main(argv: list[str] | None = None) -> int:
         help="run (and score) only the mutants whose mutmut name matches GLOB (fnmatch, e.g. "
         "'*linear_controller*'); repeatable; not with --sample",
     )
+    ap.add_argument(
+        "--exclude",
+        action="append",
+        default=[],
+        metavar="GLOB",
+        help="with --sample: draw the sample from the mutants matching no GLOB (the ones "
+        "scored in full by an earlier --only run); repeatable",
+    )
     a = ap.parse_args(argv)
+    if a.exclude and not a.sample:
+        ap.error("--exclude: only with --sample")
     if a.only and a.sample:
         ap.error("--only: not with --sample (a sample is drawn from the whole job)")
     if a.max_children < 1:
@@ -322,7 +364,9 @@ def main(argv: list[str] | None = None) -> int:
             work = prepare(a.job, a.max_children)
             if a.sample:  # generate the mutants only (no name matches: mutmut stops there)
                 subprocess.run([*run, "no-such-mutant"], cwd=work, env=env, capture_output=True)
-        names = sample(work, JOBS[a.job][0], a.sample, a.seed) if a.sample else list(a.only)
+        names = (
+            sample(work, JOBS[a.job][0], a.sample, a.seed, a.exclude) if a.sample else list(a.only)
+        )
         if names and a.sample:  # sampled mutants an earlier run of these files decided stand
             done = {n for k, v in results(work).items() if k != "not checked" for n in v}
             names = [n for n in names if n not in done]
@@ -334,18 +378,25 @@ def main(argv: list[str] | None = None) -> int:
             k: [n for n in v if any(fnmatch.fnmatch(n, g) for g in a.only)] for k, v in res.items()
         }
         print(f"mutants matching {a.only}")
-    if (work / "sample.txt").exists():
+    sampled = not a.only and (work / "sample.txt").exists()
+    if sampled:
         chosen = set((work / "sample.txt").read_text().split())
         res = {k: [n for n in v if n in chosen] for k, v in res.items()}
         print(f"random sample of {len(chosen)} mutants (sample.txt)")
     killed = len(res.get("killed", [])) + len(res.get("timeout", []))
-    survived = res.get("survived", [])
+    equivalent = [n for n in res.get("survived", []) if n in EQUIVALENT.get(a.job, {})]
+    survived = [n for n in res.get("survived", []) if n not in equivalent]
     other = {k: len(v) for k, v in res.items() if k not in ("killed", "timeout", "survived")}
     total = killed + len(survived)
     score = killed / total if total else float("nan")
-    print(f"job {a.job}: {killed} killed, {len(survived)} survived, other {other}")
-    print(f"mutation score {score:.1%} ({killed}/{total})")
-    if (work / "sample.txt").exists() and total:
+    print(
+        f"job {a.job}: {killed} killed, {len(survived)} survived, {len(equivalent)} "
+        f"equivalent, other {other}"
+    )
+    print(f"mutation score {score:.1%} ({killed}/{total}, equivalent mutants excluded)")
+    for name in equivalent:
+        print(f"equivalent: {name}: {EQUIVALENT[a.job][name]}")
+    if sampled and total:
         from scipy.stats import binomtest
 
         ci = binomtest(killed, total).proportion_ci(0.95, method="exact")

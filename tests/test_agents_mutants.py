@@ -6,6 +6,14 @@ branch whose command falls back inside the limit, the torque-mode filter the con
 builds, the filter restarted once (not every step) against an independent ``lfilter``, and
 the row count ``from_env`` takes from a single and a vector env.  Every expected number is
 computed here from the documented law, never by calling the code under test.
+
+Since the law moved onto an array-ops namespace (``common.ArrayOps``, for the torch closed
+loop of ``flexrocket tune``): every array operation of a control step goes through the
+controller's ``ops`` in the documented order (the sensors read, the gain interpolation, the
+clips, the anti-windup selection, the torque-mode servo's clip) with numpy's numbers; on torch
+tensors (``torchdyn.closed_loop.TORCH_OPS``) the same law gives the numpy actions, shape
+(N, 1), in both modes; and ``pid_lr`` (whose ``attitude_offset`` is the load relief) adds its
+offset to the pitch error before the PID.
 """
 
 from __future__ import annotations
@@ -19,8 +27,11 @@ from scipy import signal
 
 import flexrocket_env  # noqa: F401  (registers the env ids)
 from agents.controllers import Actuator, PIDConfig, PIDController
+from agents.controllers.common import NUMPY_OPS
+from agents.controllers.observations import sensors
 from agents.controllers.pid import bending_filter
-from flexrocket_env.envs.task import make_task
+from agents.controllers.pid_lr import PIDLRConfig, PIDLRController
+from flexrocket_env.envs.task import make_task, make_task_v1
 
 ENV = "flexrocket/FlexRocket-v0"
 G0 = 9.80665
@@ -173,3 +184,114 @@ def test_from_env_takes_one_row_for_a_single_env_and_one_per_sub_env():
     c = PIDController.from_env(venv)
     assert c.n == 3 and c.xi.shape == (3,)
     venv.close()
+
+
+# -- the law on an array-ops namespace -------------------------------------------------------
+class _Recording:
+    """numpy's ArrayOps, logging the name of every call (a different object than NUMPY_OPS,
+    so the sensors read takes the generic path)."""
+
+    def __init__(self) -> None:
+        self.log: list[str] = []
+
+    def _rec(name):
+        def f(self, *a):
+            self.log.append(name)
+            return getattr(NUMPY_OPS, name)(*a)
+
+        return f
+
+    as_float64 = _rec("as_float64")
+    as_float32 = _rec("as_float32")
+    clip = _rec("clip")
+    where = _rec("where")
+    interp = _rec("interp")
+
+
+def _sensor_batch(n: int = 3, seed: int = 0) -> np.ndarray:
+    """n sensors observations at burn fractions 0.2 .. 0.6, errors large enough to saturate
+    one row."""
+    rng = np.random.default_rng(seed)
+    o = rng.uniform(-0.8, 0.8, (n, 11)).astype(np.float32)
+    o[:, 9] = np.linspace(-0.5, 3.0, n)  # pitch error 0.1 rad per unit: one row saturates
+    o[:, 10] = np.linspace(0.8, 0.4, n)  # 1 - burn fraction
+    return o
+
+
+def _pair(mode: str, ops):
+    act = Actuator.from_task(make_task(action_mode=mode))
+    cfg = PIDConfig.load()
+    return PIDController(cfg, act, act.dt, 3), PIDController(cfg, act, act.dt, 3, ops=ops)
+
+
+@pytest.mark.parametrize("mode", ["angle", "torque"])
+def test_every_array_operation_goes_through_ops(mode):
+    rec = _Recording()
+    ref, c = _pair(mode, rec)
+    for k in range(3):
+        obs = _sensor_batch(seed=k)
+        rec.log.clear()
+        a = c.act(obs)
+        np.testing.assert_array_equal(a, ref.act(obs))
+        assert a.dtype == np.float32 and a.shape == (3, 1)
+        law = ["as_float64", "interp", "interp", "interp", "clip", "where", "where", "clip"]
+        out = ["as_float64", "clip", "as_float64"] + (["clip"] if mode == "torque" else [])
+        assert rec.log == law + out + ["as_float32"], rec.log
+    np.testing.assert_array_equal(c.xi, ref.xi)
+    np.testing.assert_array_equal(c.last_cmd, ref.last_cmd)
+
+
+@pytest.mark.parametrize("mode", ["angle", "torque"])
+def test_the_law_on_torch_tensors_gives_the_numpy_actions(mode):
+    torch = pytest.importorskip("torch")
+    from flexrocket_env.torchdyn.closed_loop import TORCH_OPS
+
+    ref, c = _pair(mode, TORCH_OPS)
+    ref.act(_sensor_batch(seed=9))  # the first step (it starts the filters) is numpy only
+    c.xi = torch.as_tensor(ref.xi.copy())
+    for f in ("gyro_filter", "accel_filter", "attitude_filter"):
+        for s in ("s1", "s2"):
+            setattr(getattr(c, f), s, torch.as_tensor(getattr(getattr(ref, f), s).copy()))
+    c._first[:] = False
+    for k in range(4):
+        obs = _sensor_batch(seed=k)
+        a = c.act(torch.as_tensor(obs))
+        want = ref.act(obs)
+        assert tuple(a.shape) == (3, 1)
+        np.testing.assert_allclose(a.numpy(), want, rtol=1e-6, atol=0)  # float32 both
+        np.testing.assert_allclose(c.xi.numpy(), ref.xi, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(c.last_cmd.numpy(), ref.last_cmd, rtol=1e-12, atol=1e-15)
+    assert np.abs(ref.last_cmd).max() == pytest.approx(ref.limit_rad)  # one row saturated
+
+
+def test_pid_lr_adds_its_offset_to_the_pitch_error():
+    """Flat gains, no filters, no constant relief: cmd = -(kp e' + xi), xi += ki e' dt with
+    e' = e + off, off = attitude_offset(...) of a twin controller fed the same sensors."""
+    kp, ki = 0.8, 0.3
+    cfg = PIDLRConfig.load(
+        schedule_burn_fraction=(0.0, 1.0), kp=(kp, kp), ki=(ki, ki), kd=(0.0, 0.0),
+        filter_type="none", filter_attitude=False, load_relief_gain=0.0,
+        integrator_limit_deg=30.0,
+    )  # fmt: skip
+    task = make_task_v1(dispersion="off", action_mode="angle")
+    act = Actuator.from_task(task)
+    c, twin = PIDLRController(cfg, act, task.dt, 2), PIDLRController(cfg, act, task.dt, 2)
+    first = np.ones(2, dtype=bool)
+    xi = np.zeros(2)
+    rng = np.random.default_rng(4)
+    offs = []
+    for _ in range(30):
+        obs = np.zeros((2, 11), np.float32)
+        obs[:, 2] = rng.uniform(-0.3, 0.3, 2)  # lateral accelerometer, g per unit
+        obs[:, 6] = rng.uniform(-0.2, 0.2, 2)  # nozzle angle
+        obs[:, 9] = rng.uniform(-0.05, 0.05, 2)  # pitch error
+        obs[:, 10] = 1.0 - np.array([0.45, 0.5])  # burn fractions where k_lr > 0
+        o = sensors(obs, act)
+        off = twin.attitude_offset(o, o["burn_fraction"], None, first)
+        first[:] = False
+        e = o["pitch_error_measured"] + off
+        xi = np.clip(xi + ki * e * task.dt, -math.radians(30.0), math.radians(30.0))
+        want = np.clip(-kp * e - xi, -c.limit_rad, c.limit_rad)
+        np.testing.assert_allclose(c.command(obs), want, rtol=1e-12, atol=1e-15)
+        offs.append(off)
+    assert np.abs(offs).max() > 1e-3  # the relief is active, not zero
