@@ -347,15 +347,18 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--again: no earlier run in {work}; run without --again first")
         for t in {t.split("::")[0] for t in JOBS[a.job][1]} | {"tests/conftest.py"}:
             shutil.copy(ROOT / t, work / t)  # new tests are picked up by mutmut's stats
-        survivors = results(work).get("survived", [])
+        before = results(work)
+        decided = {n for k in ("killed", "timeout", "survived") for n in before.get(k, [])}
+        run = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children)]
+        survivors = before.get("survived", [])
         if survivors:
-            subprocess.run(
-                [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children)]
-                + survivors,
-                cwd=work,
-                env=env,
-                check=False,
-            )
+            subprocess.run(run + survivors, cwd=work, env=env, check=False)
+            # mutmut forgets every verdict on a function that an edited test file covers:
+            # rerun the mutants decided before that are unchecked now
+            reset = sorted(decided & set(results(work).get("not checked", [])))
+            if reset:
+                print(f"rerunning {len(reset)} mutants whose verdicts the test change reset")
+                subprocess.run(run + reset, cwd=work, env=env, check=False)
     elif not a.no_run:
         run = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children)]
         if a.sample and (work / "mutants").is_dir() and not (work / "sample.txt").exists():

@@ -453,13 +453,30 @@ def test_store_check_counts_the_rows_of_each_batch(tmp_path):
 
 
 def test_store_check_reports_an_unreadable_part(tmp_path):
-    man = _store(tmp_path, batches=(0,))
+    man = _store(tmp_path, batches=(0, 1))
     p = tmp_path / "runs" / "part-000000.parquet"
     junk = b"y" * p.stat().st_size
     p.write_bytes(junk)
     man["parts"]["part-000000.parquet"]["sha256"] = hashlib.sha256(junk).hexdigest()
     c = SO.check_store(tmp_path, man)
-    assert c.good == set() and c.problems[0][2].startswith("not a readable Parquet file (")
+    assert c.good == {1} and c.problems[0][2].startswith("not a readable Parquet file (")
+    assert len(c.problems) == 1
+
+
+@pytest.mark.parametrize("bad", ["missing", "size", "sha256", "rows"])
+def test_a_bad_part_leaves_the_later_parts_checked(tmp_path, bad):
+    man = _store(tmp_path)
+    p = tmp_path / "runs" / "part-000000.parquet"
+    if bad == "missing":
+        p.unlink()
+    elif bad == "size":
+        p.write_bytes(p.read_bytes() + b"0")
+    elif bad == "sha256":
+        man["parts"][p.name]["sha256"] = "0" * 64
+    else:
+        man["parts"][p.name]["rows"] = 99
+    c = SO.check_store(tmp_path, man)
+    assert c.good == {1, 2} and [x[:2] for x in c.problems] == [(p.name, 0)]
 
 
 # -- reproduce: cases ------------------------------------------------------------------------
