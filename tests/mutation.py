@@ -182,6 +182,35 @@ EQUIVALENT: dict[str, dict[str, str]] = {
             "bool (.any(), Biquad.reset's np.asarray(mask, dtype=bool), stores of True/False)",
         "agents.controllers.pid.xǁPIDControllerǁ__init____mutmut_53":
             "np.ones(n) without dtype: as __init____mutmut_51",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_11":
+            "z = control.tf([1, 0], [1], None): the returned system is rebuilt from the "
+            "matrices with dt given",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_20":
+            "if (ki > 0) or True: the gains are >= 0 (config check), and at ki = 0 "
+            "python-control reduces kp + 0 z/(z-1) to the static kp, the same system",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_27":
+            "if ki >= 0: as linear_controller__mutmut_20",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_31":
+            "static PI control.tf([kp], [1], None): a static gain has no timebase, and the "
+            "system is rebuilt with dt",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_34":
+            "static PI control.tf([kp], [1]) without dt: as linear_controller__mutmut_31",
+    },
+    "experiments": {
+        "flexrocket_env.experiments.design.x_transmission_zeros__mutmut_2":
+            "n = A.shape[1] for A.shape[0]: A is the square state matrix",
+        "flexrocket_env.experiments.gradtune.x_controller_state__mutmut_5":
+            "np.array(...) without dtype=np.float64: every state array of the numpy PID "
+            "(xi, last_cmd, the filters' s1, s2) is float64 already",
+        "flexrocket_env.experiments.montecarlo.statistics.x_wilson_interval__mutmut_66":
+            "min(2.0, centre + half) for min(1.0, ...): for k < n the Wilson upper bound is "
+            "below 1 by far more than rounding (k = n takes the other branch)",
+        "flexrocket_env.experiments.montecarlo.statistics.x__correlations__mutmut_3":
+            ".astype(None) for .astype(float): numpy's dtype None is float64",
+        "flexrocket_env.experiments.montecarlo.store.x_config_hash__mutmut_8":
+            "json.dumps(allow_nan=None) for False: json tests the flag's truth only",
+        "flexrocket_env.experiments.montecarlo.store.x_load_manifest__mutmut_26":
+            "ok = None for ok = False: only `not ok` reads it",
     },
 }  # fmt: skip
 

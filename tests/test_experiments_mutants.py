@@ -91,6 +91,8 @@ def test_normal_probability_is_clamped_inside_zero_and_one():
     t = S.Distribution("wind_peak_mps", "normal", mean=0.0, sigma=1.0, lo=-1.0, hi=1.0)
     assert t.draw(_Seq(0.0)) == -1.0 or t.draw(_Seq(0.0)) == pytest.approx(-1.0, abs=1e-15)
     assert t.draw(_Seq(1.0)) == pytest.approx(1.0, abs=1e-12)
+    # hi = 0.08: the inverse CDF at p = Phi(0.08) gives 0.08 + 1.7e-16; the clip keeps hi
+    assert S.Distribution("wind_peak_mps", "normal", 0.0, 0.08, 0.0, 1.0).draw(_Seq(1.0)) == 0.08
     assert -1.0 <= t.draw(_Seq(0.0)) and t.draw(_Seq(1.0)) <= 1.0
 
 
@@ -271,7 +273,7 @@ def test_run_parameters_are_the_spawned_generators_first_numbers():
 # -- statistics ------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "k, n, conf", [(0, 10, 0.95), (1, 10, 0.95), (5, 10, 0.9), (9, 10, 0.99), (10, 10, 0.95),
-                   (37, 200, 0.95), (1, 1, 0.5), (0, 1, 0.95), (199, 200, 0.8)]
+                   (37, 200, 0.95), (1, 1, 0.5), (0, 1, 0.95), (199, 200, 0.8), (6, 6, 0.9)]
 )  # fmt: skip
 def test_wilson_interval_is_scipys(k, n, conf):
     ci = stats.binomtest(k, n).proportion_ci(conf, method="wilson")
@@ -297,6 +299,7 @@ def test_correlations_rank_the_parameters_and_their_magnitudes():
     rng = np.random.default_rng(2)
     x = rng.normal(size=50)
     pos = rng.uniform(0, 1, 50)
+    pos[7] = 0.0  # >= 0 with a zero: still no |b|
     y = x**2 + 0.5 * pos + 0.01 * rng.normal(size=50)
     t = pa.table({"a": x, "b": pos, "c": np.full(50, 3.0)})
     got = ST._correlations(t, ["a", "b", "c"], y)
@@ -461,6 +464,15 @@ def test_store_check_reports_an_unreadable_part(tmp_path):
     c = SO.check_store(tmp_path, man)
     assert c.good == {1} and c.problems[0][2].startswith("not a readable Parquet file (")
     assert len(c.problems) == 1
+
+
+def test_a_part_beyond_the_campaign_is_a_problem(tmp_path):
+    """250 runs in batches of 100: batch 5 holds no run, so even a consistent 1-row part
+    listed for it is bad (a batch of 0)."""
+    man = _store(tmp_path, batches=(5,), rows=1)
+    c = SO.check_store(tmp_path, man)
+    assert c.good == set()
+    assert c.problems == [("part-000005.parquet", 5, "1 rows, manifest.json says 1 (batch of 0)")]
 
 
 @pytest.mark.parametrize("bad", ["missing", "size", "sha256", "rows"])
@@ -651,6 +663,13 @@ def test_window_cost_is_minus_the_mean_reward_terms_of_the_env(flight):
     ref = [x.grad.clone() for x in g]
     h = [(0.5 * b).requires_grad_() for b in base]
     c3, _ = gt.window_cost(f.C, f.start, f.cstate, f.pid, f.act, tuple(h), 6, 2, backward=True)
+    # the observation's float32 rounding (round_obs) is passed on in both branches
+    kw = {"round_obs": False}
+    c4, _ = gt.window_cost(f.C, f.start, f.cstate, f.pid, f.act, tuple(base), 6, **kw)
+    leaves = tuple(b.clone().requires_grad_() for b in base)
+    c5, _ = gt.window_cost(f.C, f.start, f.cstate, f.pid, f.act, leaves, 6, 2, True, **kw)
+    assert c4 != cost and c5 == pytest.approx(c4, rel=1e-13)
+    assert abs(c5 - cost) > 1e-14 * abs(cost)
     assert c3 == pytest.approx(c2, rel=1e-12)
     assert float(ref[0].abs().sum()) > 0.0
     # truncated every 2 steps: the gradient differs from the full one, the cost does not
