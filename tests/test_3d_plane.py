@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pitch_plane import to3d
 
 from flexrocket_env.config import load_vehicle3d
 from flexrocket_env.dynamics import layout as ix
 from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics.kernel import rhs
 from flexrocket_env.dynamics.kernel3d import rhs3d
-from flexrocket_env.dynamics.kinematics3d import quat_from_euler
 from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.params import PAPER, PHYSICAL
 from flexrocket_env.dynamics.simulate import CSV_COLUMNS, simulate
@@ -65,18 +65,6 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
 
 
-def _to3d(y2: np.ndarray, n: int) -> np.ndarray:
-    y3 = np.zeros(lx.state_size(2 * n))
-    y3[0:2] = y2[ix.X : ix.Y + 1]
-    y3[lx.QUAT : lx.QUAT + 4] = quat_from_euler(y2[ix.TH1])
-    y3[lx.VEL : lx.VEL + 2] = y2[ix.U1 : ix.U2 + 1]
-    y3[lx.OMG + 2] = y2[ix.W]
-    y3[lx.GPITCH], y3[lx.GPITCHD] = y2[ix.TH2], y2[ix.TH2D]
-    y3[lx.NQ0 : lx.NQ0 + n] = y2[ix.NQ0 : ix.NQ0 + n]
-    y3[lx.NQ0 + 2 * n : lx.NQ0 + 3 * n] = y2[ix.NQ0 + n :]
-    return y3
-
-
 @pytest.mark.parametrize("opts", [PAPER, PHYSICAL], ids=["paper", "physical"])
 @pytest.mark.parametrize("mode", [ix.MODE_ACCEL, ix.MODE_TORQUE], ids=["accel", "torque"])
 def test_kernel_in_plane_equals_planar_kernel(v3c, opts, mode) -> None:
@@ -92,7 +80,7 @@ def test_kernel_in_plane_equals_planar_kernel(v3c, opts, mode) -> None:
         t, u, wind = float(rng.uniform(0, 70)), float(rng.normal() * 2), 7.0
         d2 = np.empty_like(y2)
         tau2 = rhs(t, y2, p2, mode, u, wind, d2)
-        y3 = _to3d(y2, 2)
+        y3 = to3d(y2, 2)
         d3, tau3 = np.empty_like(y3), np.empty(2)
         rhs3d(t, y3, p3, src.flat(t), mode, np.array([0.0, u]), np.array([wind, 0, 0]), d3, tau3)
         worst = max(

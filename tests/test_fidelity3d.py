@@ -14,6 +14,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from pitch_plane import to3d
 from scipy.spatial.transform import Rotation
 
 import flexrocket_env  # noqa: F401  (registers the envs)
@@ -24,7 +25,7 @@ from flexrocket_env.dynamics import layout3d as lx
 from flexrocket_env.dynamics.basis import planar_basis
 from flexrocket_env.dynamics.kernel import rhs
 from flexrocket_env.dynamics.kernel3d import rhs3d
-from flexrocket_env.dynamics.kinematics3d import quat_from_euler, quat_to_dcm
+from flexrocket_env.dynamics.kinematics3d import quat_to_dcm
 from flexrocket_env.dynamics.loads import density
 from flexrocket_env.dynamics.loads3d import air_data3d, air_data3d_at, cp_state
 from flexrocket_env.dynamics.modal3d import modal_source
@@ -202,18 +203,6 @@ def test_drag_geometric_stiffness_per_plane() -> None:
         assert np.abs(nose - kd).max() > 0.05 * scale
 
 
-def _to3d(y2: np.ndarray, n: int) -> np.ndarray:
-    y3 = np.zeros(lx.state_size(2 * n))
-    y3[0:2] = y2[ix.X : ix.Y + 1]
-    y3[lx.QUAT : lx.QUAT + 4] = quat_from_euler(y2[ix.TH1])
-    y3[lx.VEL : lx.VEL + 2] = y2[ix.U1 : ix.U2 + 1]
-    y3[lx.OMG + 2] = y2[ix.W]
-    y3[lx.GPITCH], y3[lx.GPITCHD] = y2[ix.TH2], y2[ix.TH2D]
-    y3[lx.NQ0 : lx.NQ0 + n] = y2[ix.NQ0 : ix.NQ0 + n]
-    y3[lx.NQ0 + 2 * n : lx.NQ0 + 3 * n] = y2[ix.NQ0 + n :]
-    return y3
-
-
 @pytest.mark.parametrize("name", sorted(SETS))
 @pytest.mark.parametrize("mode", [ix.MODE_ACCEL, ix.MODE_TORQUE], ids=["accel", "torque"])
 def test_in_plane_kernel_equals_the_planar_kernel_with_each_term(name, mode) -> None:
@@ -236,7 +225,7 @@ def test_in_plane_kernel_equals_the_planar_kernel_with_each_term(name, mode) -> 
         t, u, wind = float(rng.uniform(0, 70)), float(rng.normal() * 2), 7.0
         d2 = np.empty_like(y2)
         tau2 = rhs(t, y2, p2, mode, u, wind, d2)
-        y3 = _to3d(y2, 2)
+        y3 = to3d(y2, 2)
         d3, tau3 = np.empty_like(y3), np.empty(2)
         rhs3d(t, y3, p3, src.flat(t), mode, np.array([0.0, u]), np.array([wind, 0, 0]), d3, tau3)
         a, b = d3[[0, 1, 7, 8, 12, 14, 16, 17, 18, 21, 22]], d2[[0, 1, 3, 4, 5, 6, 7, 8, 9, 10, 11]]

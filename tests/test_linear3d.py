@@ -9,6 +9,7 @@ import pytest
 
 control = pytest.importorskip("control")
 
+from pitch_plane import to3d  # noqa: E402
 from scipy.linalg import eigh  # noqa: E402
 
 from flexrocket_env import ENV_ID, ENV_ID_3D  # noqa: E402
@@ -21,7 +22,6 @@ from flexrocket_env.dynamics.basis import default_shapes  # noqa: E402
 from flexrocket_env.dynamics.frequencies3d import frequencies3d  # noqa: E402
 from flexrocket_env.dynamics.kinematics3d import (  # noqa: E402
     euler_from_dcm,
-    quat_from_euler,
     quat_to_dcm,
 )
 from flexrocket_env.dynamics.modal3d import modal_source  # noqa: E402
@@ -135,18 +135,6 @@ def test_elastic_poles_equal_free_flight_frequencies(t):
     assert all(abs(z) < 1e-6 for _, z in poles)
 
 
-def _to3d(y2, n):
-    y3 = np.zeros(lx.state_size(2 * n))
-    y3[0:2] = y2[ix.X : ix.Y + 1]
-    y3[lx.QUAT : lx.QUAT + 4] = quat_from_euler(y2[ix.TH1])
-    y3[lx.VEL : lx.VEL + 2] = y2[ix.U1 : ix.U2 + 1]
-    y3[lx.OMG + 2] = y2[ix.W]
-    y3[lx.GPITCH], y3[lx.GPITCHD] = y2[ix.TH2], y2[ix.TH2D]
-    y3[lx.NQ0 : lx.NQ0 + n] = y2[ix.NQ0 : ix.NQ0 + n]
-    y3[lx.NQ0 + 2 * n : lx.NQ0 + 3 * n] = y2[ix.NQ0 + n :]
-    return y3
-
-
 @pytest.mark.parametrize("input_", ["angle", "torque"])
 def test_in_plane_block_equals_the_planar_model(input_):
     """paper_high_flex_3d on the closed-form cantilever modes against paper_high_flex (its
@@ -179,7 +167,7 @@ def test_in_plane_block_equals_the_planar_model(input_):
         t, p3, src.flat(t).copy(), src.station(t, xs), src.station(t, xs, 1),
         np.zeros((3, 2 * n)), np.zeros(2 * n), xs,
     )  # fmt: skip
-    s3 = L3.linearize3d(fm, _to3d(y2, n), input=input_, u0=(u0, 0.0), wind=(4.0, 0.0), eps=eps)
+    s3 = L3.linearize3d(fm, to3d(y2, n), input=input_, u0=(u0, 0.0), wind=(4.0, 0.0), eps=eps)
     names2 = list(s2.state_labels)
     names3 = [next(k for k, v in L3.PLANAR_NAMES.items() if v == m) if m in
               L3.PLANAR_NAMES.values() else m for m in names2]  # fmt: skip

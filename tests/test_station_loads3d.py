@@ -13,6 +13,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from pitch_plane import to3d
 
 import flexrocket_env  # noqa: F401  (registers the envs)
 from agents.controllers.registry import make_controller
@@ -24,7 +25,7 @@ from flexrocket_env.dynamics.basis import planar_basis
 from flexrocket_env.dynamics.gimbal_stop3d import MODE_TORQUE_STOP, rhs3d_stop
 from flexrocket_env.dynamics.kernel import rhs
 from flexrocket_env.dynamics.kernel3d import rhs3d, work3d
-from flexrocket_env.dynamics.kinematics3d import gimbal_dcm, quat_from_euler
+from flexrocket_env.dynamics.kinematics3d import gimbal_dcm
 from flexrocket_env.dynamics.modal3d import modal_source
 from flexrocket_env.dynamics.params import PAPER, PHYSICAL, ConfigError, model_options
 from flexrocket_env.dynamics.section_loads import N_STATIONS, station_moments, station_table
@@ -168,19 +169,6 @@ def test_env_maximum_equals_an_offline_replay_of_the_same_flight() -> None:
     assert info["bending_moment_max_Nm"] > 1e3  # a flight with real loads
 
 
-def _to3d(y2: np.ndarray, n: int) -> np.ndarray:
-    """A planar state as the 3-D state of the same flight in the pitch plane."""
-    y3 = np.zeros(lx.state_size(2 * n))
-    y3[0:2] = y2[ix.X : ix.Y + 1]
-    y3[lx.QUAT : lx.QUAT + 4] = quat_from_euler(y2[ix.TH1])
-    y3[lx.VEL : lx.VEL + 2] = y2[ix.U1 : ix.U2 + 1]
-    y3[lx.OMG + 2] = y2[ix.W]
-    y3[lx.GPITCH], y3[lx.GPITCHD] = y2[ix.TH2], y2[ix.TH2D]
-    y3[lx.NQ0 : lx.NQ0 + n] = y2[ix.NQ0 : ix.NQ0 + n]
-    y3[lx.NQ0 + 2 * n : lx.NQ0 + 3 * n] = y2[ix.NQ0 + n :]
-    return y3
-
-
 @pytest.mark.parametrize("opt", ["paper", "physical"])
 def test_pitch_plane_flight_gives_the_planar_v1_loads(opt) -> None:
     """The 3-D model on the closed-form cantilever basis flown in the pitch plane is the
@@ -215,7 +203,7 @@ def test_pitch_plane_flight_gives_the_planar_v1_loads(opt) -> None:
         rhs(t, y2, p2, mode, u, w, d2)
         m2 = np.empty(x.size)
         station_moments(t, y2, d2, p2, w, tab2, math.nan, m2)
-        y3 = _to3d(y2, n)
+        y3 = to3d(y2, n)
         md = src.flat(t).copy()
         u3 = np.array([0.0, u])
         w3 = np.array([w, 0.0, 0.0])
@@ -377,7 +365,7 @@ def test_stop_lock_in_the_pitch_plane_is_the_planar_lock() -> None:
     d2 = np.empty_like(y2)
     tau2 = rhs(25.0, y2, p2, ix.MODE_TORQUE, 2e4, 6.0, d2)
     assert d2[ix.TH2D] == 0.0 and d2[ix.TH2] == 0.0  # locked
-    y3 = _to3d(y2, n)
+    y3 = to3d(y2, n)
     d3, t3 = np.empty_like(y3), np.empty(2)
     rhs3d_stop(25.0, y3, p3, md, MODE_TORQUE_STOP, np.array([0.0, 2e4]), np.array([6.0, 0, 0]),
                d3, t3, lim)  # fmt: skip
