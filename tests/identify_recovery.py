@@ -72,8 +72,10 @@ CASES = [
 ]
 
 
-def flight(tmp: Path, sets: list[str], t_end: float, seed: int, name: str) -> Path:
-    """A simulated flight with ``--set`` values and seeded noise on the measured columns."""
+def flight(tmp: Path, sets: list[str], t_end: float, seed: int, name: str = "") -> Path:
+    """A simulated flight with ``--set`` values and seeded noise on the measured columns
+    (files named by ``name``, or by the seed)."""
+    name = name or str(seed)
     from flexrocket_env.cli import simulate
 
     clean = tmp / f"clean_{name}.csv"

@@ -20,6 +20,8 @@ import pytest
 
 torch = pytest.importorskip("torch", reason="torch (the 'diff' extra) not installed")
 
+from identify_recovery import CASES, EI_KEY, NOISE, ZETA_KEY, flight, run_case  # noqa: E402
+
 from flexrocket_env.cli import identify as cli_identify  # noqa: E402
 from flexrocket_env.cli import simulate as cli_simulate  # noqa: E402
 from flexrocket_env.config import load_vehicle  # noqa: E402
@@ -27,8 +29,6 @@ from flexrocket_env.dynamics.params import model_options  # noqa: E402
 from flexrocket_env.torchdyn import identify as idf  # noqa: E402
 
 EI0 = load_vehicle("paper_high_flex").body.bending_stiffness_Nm2
-#: sensor-like noise (1 sigma) of the measured columns, seeded
-NOISE = {"theta1_rad": 2e-6, "theta1_rate_radps": 5e-6, "gimbal_torque_Nm": 0.05}
 
 
 @pytest.fixture(autouse=True)
@@ -37,24 +37,6 @@ def _one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(saved)
-
-
-def flight(tmp: Path, sets: list[str], t_end: float, seed: int, model: str = "paper") -> Path:
-    """A simulated flight with ``--set`` values and seeded noise on the measured columns."""
-    clean = tmp / f"clean{seed}.csv"
-    argv = ["--model", model, "--t-end", str(t_end), "--out", str(clean)]
-    for s in sets:
-        argv += ["--set", s]
-    assert cli_simulate.main(argv) == 0
-    header = clean.read_text().splitlines()[0]
-    data = np.loadtxt(clean, delimiter=",", skiprows=1)
-    names = header.split(",")
-    rng = np.random.default_rng(seed)
-    for c, s in NOISE.items():
-        data[:, names.index(c)] += rng.normal(0.0, s, data.shape[0])
-    noisy = tmp / f"flight{seed}.csv"
-    np.savetxt(noisy, data, delimiter=",", header=header, comments="", fmt="%.12g")
-    return noisy
 
 
 def identify(capsys, argv: list[str]) -> dict:
@@ -112,30 +94,15 @@ def test_forward_jacobian_equals_central_differences(tmp_path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "ei_factor, zeta, dcp",
-    [(0.7, 0.005, -1.0), (1.3, 0.03, 1.0), (1.0, 0.01, 0.0)],
-    ids=["soft_low_damping_cp_aft", "stiff_high_damping_cp_fore", "nominal_1pct"],
-)
-def test_recovers_stiffness_and_damping_over_the_ranges(tmp_path, capsys, ei_factor, zeta, dcp):
+@pytest.mark.parametrize("case", CASES[1:], ids=[c[0] for c in CASES[1:]])
+def test_recovers_stiffness_and_damping_over_the_ranges(tmp_path, case) -> None:
     """Two modes, normal-force aero (the centre of pressure acts): EI within 2 %, the damping
-    (of every mode, so of the first) within 20 %, starting from the nominal vehicle."""
-    v = load_vehicle("paper_high_flex")
-    cp = v.aero.center_of_pressure_m + dcp
-    sets = [f"body.bending_stiffness_Nm2={ei_factor * EI0}", f"body.modal_damping={zeta}",
-            f"aero.center_of_pressure_m={cp}", "model.aero=normal_force"]  # fmt: skip
-    path = flight(tmp_path, sets, 3.0, seed=3)
-    out = identify(capsys, [
-        "--vehicle", "paper_high_flex", "--flight", str(path), "--set", "model.aero=normal_force",
-        "--fit", "body.bending_stiffness_Nm2,body.modal_damping",
-        "--window", "0.5", "--windows", "6", "--dt", "0.005", "--max-nfev", "15",
-        "--jacobian", "central",
-    ])  # fmt: skip
-    ei = out["estimates"]["body.bending_stiffness_Nm2"] / (ei_factor * EI0) - 1.0
-    dz = out["estimates"]["body.modal_damping"] / zeta - 1.0
-    print(f"EI x {ei_factor}, zeta {zeta}, cp {dcp:+g} m: EI error {ei:+.3%}, zeta error {dz:+.2%}")
-    assert abs(ei) < 0.02, out
-    assert abs(dz) < 0.20, out
+    (of every mode, so of the first) within 20 %, starting from the nominal vehicle (the
+    cases of ``tests/identify_recovery.py``, which tables them in the README)."""
+    out = run_case(case, tmp_path)
+    print(f"{out['case']}: errors {out['errors']}")
+    assert abs(out["errors"][EI_KEY]) < 0.02, out
+    assert abs(out["errors"][ZETA_KEY]) < 0.20, out
 
 
 # -- inputs are checked before the fit --------------------------------------------------------
