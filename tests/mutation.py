@@ -196,6 +196,11 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_34":
             "static PI control.tf([kp], [1]) without dt: as linear_controller__mutmut_31",
     },
+    "task": {
+        "flexrocket_env.envs.task.x_draw_uniforms__mutmut_15":
+            "rng.integers(0, 2**63 - 1) without dtype=np.int64: NumPy's default integer on "
+            "64-bit Linux, the same draw",
+    },
     "experiments": {
         "flexrocket_env.experiments.design.x_transmission_zeros__mutmut_2":
             "n = A.shape[1] for A.shape[0]: A is the square state matrix",

@@ -430,6 +430,36 @@ def test_3d_draws_are_the_documented_map_of_the_generator(level):
         assert p[k] == pytest.approx(p0[k] * (0.9 + 0.2 * w[3]), rel=1e-15)
 
 
+def test_3d_severe_draws_are_the_design_wind_along_the_drawn_azimuth():
+    """task3d._severe_wind3d (FlexRocket3D-v1): the severe level maps the dispersed level's
+    wind uniforms to the design profile, peak 30 x (0.8 + 0.2 u1) m/s, height 7.5 + 2 u2 km,
+    width 2 km, the gust of 9 m/s blowing with the wind (its azimuth); the wind azimuth, the
+    gust's start and duration and the vehicle are the dispersed draws of the same seed."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401
+    from flexrocket_env.records import EPISODE_3D_V1 as REC
+
+    def draws(level):
+        env = gym.make("flexrocket/FlexRocket3D-v1", dispersion=level)
+        env.reset(seed=9)
+        core = env.unwrapped.core
+        v = REC.view(core.D, int(core.mu))
+        return {k: float(np.ravel(getattr(v, k))[0]) for k in REC.names}, core.P[0]
+
+    (sev, p_sev), (disp, p_disp) = draws("severe"), draws("dispersed")
+    _, u = _rng_draws(9, 7)
+    assert sev["wind_peak_mps"] == 30.0 * (0.8 + 0.2 * u[1])
+    assert sev["wind_peak_height_m"] == 7.5e3 + 2e3 * u[2]
+    assert sev["wind_width_m"] == 2e3
+    assert sev["gust_amplitude_mps"] == 9.0
+    assert sev["gust_azimuth_rad"] == sev["wind_azimuth_rad"] == disp["wind_azimuth_rad"]
+    assert disp["gust_azimuth_rad"] != disp["wind_azimuth_rad"]
+    for k in ("gust_start_s", "gust_duration_s", "ei_factor", "flow_factor", "sensor_station_m"):
+        assert sev[k] == disp[k], k
+    np.testing.assert_array_equal(p_sev, p_disp)
+
+
 def test_3d_overrides_replace_the_drawn_values():
     """reset(options={"dispersion": {...}}) on the 3-D env: the given values replace the draws
     (modal damping of mode i by its 1-based name), the others keep the level's."""
