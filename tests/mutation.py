@@ -1,18 +1,25 @@
-"""Mutation testing of the task and agents layers with mutmut (a separately run job, not CI).
+"""Mutation testing of the task, agents and experiments layers with mutmut (a separately run
+job, not CI).
 
     python tests/mutation.py --job task      # task.py, task3d.py: episode draws, constants
     python tests/mutation.py --job agents    # the PID law and schedule, the shared servo stage
+    python tests/mutation.py --job experiments   # Monte Carlo draws, interval, store checks,
+                                             # reproduce cases, design times, gradtune cost
     python tests/mutation.py --job kernel    # the reward/end rule of the step kernel
     python tests/mutation.py --job task --max-children 2 --list   # also list survivors
     python tests/mutation.py --job task --again --list   # rerun the survivors (new tests)
     python tests/mutation.py --job task --sample 150     # a seeded random sample of mutants
     python tests/mutation.py --job agents --only '*linear_controller*'   # one method's mutants
+    python tests/mutation.py --job agents --sample 40 --exclude '*linear_controller*'  # the rest
+    python tests/mutation.py --job agents --no-run --only '*'   # score every decided mutant
 
 Each job copies the packages, the configs and its test files into ``.mutation/<job>/`` (a
 scratch folder, git-ignored) with a ``[tool.mutmut]`` section naming the files to mutate and
 the fast tests that guard them, runs ``mutmut run`` there and prints the score (killed /
 (killed + survived); timeouts count as killed, mutants no selected test reaches are reported
-separately) and the survivors.  ``mutmut show <name>`` inside that folder shows a mutant.
+separately) and the survivors; the survivors listed in ``EQUIVALENT`` are left out of the
+score and printed with the reason they are equivalent.  ``mutmut show <name>`` inside that
+folder shows a mutant.
 
 Numba: mutmut rewrites each mutated function into a trampoline that picks the active mutant
 at run time, which nopython code cannot call.  The task and agents files have no JIT code
