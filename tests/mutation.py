@@ -205,8 +205,8 @@ EQUIVALENT: dict[str, dict[str, str]] = {
     },
     "task": {
         "flexrocket_env.envs.task.x_draw_uniforms__mutmut_15":
-            "rng.integers(0, 2**63 - 1) without dtype=np.int64: NumPy's default integer on "
-            "64-bit Linux, the same draw",
+            "rng.integers(0, 2**63 - 1) without dtype=np.int64: Generator.integers' default "
+            "dtype is np.int64, the same draw",
     },
     "experiments": {
         "flexrocket_env.experiments.design.x_transmission_zeros__mutmut_2":
