@@ -92,7 +92,7 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
          "tests/test_agents.py::test_pid_rejects_bad_dt",
          # the registry's protocol check of the planar angle-mode PID and the rollout of a
          # vector env against single envs; the torque-mode and 3-D cases (45 s and 150 s a run
-         # mutant on a loaded machine, the 3-D one flying pid3d) are left to the full suite:
+         # on this loaded machine, the 3-D one flying pid3d) are left to the full suite:
          # the torque-mode law is checked by the batch and dispersed-episode tests below
          "tests/test_controllers.py::test_registered_controllers_follow_the_protocol"
          "[pid-flexrocket/FlexRocket-v0-angle]",
