@@ -207,6 +207,15 @@ EQUIVALENT: dict[str, dict[str, str]] = {
         "flexrocket_env.envs.task.x_draw_uniforms__mutmut_15":
             "rng.integers(0, 2**63 - 1) without dtype=np.int64: Generator.integers' default "
             "dtype is np.int64, the same draw",
+        "flexrocket_env.envs.task.x_draw_uniforms__mutmut_13":
+            "rng.integers(2**63 - 1, dtype=np.int64): one bound is the high one, [0, 2**63 - 1)"
+            ", the same draw",
+        "flexrocket_env.envs.task.x_sample_episodes__mutmut_117":
+            "draw_structure(E, u[:, : 2 + mu], mu): it reads only the first 1 + mu columns",
+        "flexrocket_env.envs.task.x_sample_episodes__mutmut_125":
+            "draw_propulsion_aero(E, u[:, :5]): it reads only the first 4 columns",
+        "flexrocket_env.envs.task3d.x_task_constants3d__mutmut_26":
+            "gimbal_stop_lock=2.0 for 1.0: a flag the kernel reads as != 0.0",
     },
     "experiments": {
         "flexrocket_env.experiments.design.x_transmission_zeros__mutmut_2":

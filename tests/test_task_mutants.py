@@ -158,6 +158,47 @@ def test_dispersed_sensor_station_is_clipped_to_the_body():
         assert (np.abs(inside - station) <= 0.03 + 1e-12).all()
 
 
+def test_3d_dispersed_sensor_station_is_clipped_to_the_body():
+    """FlexRocket3D-v1, as the planar env: from 0.01 L about half the draws of station
+    + U(-0.03, 0.03) L land below 0 and are clipped to 0 exactly."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401
+    from flexrocket_env.dynamics import layout as ix
+    from flexrocket_env.records import EPISODE_3D_V1
+
+    env = gym.make("flexrocket/FlexRocket3D-v1", dispersion="dispersed", sensor_station=0.01)
+    core = env.unwrapped.core
+    L = core.p0[ix.L]
+    xs = []
+    for k in range(16):
+        env.reset(seed=k)
+        xs.append(float(np.ravel(EPISODE_3D_V1.view(core.D, int(core.mu)).sensor_station_m)[0]))
+    xs = np.array(xs) / L
+    assert (xs >= 0.0).all() and 2 <= (xs == 0.0).sum() <= 14
+    assert (np.abs(xs[xs != 0.0] - 0.01) <= 0.03 + 1e-12).all()
+
+
+def test_v1_task_constants_are_in_the_packed_vector():
+    """task_constants of a v1 task carries v1_constants: station loads on, the bending load
+    limit, the accelerometer axis flag (1 for deformed); a v0 task holds zeros there."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401
+    from flexrocket_env.records import TASK
+
+    for axis, flag in (("deformed", 1.0), ("undeformed", 0.0)):
+        env = gym.make("flexrocket/FlexRocket-v1", accelerometer_axis=axis, bending_load_limit=2.5)
+        c = TASK.unpack(env.unwrapped.core.C)
+        assert (c["station_loads"], c["bending_load_limit"], c["accel_deformed_axis"]) == (
+            1.0,
+            2.5,
+            flag,
+        )
+    c = TASK.unpack(gym.make("flexrocket/FlexRocket-v0").unwrapped.core.C)
+    assert (c["station_loads"], c["accel_deformed_axis"]) == (0.0, 0.0)
+
+
 def _station_rows(core, mu):
     from flexrocket_env.records import EPISODE
 
