@@ -22,6 +22,7 @@ models (resume with the same learner).
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Mapping
 from typing import Any
@@ -54,11 +55,41 @@ def _sbx() -> Any:
     return sbx
 
 
+@functools.cache
+def _ppo_class() -> type:
+    """``sbx.PPO`` whose learning rate keeps one dtype in the optimiser state.
+
+    SBX writes the scheduled learning rate into optax's ``inject_hyperparams`` state as a
+    Python float (a weakly typed scalar to JAX) before every update phase, and the first
+    optimiser step turns it into a strongly typed float32 array: the jitted PPO update sees
+    two argument signatures and XLA compiles it twice (5-6 s each on the loaded 2-core
+    machine; ``JAX_LOG_COMPILES=1`` shows both).  Here the rate is written as float32 from
+    the start, so the update compiles once.  Nothing else changes (same values).
+    """
+    import jax.numpy as jnp
+
+    base = _sbx().PPO
+
+    class PPO(base):  # type: ignore[misc, valid-type]
+        __doc__ = base.__doc__
+
+        def _update_learning_rate(self, optimizers: Any, learning_rate: float) -> None:
+            self.logger.record("train/learning_rate", float(learning_rate))
+            lr = jnp.asarray(learning_rate, dtype=jnp.float32)
+            for opt in optimizers if isinstance(optimizers, list) else [optimizers]:
+                opt.hyperparams["learning_rate"] = lr
+
+    PPO.__module__ = __name__
+    PPO.__qualname__ = "PPO"
+    return PPO
+
+
 def algo_class(algo: str) -> type:
-    """The SBX class of ``algo`` (one of :data:`SBX_ALGOS`)."""
+    """The SBX class of ``algo`` (one of :data:`SBX_ALGOS`): for ``ppo`` ``sbx.PPO`` with
+    the learning-rate dtype fixed (:func:`_ppo_class`)."""
     if algo not in SBX_ALGOS:
         raise ValueError(f"learner: sbx: implemented for {list(SBX_ALGOS)}, got algo {algo!r}")
-    return {"ppo": _sbx().PPO}[algo]
+    return {"ppo": _ppo_class}[algo]()
 
 
 def flax_activation(torch_cls: Any) -> Any:

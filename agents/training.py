@@ -838,38 +838,70 @@ def _lock(run: Path, what: str) -> Iterator[FolderLock]:
 
 
 # -- train / resume --------------------------------------------------------------------------
-def throughput(env_steps: int, wall_s: float) -> dict[str, Any]:
+def throughput(env_steps: int, wall_s: float, cpu_s: float | None = None) -> dict[str, Any]:
     """The end-to-end training rate of a learn loop (rollouts, updates and evaluations).
 
     ``env_steps``: training env steps flown; ``wall_s``: wall-clock seconds of the loop;
-    ``env_steps_per_s`` = env_steps / wall_s (0 for a zero wall time).
+    ``env_steps_per_s`` = env_steps / wall_s (0 for a zero wall time).  With ``cpu_s`` (the
+    process's CPU seconds over the loop, all threads) also ``cpu_s`` and
+    ``env_steps_per_cpu_s``: on a shared machine the wall rate falls with the load, the rate
+    per CPU-second much less.
     """
     if isinstance(env_steps, bool) or not isinstance(env_steps, (int, np.integer)):
         raise ValueError(f"env_steps: must be a whole number >= 0, got {env_steps!r}")
     if env_steps < 0 or not (np.isfinite(wall_s) and wall_s >= 0.0):
         raise ValueError(f"env_steps >= 0 and wall_s >= 0 s required, got {env_steps}, {wall_s}")
     rate = float(env_steps) / wall_s if wall_s > 0.0 else 0.0
-    return {"env_steps": int(env_steps), "wall_s": float(wall_s), "env_steps_per_s": rate}
+    out: dict[str, Any] = {
+        "env_steps": int(env_steps),
+        "wall_s": float(wall_s),
+        "env_steps_per_s": rate,
+    }
+    if cpu_s is not None:
+        if not (np.isfinite(cpu_s) and cpu_s >= 0.0):
+            raise ValueError(f"cpu_s >= 0 s required, got {cpu_s}")
+        out["cpu_s"] = float(cpu_s)
+        out["env_steps_per_cpu_s"] = float(env_steps) / cpu_s if cpu_s > 0.0 else 0.0
+    return out
 
 
-def write_throughput(run: Path, cfg: TrainConfig, env_steps: int, wall_s: float) -> Path:
+def _load_1min() -> float | None:
+    return float(os.getloadavg()[0]) if hasattr(os, "getloadavg") else None
+
+
+def write_throughput(
+    run: Path,
+    cfg: TrainConfig,
+    env_steps: int,
+    wall_s: float,
+    cpu_s: float | None = None,
+    load_start: float | None = None,
+) -> Path:
     """``run/throughput.json`` (atomic): :func:`throughput` of this call, with the learner,
-    the number of envs and the 1-minute load average of the machine (throughput on a shared
-    CPU is only comparable at equal load); prints the figure on stderr."""
+    the number of envs, the batch layout and the 1-minute load average of the machine at the
+    end (and ``load_average_1min_start``; throughput on a shared CPU is only comparable at
+    equal load, the rate per CPU-second is less load-sensitive); prints the figure on stderr."""
     hp = cfg.hyperparams
-    out = throughput(env_steps, wall_s)
+    out = throughput(env_steps, wall_s, cpu_s)
     out.update(
         {
             "algo": cfg.algo,
             "learner": str(hp.get("learner", "sb3")),
             "n_envs": int(hp["n_envs"]),
-            "load_average_1min": float(os.getloadavg()[0]) if hasattr(os, "getloadavg") else None,
+            "n_steps": hp.get("n_steps"),
+            "batch_size": hp.get("batch_size"),
+            "n_epochs": hp.get("n_epochs"),
+            "load_average_1min": _load_1min(),
+            "load_average_1min_start": load_start,
             "cpu_count": os.cpu_count(),
         }
     )
+    per_cpu = (
+        f", {out['env_steps_per_cpu_s']:.0f} per CPU-second" if "env_steps_per_cpu_s" in out else ""
+    )
     print(
-        f"throughput: {out['env_steps_per_s']:.0f} env steps/s end to end ({env_steps} env "
-        f"steps in {wall_s:.1f} s, {out['learner']} {cfg.algo}, {out['n_envs']} envs, load "
+        f"throughput: {out['env_steps_per_s']:.0f} env steps/s end to end{per_cpu} ({env_steps} "
+        f"env steps in {wall_s:.1f} s, {out['learner']} {cfg.algo}, {out['n_envs']} envs, load "
         f"{out['load_average_1min']})",
         file=sys.stderr,
     )
@@ -902,7 +934,8 @@ def _learn(
     total = int(cfg.hyperparams["n_timesteps"])
     start_steps = model.num_timesteps
 
-    t0 = time.perf_counter()
+    load_start = _load_1min()
+    t0, c0 = time.perf_counter(), time.process_time()
     interrupted = False
     first = True
 
@@ -937,9 +970,9 @@ def _learn(
     finally:
         for sig, h in handlers.items():
             signal.signal(sig, h)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     done = model.num_timesteps - start_steps
-    write_throughput(run, cfg, done, wall)
+    write_throughput(run, cfg, done, wall, cpu, load_start)
     ckpt = _save_checkpoint(model, run)
     if not interrupted:
         final = model
@@ -947,6 +980,11 @@ def _learn(
             from .sbx_learner import to_sb3_ppo
 
             final = to_sb3_ppo(model, model.get_env(), _algo_kwargs(cfg, 1))
+            best = run / "best_model.zip"  # EvalCallback saved it as an SBX model
+            if best.is_file():
+                sbx_best = type(model).load(best, device="cpu")
+                conv = to_sb3_ppo(sbx_best, model.get_env(), _algo_kwargs(cfg, 1))
+                checkpoints.save_atomic(best, conv.save)
         checkpoints.save_atomic(run / "model.zip", final.save)
         vn = model.get_vec_normalize_env()
         if vn is not None:

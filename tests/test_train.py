@@ -154,6 +154,9 @@ def _check_throughput(run, steps: int, outer_s: float) -> dict:
     assert t["env_steps"] == steps
     assert 0.0 < t["wall_s"] < outer_s
     assert t["env_steps_per_s"] == pytest.approx(steps / t["wall_s"], rel=1e-12)
+    # CPU seconds of this process over the loop: positive, and the rate per CPU-second
+    assert 0.0 < t["cpu_s"] and t["env_steps_per_cpu_s"] == pytest.approx(steps / t["cpu_s"])
+    assert t["load_average_1min_start"] is None or t["load_average_1min_start"] >= 0.0
     return t
 
 
@@ -235,6 +238,8 @@ def test_sbx_learner_trains_and_saves_an_sb3_model(tmp_path):
     assert t["learner"] == "sbx"
     ctrl = SB3Controller.load(run)  # no pickle: the safe loader
     assert type(ctrl.model).__name__ == "PPO" and ctrl.model.num_timesteps == 1000
+    best = SB3Controller.load(run / "best_model.zip")  # converted too (the SB3 torch PPO)
+    assert type(best.model).__module__.startswith("stable_baselines3")
     _check_episode(ctrl, seed=0, dispersion="off")
     # the converted policy's mean is SBX's deterministic action, to float32 rounding
     import sbx

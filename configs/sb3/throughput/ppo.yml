@@ -1,13 +1,16 @@
-# The shipped residual recipe (ppo.yml's flexrocket/FlexRocketResidual-v0 block) laid out for
-# throughput (issue 17 item 3): 256 native envs x 32 steps per rollout (the same 8192 samples
-# per update as 8 x 1024), evaluations every 500k steps on 20 episodes flown side by side.
+# The 3-minute recipe (issue 17 item 3): the shipped PID-residual PPO recipe (ppo.yml's
+# flexrocket/FlexRocketResidual-v0 block: the same env kwargs, reward shaping, network, gSDE,
+# gamma, GAE, learning rate, minibatch and epochs) on 256 native envs x 32 steps per rollout
+# (the same 8192 samples per update as 8 x 1024), 1 M env steps, one evaluation (at the end,
+# 20 episodes flown side by side).  ppo_1024x16.yml is the layout with the highest rate,
+# which learned worse (README, training throughput).
 # The learner is a pipeline key: learner=sbx (JAX, the sbx extra) or learner=sb3 (torch).
-#   flexrocket train --algo ppo --env flexrocket/FlexRocketResidual-v0 \
-#       --config configs/sb3/throughput/ppo.yml --hyperparams learner=sbx --out runs/fast_sbx
+#   nice -n 5 flexrocket train --algo ppo --env flexrocket/FlexRocketResidual-v0 \
+#       --config configs/sb3/throughput/ppo.yml --out runs/fast_sbx
 # A --config file of flexrocket train (zoo layout plus the pipeline keys learner, eval_freq,
 # n_eval_episodes, checkpoint_freq, which python -m rl_zoo3.train does not take).
 flexrocket/FlexRocketResidual-v0:
-  n_timesteps: 5000000
+  n_timesteps: 1000000
   policy: MlpPolicy
   n_envs: 256
   normalize: "dict(norm_obs=True, norm_reward=True)"
@@ -30,6 +33,6 @@ flexrocket/FlexRocketResidual-v0:
   use_sde: true
   policy_kwargs: "dict(activation_fn=nn.Tanh, net_arch=[64, 64], log_std_init=-3.5)"
   learner: sbx
-  eval_freq: 500000
+  eval_freq: 1000000
   n_eval_episodes: 20
   checkpoint_freq: 1000000
