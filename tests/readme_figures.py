@@ -1033,10 +1033,6 @@ if __name__ == "__main__":
 
 # -- learners side by side (docs/measurements/learners.json, from agents/learner_benchmark.py)
 # (s25-learn's hunk: self-contained; the measurement is written by the command below)
-LEARNERS = (
-    "nice -n 5 python -m agents.learner_benchmark --timesteps 3000000 --episodes 100 "
-    "--out runs/learners --json docs/measurements/learners.json"
-)
 _LEARNER_NAMES = {"sbx": "SBX PPO (JAX, 1 thread)", "sb3": "SB3 PPO (torch, 1 thread)"}
 
 
