@@ -965,6 +965,62 @@ BLOCKS["coverage"] = Block(
 )
 
 
+# -- learners side by side (docs/measurements/learners.json, from agents/learner_benchmark.py)
+# (s25-learn's hunk: self-contained; the measurement is written by the command below)
+_LEARNER_NAMES = {"sbx": "SBX PPO (JAX, 1 thread)", "sb3": "SB3 PPO (torch, 1 thread)"}
+
+
+def render_learners(dirs: list[Path], current: str) -> str:
+    """The learner table (env steps/s end to end and per CPU-second, wall, load, the final
+    model against the PID on unseen dispersed episodes) from the committed measurement."""
+    data = json.loads((MEASUREMENTS / "learners.json").read_text())
+    ev, rc, m = data["evaluation"], data["recipe"], data["machine"]
+    rows = []
+    for r in data["learners"]:
+        tp, e = r["throughput"], r["evaluation"]
+        rows.append(
+            [
+                _LEARNER_NAMES.get(r["learner"], r["learner"]),
+                f"{tp['env_steps_per_s']:,.0f}",
+                f"{tp['env_steps_per_cpu_s']:,.0f}",
+                f"{tp['env_steps']:,} in {tp['wall_s']:.0f} s ({tp['cpu_s']:.0f} CPU-s)",
+                f"{r['train_call_s']:.0f} s",
+                f"{tp['load_average_1min_start']:.1f}-{tp['load_average_1min']:.1f}",
+                f"{e['success_rate'] * e['episodes']:.0f} / {e['episodes']}, "
+                f"{e['pitch_rms_deg']:.3f} deg, {e['mean_bending_frac']:.3f}",
+            ]
+        )
+    p = ev["pid"]
+    pid = f"{p['success_rate'] * p['episodes']:.0f} / {p['episodes']}, "
+    pid += f"{p['pitch_rms_deg']:.3f} deg, {p['mean_bending_frac']:.3f}"
+    rows.append(["PID (reference)", *[""] * 5, pid])
+    head = [
+        "learner",
+        "env steps/s",
+        "per CPU-second",
+        "learn loop (rollouts, updates, evaluations)",
+        "whole run",
+        "load (1 min, start-end)",
+        f"{ev['episodes']} unseen dispersed episodes (seeds {ev['seed']:,}+): success, pitch "
+        "RMS, mean peak root moment / limit",
+    ]
+    layout = (
+        f"{rc['n_envs']} envs x {rc['n_steps']} steps, minibatch {rc['batch_size']}, "
+        f"{rc['n_epochs']} epochs, learning rate {rc['learning_rate']:g}"
+    )
+    vers = ", ".join(f"{k} {v}" for k, v in data["versions"].items())
+    return f"""{_table(head, rows)}
+
+(`{rc["file"]}`: {layout}; {rc["n_timesteps"]:,} env steps per learner, seed 0; measured by
+`{data["command"]}` on {m["cores"]} x {m["cpu"]} shared with other jobs, {data["date"]};
+{vers}.)"""
+
+
+BLOCKS["learners"] = Block(
+    "learners", render_learners, doc="learners on the throughput recipe, from docs/measurements"
+)
+
+
 # -- the command ----------------------------------------------------------------------------
 def rewrite(path: Path, new: dict[int, str]) -> None:
     """Replace the bodies of the regions starting at the given marker lines."""
@@ -1029,59 +1085,3 @@ def main(argv: Sequence[str] | None = None) -> int:
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
     raise SystemExit(main())
-
-
-# -- learners side by side (docs/measurements/learners.json, from agents/learner_benchmark.py)
-# (s25-learn's hunk: self-contained; the measurement is written by the command below)
-_LEARNER_NAMES = {"sbx": "SBX PPO (JAX, 1 thread)", "sb3": "SB3 PPO (torch, 1 thread)"}
-
-
-def render_learners(dirs: list[Path], current: str) -> str:
-    """The learner table (env steps/s end to end and per CPU-second, wall, load, the final
-    model against the PID on unseen dispersed episodes) from the committed measurement."""
-    data = json.loads((MEASUREMENTS / "learners.json").read_text())
-    ev, rc, m = data["evaluation"], data["recipe"], data["machine"]
-    rows = []
-    for r in data["learners"]:
-        tp, e = r["throughput"], r["evaluation"]
-        rows.append(
-            [
-                _LEARNER_NAMES.get(r["learner"], r["learner"]),
-                f"{tp['env_steps_per_s']:,.0f}",
-                f"{tp['env_steps_per_cpu_s']:,.0f}",
-                f"{tp['env_steps']:,} in {tp['wall_s']:.0f} s ({tp['cpu_s']:.0f} CPU-s)",
-                f"{r['train_call_s']:.0f} s",
-                f"{tp['load_average_1min_start']:.1f}-{tp['load_average_1min']:.1f}",
-                f"{e['success_rate'] * e['episodes']:.0f} / {e['episodes']}, "
-                f"{e['pitch_rms_deg']:.3f} deg, {e['mean_bending_frac']:.3f}",
-            ]
-        )
-    p = ev["pid"]
-    pid = f"{p['success_rate'] * p['episodes']:.0f} / {p['episodes']}, "
-    pid += f"{p['pitch_rms_deg']:.3f} deg, {p['mean_bending_frac']:.3f}"
-    rows.append(["PID (reference)", *[""] * 5, pid])
-    head = [
-        "learner",
-        "env steps/s",
-        "per CPU-second",
-        "learn loop (rollouts, updates, evaluations)",
-        "whole run",
-        "load (1 min, start-end)",
-        f"{ev['episodes']} unseen dispersed episodes (seeds {ev['seed']:,}+): success, pitch "
-        "RMS, mean peak root moment / limit",
-    ]
-    layout = (
-        f"{rc['n_envs']} envs x {rc['n_steps']} steps, minibatch {rc['batch_size']}, "
-        f"{rc['n_epochs']} epochs, learning rate {rc['learning_rate']:g}"
-    )
-    vers = ", ".join(f"{k} {v}" for k, v in data["versions"].items())
-    return f"""{_table(head, rows)}
-
-(`{rc["file"]}`: {layout}; {rc["n_timesteps"]:,} env steps per learner, seed 0; measured by
-`{data["command"]}` on {m["cores"]} x {m["cpu"]} shared with other jobs, {data["date"]};
-{vers}.)"""
-
-
-BLOCKS["learners"] = Block(
-    "learners", render_learners, doc="learners on the throughput recipe, from docs/measurements"
-)
