@@ -49,13 +49,16 @@ _PLACEHOLDER = re.compile(r"(?<![\w.-])(?:[A-Z][A-Z_]*[A-Z]|N|S|K|B)(?![a-z])")
 
 #: small budgets, per subcommand: option -> value (replaced if given, appended if not); a
 #: value of None adds the flag.  Training gets tiny rollouts (and the algorithm's fast
-#: hyperparameters, appended after the README's own); campaigns 50 runs; evaluation 1 episode.
+#: hyperparameters, appended after the README's own); campaigns 50 runs; evaluation 1 episode;
+#: gradient tuning 2 episodes and one step.
 BUDGETS: dict[str, dict[str, str | None]] = {
     "evaluate": {"--episodes": "1", "--quiet": None},
     "montecarlo": {"--runs": "50", "--batch-size": "25", "--quiet": None},
     "montecarlo --replay": {},
     "design": {"--times": "3"},
     "bench": {"--quick": None},
+    # 2 episodes, 1 Adam step over a 0.5 s window (the README's runs: 16 x 6 x 2 s, 15-20 min)
+    "tune": {"--episodes": "2", "--iterations": "1", "--window": "0.5"},
     "train": {"--timesteps": "1000", "--n-envs": "2", "--no-progress-bar": None},
     "train --resume": {"--timesteps": "2000", "--no-progress-bar": None},
 }
@@ -299,6 +302,8 @@ def test_shrink_keeps_the_options_and_lowers_the_budget():
     assert "--episodes 1 " in c and "--dispersion dispersed" in c
     c = shrink("flexrocket train --algo sac --env-kwargs dispersion=off --timesteps 200000")
     assert "--env-kwargs dispersion=off --timesteps 1000" in c and "learning_starts=400" in c
+    c = shrink("flexrocket tune --action-mode angle --episodes 16 --iterations 6 --out r")
+    assert c.endswith("--episodes 2 --iterations 1 --out r --window 0.5")
     assert is_reference("flexrocket evaluate --controller MODEL.zip")
     assert is_reference("flexrocket bench")
     assert not is_reference("flexrocket modes --vehicle paper_high_flex --t 30 --json")
