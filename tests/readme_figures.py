@@ -87,6 +87,9 @@ class Block:
     #: rendered from that file, which only ``--refresh`` rewrites (by rerunning the commands)
     measured: bool = False
     measurement: str = ""
+    #: the result folder's name under ``results/readme-figures/`` (default the block's): blocks
+    #: drawn from the same commands (``design`` and ``margins-pid-lr``) share one run
+    cache: str = ""
 
     @property
     def measurement_file(self) -> Path:
@@ -159,7 +162,7 @@ def result_dirs(block: Block, refresh: bool = False, cache: Path = CACHE) -> lis
     is there (a ``command.txt`` stamp written last)."""
     dirs = []
     for k, command in enumerate(block.commands):
-        d = cache / block.name / str(k)
+        d = cache / (block.cache or block.name) / str(k)
         stamp = d / "command.txt"
         if refresh or not stamp.exists() or stamp.read_text() != command:
             if d.exists():
@@ -413,7 +416,8 @@ residual policy matches the PID's success rate and **beats it on pitch tracking:
 {lqr["pitch_rms_deg"] / sb3["pitch_rms_deg"]:.1f}x), with the highest mean return. It does
 **not** beat it on bending: tighter tracking through the winds and gusts loads the structure,
 and its mean peak root moment is {above:.1f} % above the PID's (the worst episode is within
-{worst:.1f} %)."""
+{worst:.1f} %). The largest gimbal rate of the 100 episodes is {sb3["max_gimbal_rate_degps"]:.2f}
+deg/s for the policy and {pid["max_gimbal_rate_degps"]:.2f} deg/s for the PID."""
 
 
 EVAL_3D = (
@@ -457,6 +461,7 @@ EVAL_V1 = (
     "flexrocket evaluate --env flexrocket/FlexRocket-v1 --controller pid pid_lr lqr zero "
     "agents/pretrained/flexrocket_v0_torque.zip --episodes 100 --dispersion {}"
 )
+SB3_V1 = "sb3:flexrocket_v0_torque.zip"
 _V1_REASON = {
     "bending_moment_limit": "bending",
     "aero_load_limit": "q alpha",
@@ -492,6 +497,10 @@ def render_eval_v1(dirs: list[Path], current: str) -> str:
         return f"{100 * (by[level, 'pid_lr'][key] / by[level, 'pid'][key] - 1):+.1f} %"
 
     levels = ("dispersed", "severe")
+
+    def ok(name: str) -> str:
+        return " and ".join(burnouts(by[lv, name]) for lv in levels)
+
     qm = [change("mean_qalpha_Pa_rad", lv) for lv in levels]
     qx = [change("max_qalpha_Pa_rad", lv) for lv in levels]
     lm = [change("mean_bending_frac", lv) for lv in levels]
@@ -502,7 +511,9 @@ def render_eval_v1(dirs: list[Path], current: str) -> str:
 
 Against the plain PID, `pid_lr` changes the mean peak q alpha by {qm[0]} (dispersed) and
 {qm[1]} (severe) and the largest by {qx[0]} and {qx[1]}; the mean peak load by {lm[0]} and
-{lm[1]} and the largest by {lx[0]} and {lx[1]}; the pitch RMS by {rms[0]} and {rms[1]}."""
+{lm[1]} and the largest by {lx[0]} and {lx[1]}; the pitch RMS by {rms[0]} and {rms[1]}.
+`pid_lr` burns out in {ok("pid_lr")} episodes (dispersed, severe),
+the PID in {ok("pid")}, the shipped RL policy in {ok(SB3_V1)}."""
 
 
 EVAL_3D_V1 = (
@@ -647,7 +658,9 @@ def _k(x: float) -> str:
 
 
 def parse_bench(out: str) -> dict[str, Any]:
-    """The figures of ``flexrocket bench``'s printed table (cli/bench.py)."""
+    """The figures of ``flexrocket bench``'s printed table (``cli/bench.py``): best rates,
+    the paired-ratio medians, the loads it printed, the vector table, kernel times, the 3-D
+    step profile and the flight timings."""
     got: dict[str, Any] = {"vector": {}, "vector3d": {}, "kernel_us": {}, "flights": {}}
 
     def one(pattern: str) -> re.Match:
@@ -656,59 +669,110 @@ def parse_bench(out: str) -> dict[str, Any]:
             raise ValueError(f"flexrocket bench output: no line matching {pattern!r}")
         return m
 
-    got["single"] = _rate(one(r"^\s+FlexRocket-v0\s+([\d,]+)$").group(1))
-    got["cartpole"] = _rate(one(r"^\s+CartPole-v1\s+([\d,]+)$").group(1))
-    for m in re.finditer(r"^\s+(\d+)\s+([\d,]+)\s+([\d,]+)\s+[\d.]+", out, flags=re.M):
+    num = r"([\d,]+)(?: \(median\s+[\d,]+, load\s+([\d.]+)\))?"
+    m = one(rf"^\s+FlexRocket-v0\s+{num}")
+    got["single"] = _rate(m.group(1))
+    #: every 1-min load average the run printed (its header's, each rate's, the profile's)
+    got["loads"] = [float(x) for x in re.findall(r"\b(?:load|now)[ \t]+([\d.]+)", out)]
+    got["single3d"] = _rate(one(rf"^\s+FlexRocket3D-v0\s+{num}").group(1))
+    got["cartpole"] = _rate(one(rf"^\s+CartPole-v1\s+{num}").group(1))
+    m = one(r"ratio FlexRocket / CartPole = ([\d.]+) \(median ([\d.]+)")
+    got["ratio"], got["ratio_median"] = float(m.group(1)), float(m.group(2))
+    m = one(r"ratio FlexRocket3D / CartPole = ([\d.]+) \(median ([\d.]+)")
+    got["ratio3d"], got["ratio3d_median"] = float(m.group(1)), float(m.group(2))
+    row = r"^\s+(\d+)\s+([\d,]+)\s+([\d,]+)\s+[\d.]+\s+([\d,]+|-)\s+(?:[\d.]+|-)\s+([\d.]+)"
+    for m in re.finditer(row, out, flags=re.M):
         got["vector"][int(m.group(1))] = _rate(m.group(2))
-    got["single3d"] = _rate(one(r"^\s+single env\s+([\d,]+)").group(1))
-    for m in re.finditer(r"^\s+vector N=(\d+)\s+([\d,]+)", out, flags=re.M):
-        got["vector3d"][int(m.group(1))] = _rate(m.group(2))
+        got["loads"].append(float(m.group(5)))
+        if m.group(4) != "-":
+            got["vector3d"][int(m.group(1))] = _rate(m.group(4))
+    if 1024 not in got["vector"] or 1024 not in got["vector3d"]:
+        raise ValueError("flexrocket bench output: no vector-env row at N = 1024")
     for m in re.finditer(r"^\s+(planar|3-D)\s+([\d.]+) us$", out, flags=re.M):
         got["kernel_us"][m.group(1)] = float(m.group(2))
+    m = one(r"(\d+) kernel evaluations, (\d+) table rows")
+    got["n_rhs"], got["n_modal"] = int(m.group(1)), int(m.group(2))
+    keys = ("rhs", "rhs_alloc", "modal_at", "measure", "kernel", "env", "info")
+    pat = r"rhs ([\d.]+) \(fresh scratch ([\d.]+)\), table row ([\d.]+), measure ([\d.]+), "
+    pat += r"kernel step ([\d.]+), wrapped env.step ([\d.]+), info dict ([\d.]+)"
+    m = one(pat)
+    got["profile"] = {k: float(m.group(i + 1)) for i, k in enumerate(keys)}
     pat = r"^\s+(\S+)\s+(\S+)\s+wall\s+([\d.]+) s\s+([\d.]+) x real time"
     for m in re.finditer(pat, out, flags=re.M):
         got["flights"][m.group(1), m.group(2)] = (float(m.group(3)), float(m.group(4)))
     return got
 
 
-def _flight(b: dict, vehicle: str) -> tuple[float, float]:
-    for (name, _integ), v in b["flights"].items():
-        if name == vehicle:
-            return v
-    raise ValueError(f"flexrocket bench output: no flight of {vehicle}")
+def _flight(b: dict, vehicle: str, integrator: str = "rk4") -> tuple[float, float]:
+    if (vehicle, integrator) in b["flights"]:
+        return b["flights"][vehicle, integrator]
+    raise ValueError(f"flexrocket bench output: no {integrator} flight of {vehicle}")
+
+
+def _bench_when(path: Path) -> tuple[dict, dict, str]:
+    """(data, parsed figures, ``(2 x CPU, 1-min load 5.5-14.5 during the run, date)``) of the
+    bench measurement: the range of the load averages bench printed while it measured (else
+    the load before the run)."""
+    data = json.loads(path.read_text())
+    run = data["runs"][0]
+    b = parse_bench(run["stdout"])
+    m = run["machine"]
+    loads = b["loads"] or [m["load_1min"]]
+    lo, hi = min(loads), max(loads)
+    load = f"1-min load {lo:.1f}" + (f"-{hi:.1f}" if hi > lo else "") + " during the run"
+    return data, b, f"({m['cores']} x {m['cpu']}, {load}, {data['date']})"
 
 
 def render_bench(dirs: list[Path], current: str) -> str:
     """The planar env's bench sentence."""
-    data, when = _measured(dirs[0])
-    b = parse_bench(data["runs"][0]["stdout"])
+    data, b, when = _bench_when(dirs[0])
     v = b["vector"]
     big = max(v)
     wall, x = _flight(b, "paper_high_flex")
-    return f"""`flexrocket bench` measures both next to CartPole; one run {when}: the wrapped
-single env {_k(b["single"])} env-steps/s ({b["single"] / b["cartpole"]:.2f} x CartPole-v1), the
-vector env {_k(v[1024])} env-steps/s at N = 1024 and {_k(v[big])} at N = {big}; a 70 s flight
-of `paper_high_flex` takes {wall:.3f} s with RK4 ({x:.0f} x real time)."""
+    return _wrap(f"""`flexrocket bench` measures both next to CartPole (every rate the best of 5
+repeats, `--repeats`; ratios from runs back to back); one run {when}: the wrapped single env
+{_k(b["single"])} env-steps/s ({b["ratio"]:.2f} x CartPole-v1, median of the paired ratios
+{b["ratio_median"]:.2f}), the vector env {_k(v[1024])} env-steps/s at N = 1024 and
+{_k(v[big])} at N = {big}; a 70 s flight of `paper_high_flex` takes {wall:.3f} s with RK4
+({x:.0f} x real time). Under load the rates are low; the ratios are the figures to
+compare.""")
 
 
 def render_bench_3d(dirs: list[Path], current: str) -> str:
-    """The 3-D env's bench sentences (the same ``flexrocket bench`` run)."""
-    data, when = _measured(dirs[0])
-    b = parse_bench(data["runs"][0]["stdout"])
-    v3, v = b["vector3d"], b["vector"]
-    n_small = 64 if 64 in v3 else min(v3)
-    n_big = max(v3)
+    """The 3-D env's bench paragraph (the same ``flexrocket bench`` run)."""
+    data, b, when = _bench_when(dirs[0])
+    v3, v, pr, k = b["vector3d"], b["vector"], b["profile"], b["kernel_us"]
     wall, x = _flight(b, "paper_high_flex_3d")
-    k = b["kernel_us"]
-    return f"""`flexrocket bench` measures the 3-D env beside the planar one, in the same run
-{when}: the wrapped single env {_k(b["single3d"])} env-steps/s ({b["single3d"] / b["cartpole"]:.2f}
-x CartPole-v1, against {b["single"] / b["cartpole"]:.2f} for the planar env), the native vector
-env {_k(v3[n_small])} env-steps/s at N = {n_small} and {_k(v3[n_big])} at N = {n_big} (the
-planar: {_k(v[n_small])} and {_k(v[n_big])}). A step is 4 RK4 steps of the 3-D order-n kernel
-({k["3-D"]:.2f} us per evaluation, against {k["planar"]:.2f} us for the planar one) plus the
-modal-table interpolation and the sensors. The offline `simulate3d` (70 s of
-`paper_high_flex_3d`, FE modal data re-summed at every stage time in Python) takes {wall:.0f}
-s, {x:.1f} x real time: it is the verification path, not the fast one."""
+    fast, xf = _flight(b, "paper_high_flex_3d", "rk4-fast")
+    cores = json.loads(dirs[0].read_text())["runs"][0]["machine"]["cores"]
+
+    def met(ok: bool) -> str:
+        return "met" if ok else "not met"
+
+    bound = cores * 1e3 / (b["n_rhs"] * pr["rhs"])
+    return _wrap(f"""`flexrocket bench` measures the 3-D env beside the planar one and
+CartPole in the same run {when}: the wrapped 3-D single env {_k(b["single3d"])} env-steps/s
+({b["ratio3d"]:.2f} x CartPole-v1, median of the paired ratios {b["ratio3d_median"]:.2f};
+the planar one {b["ratio"]:.2f}), the 3-D vector env {_k(v3[1024])} env-steps/s at N = 1024
+({v3[1024] / v[1024]:.2f} x the planar one). A step is {b["n_rhs"]} evaluations of the 3-D
+order-n kernel ({k["3-D"]:.2f} us each in the JIT loop, against {k["planar"]:.2f} us for
+the planar kernel in the same loop, {k["3-D"] / k["planar"]:.0f} x: arithmetic, not
+overhead; {pr["rhs"]:.2f} us as the best of the profile's short runs, near an idle core's
+cost) plus {b["n_modal"]} modal-table rows ({pr["modal_at"]:.2f} us each) and the sensors
+({pr["measure"]:.1f} us); the whole JIT step of one rocket is {pr["kernel"]:.1f} us, a
+wrapped `env.step` {pr["env"]:.1f} us (the profile line; where the time goes is in
+[docs/performance.md](docs/performance.md)). Issue 15's targets (200k env-steps/s at
+N = 1024, 0.25 x CartPole single) in this run: {met(v3[1024] >= 200_000)} and
+{met(b["ratio3d"] >= 0.25)} by the ratio of the bests, {met(b["ratio3d_median"] >= 0.25)}
+by the median of the paired ratios; the kernel evaluations alone ({b["n_rhs"]} x
+{pr["rhs"]:.2f} us) bound the vector env at about
+{bound:.0f}k env-steps/s on {cores} cores. `simulate3d` has a verification path (FE modal
+data re-evaluated in Python at every stage) and a fast path (`fast=True`, the `--fast`
+option of `flexrocket simulate`: the same RK4 steps in one JIT loop on a modal table of the
+same source, equal to the verification path to 1e-10 relative,
+`tests/test_simulate3d_fast.py`): a 70 s flight of `paper_high_flex_3d` takes {wall:.0f} s
+on the verification path ({x:.1f} x real time) and {fast:.2f} s on the fast path ({xf:.0f} x
+real time, {wall / fast:.0f} x faster).""")
 
 
 RENDER_BENCH = "python -m flexrocket_env.envs.render_bench"
@@ -748,21 +812,270 @@ loaded a machine say nothing {tail}""")
 
 def _wrap(text: str) -> str:
     """One paragraph, refilled to the README's width."""
-    return textwrap.fill(" ".join(text.split()), 95)
+    return textwrap.fill(" ".join(text.split()), 95, break_on_hyphens=False)
 
 
 MC_WALL = "flexrocket montecarlo --controller pid --runs 1000 --seed 0 --out mc-timing"
 
 
-def render_mc_wall(dirs: list[Path], current: str) -> str:
-    data, when = _measured(dirs[0])
-    run = data["runs"][0]
-    m = re.search(r"flew (\d+) runs in ([\d.]+) s \(([\d.]+) runs/s\)", run["stdout"])
+def parse_mc_wall(out: str) -> tuple[int, float, float]:
+    """(runs, seconds, runs/s) of ``flexrocket montecarlo``'s ``flew N runs in S s`` line."""
+    m = re.search(r"flew (\d+) runs in ([\d.]+) s \(([\d.]+) runs/s\)", out)
     if not m:
         raise ValueError("montecarlo output: no 'flew N runs in S s (R runs/s)' line")
-    n, sec, rate = int(m.group(1)), float(m.group(2)), float(m.group(3))
-    return f"""{n:,} PID flights of the default env (3,500 steps each) took {sec:.1f} s
-({rate:.0f} runs/s; `{MC_WALL}`, {when})."""
+    return int(m.group(1)), float(m.group(2)), float(m.group(3))
+
+
+def render_mc_wall(dirs: list[Path], current: str) -> str:
+    """The wall time of a 1,000-flight PID campaign (the local backend, all cores)."""
+    data = json.loads(dirs[0].read_text())
+    run = data["runs"][0]
+    n, sec, rate = parse_mc_wall(run["stdout"])
+    return _wrap(f"""{n:,} PID flights of the default env (3,500 steps each) took {sec:.1f} s
+({rate:.0f} runs/s; `{MC_WALL}`; {_load_phrase(run["machine"], data["date"])}).""")
+
+
+def _load_phrase(m: dict, date: str) -> str:
+    """``2 x AMD EPYC, 1-min load 6.9 at the start, 2026-12-17 04:07 UTC`` of one run."""
+    load = m.get("load_1min")
+    at = f", 1-min load {load:.1f} at the start" if load is not None else ""
+    return f"{m['cores']} x {m['cpu']}{at}, {date}"
+
+
+REPRODUCE_TIME = "flexrocket reproduce --out results/paper"
+
+
+def render_reproduce_time(dirs: list[Path], current: str) -> str:
+    """The wall time of the paper reproduction (the command as quoted)."""
+    data = json.loads(dirs[0].read_text())
+    run = data["runs"][0]
+    return _wrap(f"""The run took {run["machine"]["seconds"]:.0f} s (`{REPRODUCE_TIME}` timed by
+`python tests/readme_figures.py --refresh reproduce-time`; {
+        _load_phrase(run["machine"], data["date"])
+    }); the first run of a fresh install also compiles and caches the numba
+kernels.""")
+
+
+VIDEO_PLANAR = "flexrocket video --controller pid --seed 0 --out pid.mp4"
+VIDEO_3D = (
+    "flexrocket video --env flexrocket/FlexRocket3D-v0 --controller pid --seed 0 --out pid3d.mp4"
+)
+
+
+def render_video_times(dirs: list[Path], current: str) -> str:
+    """The wall times of the two ``flexrocket video`` commands of the README."""
+    data = json.loads(dirs[0].read_text())
+    a, b = (r["machine"] for r in data["runs"])
+    return _wrap(f"""Each writes a whole episode (3,500 steps, a frame every second step:
+25 fps, real time); the two commands above took {a["seconds"]:.0f} s (planar) and
+{b["seconds"]:.0f} s (3-D) ({_load_phrase(b, data["date"])};
+`python tests/readme_figures.py --refresh video-times`).""")
+
+
+VEC_ADAPTER = "flexrocket train --measure-throughput --n-envs 8"
+
+
+def parse_vec_adapter(out: str) -> dict[str, float]:
+    """``{"native": rate, "subproc": rate}`` from ``flexrocket train --measure-throughput``."""
+    got = {
+        m.group(1): float(m.group(2))
+        for m in re.finditer(r"^\s*(\w+):\s+([\d.]+) env steps/s", out, flags=re.M)
+    }
+    if not {"native", "subproc"} <= set(got):
+        raise ValueError("train --measure-throughput output: no native or subproc line")
+    return got
+
+
+def render_vec_adapter(dirs: list[Path], current: str) -> str:
+    """Env steps/s of the native VecEnv adapter against SubprocVecEnv (8 envs)."""
+    data = json.loads(dirs[0].read_text())
+    run = data["runs"][0]
+    got = parse_vec_adapter(run["stdout"])
+    n, s = got["native"], got["subproc"]
+    return _wrap(f"""With 8 envs the native adapter steps {n / s:.1f} x as fast as `SubprocVecEnv`
+({_k(n)} against {_k(s)} env steps/s under a feedback action, no learning; `{VEC_ADAPTER}`,
+{_load_phrase(run["machine"], data["date"])}).""")
+
+
+def render_margins_pid_lr(dirs: list[Path], current: str) -> str:
+    """The worst margins of ``pid_lr`` with bending over the frozen times (margins.csv)."""
+    rows = [r for r in csv.DictReader((dirs[0] / "margins.csv").open())]
+    rows = [r for r in rows if r["controller"] == "pid_lr" and r["loop"] == "bending"]
+    by = {}
+    for mode in ("torque", "angle"):
+        rs = [r for r in rows if r["action_mode"] == mode]
+        if not rs:
+            raise ValueError(f"margins.csv: no pid_lr bending rows in {mode} mode")
+        by[mode] = {
+            k: [float(r[k]) for r in rs]
+            for k in ("t_s", "gm_low_db", "gm_high_db", "pm_deg", "bending_peak_db")
+        }
+    t, a = by["torque"], by["angle"]
+    ts = t["t_s"] + a["t_s"]
+    return _wrap(f"""Margins on the planar linear model with bending, {min(ts):.1f}-{max(ts):.1f} s
+(`flexrocket design` writes the `pid_lr` rows): torque / angle mode, lower gain margin >=
+{min(t["gm_low_db"]):.1f} / {min(a["gm_low_db"]):.1f} dB, upper >=
+{min(t["gm_high_db"]):.1f} / {min(a["gm_high_db"]):.1f} dB, phase margin >= {min(t["pm_deg"]):.1f}
+/ {min(a["pm_deg"]):.1f} deg, bending mode 1 <= {max(t["bending_peak_db"]):.1f} /
+{max(a["bending_peak_db"]):.1f} dB.""")
+
+
+V1_CALM = (
+    "flexrocket evaluate --env flexrocket/FlexRocket-v1 --controller pid pid_lr --episodes 1 "
+    "--dispersion off"
+)
+
+
+def render_v1_calm(dirs: list[Path], current: str) -> str:
+    """The pitch RMS of the PID and pid_lr in calm air (FlexRocket-v1, dispersion off)."""
+    by = {str(s["controller"]): s for s in summary(dirs[0] / "summary.csv")}
+    lr, pid = by["pid_lr"], by["pid"]
+    return _wrap(f"""In calm air (the command above) `pid_lr` flies a pitch RMS of
+{lr["pitch_rms_deg"]:.2f} deg against the PID's {pid["pitch_rms_deg"]:.2f} deg, and a peak load
+of {lr["max_bending_frac"]:.3f} against {pid["max_bending_frac"]:.3f}.""")
+
+
+GRADTUNE_EVAL = [
+    "flexrocket evaluate --controller pid --pid-config pid_grad_angle --episodes 100 "
+    "--dispersion dispersed --action-mode angle --out results/eval_grad_angle",
+    "flexrocket evaluate --controller pid --episodes 100 --dispersion dispersed --action-mode "
+    "angle --out results/eval_pid_angle",
+    "flexrocket evaluate --controller pid --pid-config pid_grad_torque --episodes 100 "
+    "--dispersion dispersed --action-mode torque --out results/eval_grad_torque",
+    "flexrocket evaluate --controller pid --episodes 100 --dispersion dispersed --action-mode "
+    "torque --out results/eval_pid_torque",
+]
+
+
+def _gradtune_yaml(mode: str) -> tuple[dict, tuple[float, float]]:
+    """The shipped tuned schedule of ``mode`` and its cost before and after (its header)."""
+    import yaml
+
+    path = ROOT / "configs" / "baselines" / f"pid_grad_{mode}.yaml"
+    text = path.read_text()
+    m = re.search(r"^# cost (-?[\d.]+) -> (-?[\d.]+)", text, flags=re.M)
+    if not m:
+        raise ValueError(f"{path.name}: no '# cost A -> B' header line")
+    return yaml.safe_load(text), (float(m.group(1)), float(m.group(2)))
+
+
+def _hand_pid() -> dict:
+    import yaml
+
+    path = ROOT / "configs" / "baselines" / "pid.yaml"
+    return yaml.safe_load(path.read_text())
+
+
+def render_gradtune_gains(dirs: list[Path], current: str) -> str:
+    """The tuned gains at the three tuned breakpoints and the window cost, from the shipped
+    ``pid_grad_{angle,torque}.yaml`` (the ``pid_tuned.yaml`` the tune runs wrote)."""
+    hand = _hand_pid()
+    s = hand["schedule_burn_fraction"]
+    idx = [s.index(x) for x in (0.3, 0.5, 0.7)]
+    (ga, ca), (gt, ct) = _gradtune_yaml("angle"), _gradtune_yaml("torque")
+
+    def vals(cfg: dict, key: str) -> str:
+        return ", ".join(f"{cfg[key][i]:.3g}" for i in idx)
+
+    ratios = {
+        key: [g[key][i] / hand[key][i] for g in (ga, gt) for i in idx] for key in ("kp", "ki", "kd")
+    }
+    kpi, kd = ratios["kp"] + ratios["ki"], ratios["kd"]
+    return _wrap(f"""Window cost {ca[0]:.5f} -> {ca[1]:.5f} (angle) and {ct[0]:.5f} -> {ct[1]:.5f}
+(torque) in 6 Adam steps (the `# cost` line of each shipped file). Both runs raise kp and ki at
+s = 0.3, 0.5, 0.7 by x {min(kpi):.1f}-{max(kpi):.1f} and kd by x {min(kd):.1f}-{max(kd):.1f}
+(angle: kp {vals(hand, "kp")} -> {vals(ga, "kp")}; kd {vals(hand, "kd")} -> {vals(ga, "kd")};
+torque: kp -> {vals(gt, "kp")}, kd -> {vals(gt, "kd")}).""")
+
+
+def render_gradtune_eval(dirs: list[Path], current: str) -> str:
+    """The hand-tuned and the gradient PID on 100 dispersed episodes per mode."""
+    rows = [summary(d / "summary.csv")[0] for d in dirs]
+    names = [
+        ("gradient `pid_grad_angle`", "angle"),
+        ("hand-tuned `pid`", "angle"),
+        ("gradient `pid_grad_torque`", "torque"),
+        ("hand-tuned `pid`", "torque"),
+    ]
+    order = [1, 0, 3, 2]  # hand-tuned first in each mode
+    body = []
+    for k in order:
+        (name, mode), s = names[k], rows[k]
+        body.append(
+            [
+                name,
+                mode,
+                f"{s['success_rate']:.2f}",
+                f"{s['pitch_rms_deg']:.3f}",
+                f"{s['max_qalpha_Pa_rad']:.0f}",
+                f"{s['mean_qalpha_Pa_rad']:.0f}",
+                f"{s['max_bending_frac']:.3f}",
+                f"{s['mean_bending_frac']:.3f}",
+                f"{s['max_gimbal_rate_degps']:.1f}",
+                f"{s['mean_return']:.0f}",
+            ]
+        )
+    header = ["design", "mode", "success", "pitch RMS (deg)", "max q-alpha (Pa rad)"]
+    header += ["mean q-alpha", "max bending / limit", "mean bending / limit"]
+    header += ["max gimbal rate (deg/s)", "mean return"]
+    ga, ha, gt, ht = rows
+
+    def pct(g: dict, h: dict, key: str) -> str:
+        return f"{100 * (g[key] / h[key] - 1):+.0f} %"
+
+    def x(g: dict, h: dict, key: str) -> str:
+        return f"{g[key] / h[key]:.2g}"
+
+    text = _wrap(f"""Gradient against hand-tuned, angle / torque mode: pitch RMS x
+{x(ga, ha, "pitch_rms_deg")} /
+{x(gt, ht, "pitch_rms_deg")}, max q-alpha {pct(ga, ha, "max_qalpha_Pa_rad")} /
+{pct(gt, ht, "max_qalpha_Pa_rad")}, mean q-alpha {pct(ga, ha, "mean_qalpha_Pa_rad")} /
+{pct(gt, ht, "mean_qalpha_Pa_rad")}, mean bending load {pct(ga, ha, "mean_bending_frac")} /
+{pct(gt, ht, "mean_bending_frac")}, peak bending load {pct(ga, ha, "max_bending_frac")} /
+{pct(gt, ht, "max_bending_frac")}, peak gimbal rate x {x(ga, ha, "max_gimbal_rate_degps")} /
+{x(gt, ht, "max_gimbal_rate_degps")}, mean return
+{ga["mean_return"] - ha["mean_return"]:+.0f} / {gt["mean_return"] - ht["mean_return"]:+.0f}.""")
+    return f"{_table(header, body)}\n\n{text}"
+
+
+GRADTUNE_TIMES = ("t=20s", "max-q", "t=50s")
+
+
+def render_gradtune_margins(dirs: list[Path], current: str) -> str:
+    """The worst margins of the hand-tuned and the gradient PID over t = 20 s, max-q and
+    50 s (``experiments.gradtune.margins_rows``, the table a tune run writes as margins.md)."""
+    from agents.controllers.pid import PIDConfig
+    from flexrocket_env.experiments.gradtune import margins_rows
+
+    body = []
+    for mode in ("angle", "torque"):
+        designs = {
+            "hand-tuned": PIDConfig.load("pid"),
+            "gradient": PIDConfig.load(f"pid_grad_{mode}"),
+        }
+        rows = margins_rows(designs, mode)
+        for name in designs:
+            rs = [r for r in rows if r["design"] == name and r["time"] in GRADTUNE_TIMES]
+            if {r["time"] for r in rs} != set(GRADTUNE_TIMES):
+                raise ValueError(f"margins_rows: frozen times {sorted({r['time'] for r in rows})}")
+            bend = [r for r in rs if r["loop"] == "bending"]
+            wc = [float(r["crossover_radps"]) for r in rs]
+            ok = all(r["meets_targets"] in (True, "True") for r in rs)
+            body.append(
+                [
+                    name,
+                    mode,
+                    f"{min(float(r['gm_low_db']) for r in rs):.1f}",
+                    f"{min(float(r['gm_high_db']) for r in rs):.1f}",
+                    f"{min(float(r['pm_deg']) for r in rs):.1f}",
+                    f"{min(wc):.1f}-{max(wc):.1f}",
+                    f"{max(float(r['bending_peak_db']) for r in bend):.1f}",
+                    "yes" if ok else "no",
+                ]
+            )
+    header = ["design", "mode", "lower GM (dB)", "upper GM (dB)", "PM (deg)"]
+    header += ["crossover (rad/s)", "mode-1 peak (dB)", "meets targets"]
+    return _table(header, body)
 
 
 IDENTIFY = "python tests/identify_recovery.py"
@@ -891,6 +1204,60 @@ BLOCKS: dict[str, Block] = {
             doc="flexrocket identify: EI and damping recovered from noisy synthetic flights",
         ),
         Block(
+            "reproduce-time",
+            render_reproduce_time,
+            (REPRODUCE_TIME,),
+            measured=True,
+            doc="wall time of the paper reproduction (machine-dependent)",
+        ),
+        Block(
+            "video-times",
+            render_video_times,
+            (VIDEO_PLANAR, VIDEO_3D),
+            measured=True,
+            doc="wall time of a whole-episode video, planar and 3-D (machine-dependent)",
+        ),
+        Block(
+            "vec-adapter",
+            render_vec_adapter,
+            (VEC_ADAPTER,),
+            measured=True,
+            doc="env steps/s of the native VecEnv adapter and SubprocVecEnv (machine-dependent)",
+        ),
+        Block(
+            "margins-pid-lr",
+            render_margins_pid_lr,
+            ("flexrocket design",),
+            slow=True,
+            cache="design",
+            doc="pid_lr's worst margins with bending, from the design study's margins.csv",
+        ),
+        Block(
+            "v1-calm",
+            render_v1_calm,
+            (V1_CALM,),
+            slow=True,
+            doc="FlexRocket-v1: pitch RMS and peak load of the PID and pid_lr in calm air",
+        ),
+        Block(
+            "gradtune-gains",
+            render_gradtune_gains,
+            doc="the gradient-tuned gains and window costs, from the shipped pid_grad_*.yaml",
+        ),
+        Block(
+            "gradtune-eval",
+            render_gradtune_eval,
+            tuple(GRADTUNE_EVAL),
+            slow=True,
+            doc="hand-tuned and gradient PID on 100 dispersed episodes, both modes",
+        ),
+        Block(
+            "gradtune-margins",
+            render_gradtune_margins,
+            slow=True,
+            doc="hand-tuned and gradient PID margins at t = 20 s, max-q, 50 s (margins_rows)",
+        ),
+        Block(
             "mc-wall",
             render_mc_wall,
             (MC_WALL,),
@@ -899,6 +1266,212 @@ BLOCKS: dict[str, Block] = {
         ),
     ]
 }
+
+
+# -- the fidelity terms' effect (docs/paper-notes.md), flown in-process (no CLI option for
+# the env keywords): PID flights of FlexRocket-v1 and FlexRocket3D-v1 with each term on
+FIDELITY_TERMS = {
+    "both off": {"alpha_point": "gimbal", "axial_load_drag": False},
+    "alpha at cp": {"alpha_point": "center_of_pressure", "axial_load_drag": False},
+    "drag": {"alpha_point": "gimbal", "axial_load_drag": True},
+    "both": {"alpha_point": "center_of_pressure", "axial_load_drag": True},
+}
+FIDELITY_FLIGHTS = (("off", 0), ("dispersed", 2), ("severe", 1))
+
+
+class _StationPeak:
+    """Peak |bending_moment_max_Nm| per rocket (the station moment of the v1 envs)."""
+
+    def __init__(self, n: int) -> None:
+        self.peak = np.zeros(n)
+
+    def start(self, info: Any) -> None:
+        """Nothing before the first step."""
+
+    def step(self, k: int, info: Any, active: Any) -> None:
+        v = np.abs(np.asarray(info["bending_moment_max_Nm"], dtype=np.float64))
+        self.peak[active] = np.maximum(self.peak[active], v[active])
+
+    def end(self, ended: Any, info: Any) -> None:
+        """Nothing at the end."""
+
+
+def _fly_pid(env_id: str, level: str, seed: int, n: int, terms: dict) -> dict[str, Any]:
+    """Per-episode peaks of ``n`` PID episodes (seeds seed .. seed + n - 1) in the native
+    vector env of ``env_id`` (sub-env i equals the single env seeded seed + i)."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401  (registers the envs)
+    from agents.controllers.registry import make_controller
+    from agents.rollout import EpisodeMetrics, rollout
+
+    ctrl, kw, _ = make_controller("pid", {"dispersion": level, **terms}, env_id=env_id, n=n)
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    metrics, station = EpisodeMetrics(n), _StationPeak(n)
+    rollout(venv, ctrl, seed, observers=[metrics, station])
+    venv.close()
+    return {
+        "qalpha": metrics.max_qalpha_Pa_rad.copy(),
+        "load": metrics.max_bending_load_frac.copy(),
+        "moment": station.peak.copy(),
+        "rms": metrics.pitch_rms_deg,
+    }
+
+
+_FIDELITY: dict[str, Any] = {}
+
+
+def fidelity_planar() -> dict[tuple[str, str], dict[str, float]]:
+    """(flight, terms) -> peaks of one PID episode of FlexRocket-v1 (cached per process)."""
+    if "planar" not in _FIDELITY:
+        _FIDELITY["planar"] = {
+            (f"{lv}, seed {s}", name): {
+                k: float(v[0])
+                for k, v in _fly_pid("flexrocket/FlexRocket-v1", lv, s, 1, kw).items()
+            }
+            for lv, s in FIDELITY_FLIGHTS
+            for name, kw in FIDELITY_TERMS.items()
+        }
+    return _FIDELITY["planar"]
+
+
+def _pct_range(runs: dict, key: str, name: str, flights: Sequence[str]) -> tuple[float, float]:
+    ch = [100 * (runs[f, name][key] / runs[f, "both off"][key] - 1) for f in flights]
+    return min(ch), max(ch)
+
+
+def render_fidelity_v1(dirs: list[Path], current: str) -> str:
+    """docs/paper-notes.md: what each FlexRocket-v1 fidelity term changes in a PID flight."""
+    runs = fidelity_planar()
+    body = [
+        [
+            f,
+            "both (v1)" if name == "both" else name,
+            f"{r['qalpha']:.1f}",
+            f"{r['load']:.4f}",
+            f"{r['moment']:.0f}",
+        ]
+        for (f, name), r in runs.items()
+    ]
+    header = ["flight", "terms", "peak q alpha (Pa rad)", "peak `bending_load_frac`"]
+    header += ["peak station moment (N m)"]
+    flights = sorted(
+        {f for f, _ in runs}, key=[f"{a}, seed {b}" for a, b in FIDELITY_FLIGHTS].index
+    )
+    qa = _pct_range(runs, "qalpha", "alpha at cp", flights)
+    la = _pct_range(runs, "load", "alpha at cp", flights)
+    ld = _pct_range(runs, "load", "drag", flights)
+    qd = _pct_range(runs, "qalpha", "drag", flights)
+    qd_max = max(abs(x) for x in qd)
+    return f"""{_table(header, body)}
+
+The alpha at the centre of pressure raises the peak q-alpha by {qa[0]:.1f}-{qa[1]:.1f} % and
+the peak load by {la[0]:.1f}-{la[1]:.1f} %; the drag changes the peak load by {ld[0]:+.2f} % to
+{ld[1]:+.2f} % and q-alpha by under {math.ceil(qd_max * 100) / 100:.2f} %."""
+
+
+def render_fidelity_v1_summary(dirs: list[Path], current: str) -> str:
+    """README: the same flights' effect in one sentence."""
+    runs = fidelity_planar()
+    flights = [f"{a}, seed {b}" for a, b in FIDELITY_FLIGHTS]
+    qa = _pct_range(runs, "qalpha", "alpha at cp", flights)
+    la = _pct_range(runs, "load", "alpha at cp", flights)
+    md = _pct_range(runs, "moment", "drag", flights)
+    top = max(abs(x) for k in ("qalpha", "load") for n in FIDELITY_TERMS if n != "both off"
+              for x in _pct_range(runs, k, n, flights))  # fmt: skip
+    return _wrap(f"""In a PID flight (three episodes, docs/paper-notes.md) they move the
+peak q alpha and the peak load by under {math.ceil(top):.0f} %: alpha at the centre of
+pressure raises them by {qa[0]:.1f}-{qa[1]:.1f} % and {la[0]:.1f}-{la[1]:.1f} %, the drag
+moves the peak station moment by {md[0]:+.2f} to {md[1]:+.2f} %.""")
+
+
+FIDELITY_3D_SEED, FIDELITY_3D_N = 100, 20
+
+
+def fidelity_3d() -> dict[tuple[str, str], dict[str, Any]]:
+    """(level, terms) -> per-episode peaks of 20 PID3D episodes of FlexRocket3D-v1 (seeds
+    100-119) with each term (3-D v1 keywords; both on is FlexRocket3D-v2's default)."""
+    if "3d" not in _FIDELITY:
+        _FIDELITY["3d"] = {
+            (lv, name): _fly_pid(
+                "flexrocket/FlexRocket3D-v1", lv, FIDELITY_3D_SEED, FIDELITY_3D_N, kw
+            )
+            for lv in ("dispersed", "severe")
+            for name, kw in FIDELITY_TERMS.items()
+        }
+    return _FIDELITY["3d"]
+
+
+_NAMES_3D = {
+    "both off": "3-D v1 (both off)",
+    "alpha at cp": "alpha at cp",
+    "drag": "drag at cp (not nose)",
+    "both": "both (3-D v2)",
+}
+
+
+def _change_3d(runs: dict, level: str, name: str, key: str) -> Any:
+    return 100 * (runs[level, name][key] / runs[level, "both off"][key] - 1)
+
+
+def render_fidelity_3d(dirs: list[Path], current: str) -> str:
+    """docs/paper-notes.md: the 3-D fidelity terms' change of the per-episode peaks."""
+    runs = fidelity_3d()
+    body = []
+    for level in ("dispersed", "severe"):
+        for name in FIDELITY_TERMS:
+            r = runs[level, name]
+            if name == "both off":
+                cells = [
+                    f"{r['load'].mean():.4f}",
+                    f"{r['qalpha'].mean():.0f} Pa rad",
+                    f"{r['rms'].mean():.4f} deg",
+                ]
+            else:
+                cells = []
+                for key in ("load", "qalpha"):
+                    c = _change_3d(runs, level, name, key)
+                    cells.append(f"{c.mean():+.2f} % ({c.min():+.2f} to {c.max():+.2f})")
+                cells.append(f"{_change_3d(runs, level, name, 'rms').mean():+.2f} %")
+            body.append([level, _NAMES_3D[name], *cells])
+    return _table(["level", "terms", "peak load", "peak q alpha", "pitch RMS"], body)
+
+
+def render_fidelity_3d_summary(dirs: list[Path], current: str) -> str:
+    """README: the 3-D v2 terms' effect in one sentence (the same flights)."""
+    runs = fidelity_3d()
+    levels = ("dispersed", "severe")
+    q = [_change_3d(runs, lv, "alpha at cp", "qalpha").mean() for lv in levels]
+    ld = [_change_3d(runs, lv, "alpha at cp", "load").mean() for lv in levels]
+    dr = max(abs(_change_3d(runs, lv, "drag", "load")).max() for lv in levels)
+    return _wrap(f"""In a PID flight ({FIDELITY_3D_N} episodes per level,
+docs/paper-notes.md) the cp air data raise the mean peak q-alpha by {min(q):.1f}-{max(q):.1f}
+% and the mean peak load by {min(ld):.1f}-{max(ld):.1f} %; moving the drag from the nose to
+x_cp changes the load by under {math.ceil(dr):.0f} %.""")
+
+
+for _b in (
+    Block("fidelity-v1", render_fidelity_v1, slow=True, doc="v1 fidelity terms, 3 PID flights"),
+    Block(
+        "fidelity-v1-summary",
+        render_fidelity_v1_summary,
+        slow=True,
+        doc="the v1 fidelity terms' effect in one sentence (the same flights)",
+    ),
+    Block(
+        "fidelity-3d",
+        render_fidelity_3d,
+        slow=True,
+        doc="3-D fidelity terms, 20 PID3D episodes per level",
+    ),
+    Block(
+        "fidelity-3d-summary",
+        render_fidelity_3d_summary,
+        slow=True,
+        doc="the 3-D fidelity terms' effect in one sentence (the same flights)",
+    ),
+):
+    BLOCKS[_b.name] = _b
 
 
 # -- line coverage per module (docs/measurements/coverage.json, from tests/coverage_report.py)
@@ -966,17 +1539,31 @@ BLOCKS["coverage"] = Block(
 
 
 # -- the command ----------------------------------------------------------------------------
-def rewrite(path: Path, new: dict[int, str]) -> None:
-    """Replace the bodies of the regions starting at the given marker lines."""
+def _keyed(path: Path) -> dict[tuple[str, int], Region]:
+    """The regions of ``path`` by (block name, occurrence): a key that survives edits of the
+    file above a block while a slow generation runs (line numbers do not)."""
+    seen: dict[str, int] = {}
+    out = {}
+    for r in regions(path):
+        k = seen.get(r.name, 0)
+        seen[r.name] = k + 1
+        out[r.name, k] = r
+    return out
+
+
+def rewrite(path: Path, new: dict[tuple[str, int], str]) -> None:
+    """Replace the bodies of the regions (by :func:`_keyed` key), reading the file afresh."""
     lines = path.read_text().splitlines()
-    spans = {r.start: r for r in regions(path)}
+    spans = _keyed(path)
     out, i = [], 0
-    for start in sorted(new):
-        r = spans[start]
-        out += lines[i : r.start + 1] + new[start].splitlines()
+    for key in sorted(new, key=lambda k: spans[k].start):
+        r = spans[key]
+        out += lines[i : r.start + 1] + new[key].splitlines()
         i = r.end
     out += lines[i:]
-    path.write_text("\n".join(out) + "\n")
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text("\n".join(out) + "\n")
+    tmp.replace(path)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -991,6 +1578,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unknown:
         ap.error(f"unknown block {unknown[0]!r}; choose from {sorted(BLOCKS)}")
     found = all_regions()
+    keys = {(r.path, r.start): k for p in DOCS for k, r in _keyed(p).items()}
     for r in found:
         if r.name not in BLOCKS:
             print(f"{r.path.name}:{r.start + 1}: unknown block {r.name!r}", file=sys.stderr)
@@ -1004,7 +1592,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     todo = [r for r in found if (not a.names or r.name in a.names)]
     todo = [r for r in todo if not (a.fast and BLOCKS[r.name].slow)]
-    changed: dict[Path, dict[int, str]] = {}
+    changed: dict[Path, dict[tuple[str, int], str]] = {}
     status = 0
     refreshed: set[str] = set()  # measurements shared by blocks are taken once per run
     for r in todo:
@@ -1017,7 +1605,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{r.path.name}:{r.start + 1}: {r.name}: {'unchanged' if same else 'DIFFERS'}")
         if not same:
             status = 1
-            changed.setdefault(r.path, {})[r.start] = fresh
+            changed.setdefault(r.path, {})[keys[r.path, r.start]] = fresh
     if not a.check:
         for path, new in changed.items():
             rewrite(path, new)

@@ -498,6 +498,8 @@ def test_figure_blocks_are_found():
     assert set(names) <= set(readme_figures.BLOCKS), sorted(set(names) - set(readme_figures.BLOCKS))
     want = {"reproduction", "linear-poles", "design", "eval-planar", "eval-3d", "eval-v1"}
     want |= {"margins-3d", "render-times", "eval-3d-v1", "identify", "standalone"}
+    want |= {"bench", "bench-3d", "mc-wall", "reproduce-time", "video-times", "vec-adapter"}
+    want |= {"margins-pid-lr", "v1-calm", "gradtune-gains", "gradtune-eval", "gradtune-margins"}
     assert want <= set(names), sorted(want - set(names))
     for r in _REGIONS:
         block = readme_figures.BLOCKS[r.name]
@@ -525,31 +527,65 @@ def test_measurement_files_say_what_ran_where_and_when(name):
 def test_measured_renderers_read_what_the_commands_print(tmp_path):
     """The parsers against the commands' own print statements (a changed table format is an
     error naming the missing line, never a silently wrong figure)."""
-    out = (
-        "single env (gymnasium.make, wrapped), env-steps/s\n  FlexRocket-v0       91,300\n"
-        "  CartPole-v1        169,074\n  ratio FlexRocket / CartPole = 0.540 (target >= 0.25)\n"
-        "vector env, env-steps/s\n       N     FlexRocket  CartPoleVectorEnv    ratio\n"
-        "       1         20,000            30,000    0.667\n"
-        "    1024        546,123         1,000,000    0.546  (target >= 200,000)\n"
-        "3-D env FlexRocket3D-v0 (mu = 4, 4 RK4 steps per control step), env-steps/s\n"
-        "  single env          23,800   ratio to CartPole-v1 = 0.1408\n"
-        "  vector N=1           5,000\n  vector N=1024      64,000\n"
+    out = (  # as cli/bench.py prints it
+        "each rate: the best of 5 repeats (median in brackets) and the mean 1-min load average "
+        "over them (2 cores; now 3.2); ratios: best / best, and the median of the ratios\n"
+        "single env (gymnasium.make, wrapped), env-steps/s\n"
+        "  FlexRocket-v0         91,300 (median      88,000, load  3.4)\n"
+        "  FlexRocket3D-v0       23,800 (median      22,000, load  3.5)\n"
+        "  CartPole-v1          169,074 (median     160,000, load  3.4)\n"
+        "  ratio FlexRocket / CartPole = 0.540 (median 0.551)\n"
+        "  ratio FlexRocket3D / CartPole = 0.141 (median 0.139; target >= 0.25)\n"
+        "vector env, env-steps/s (best of the repeats; 3-D up to N = 1024)\n"
+        "       N   FlexRocket  CartPoleVec   ratio  FlexRocket3D  ratio3D  load\n"
+        "       1       20,000       30,000   0.667         5,000    0.167   3.1\n"
+        "    1024      546,123    1,000,000   0.546        64,000    0.064   3.3  (3-D target "
+        ">= 200,000; median 60,000, median of the paired ratios 0.0610)\n"
+        "   16384      536,000    1,100,000   0.487             -        -   3.3\n"
         "order-n kernel, one state-derivative evaluation (JIT loop, mu = 2 / 4 modes)\n"
         "  planar       0.11 us\n  3-D          1.38 us\n"
+        "3-D control step profile (FlexRocket3D-v0, one rocket, us, best of 10 x repeats short "
+        "runs): 17 kernel evaluations, 13 table rows\n"
+        "  rhs 1.44 (fresh scratch 2.06), table row 0.108, measure 1.70, kernel step 37.4, "
+        "wrapped env.step 61.6, info dict 5.9  (load 3.0)\n"
+        "dynamics: paper model, paper gimbal, 70 s flight\n"
         "  paper_high_flex    rk4       wall    0.054 s     1296.3 x real time\n"
+        "  paper_high_flex_3d rk4       wall   40.000 s        1.8 x real time\n"
+        "  paper_high_flex_3d rk4-fast  wall    0.350 s      200.0 x real time\n"
     )
     b = readme_figures.parse_bench(out)
-    assert (
-        b["single"] == 91300 and b["cartpole"] == 169074 and b["vector"] == {1: 20000, 1024: 546123}
+    assert (b["single"], b["single3d"], b["cartpole"]) == (91300, 23800, 169074)
+    assert b["loads"] == [3.2, 3.4, 3.5, 3.4, 3.0, 3.1, 3.3, 3.3]
+    assert (b["ratio"], b["ratio_median"], b["ratio3d"], b["ratio3d_median"]) == (
+        0.54,
+        0.551,
+        0.141,
+        0.139,
     )
-    assert b["vector3d"] == {1: 5000, 1024: 64000} and b["kernel_us"] == {
-        "planar": 0.11,
-        "3-D": 1.38,
+    assert b["vector"] == {1: 20000, 1024: 546123, 16384: 536000}
+    assert b["vector3d"] == {1: 5000, 1024: 64000}
+    assert b["kernel_us"] == {"planar": 0.11, "3-D": 1.38}
+    assert (b["n_rhs"], b["n_modal"]) == (17, 13)
+    assert b["profile"]["rhs"] == 1.44 and b["profile"]["kernel"] == 37.4
+    assert b["profile"]["env"] == 61.6 and b["profile"]["modal_at"] == 0.108
+    assert b["flights"] == {
+        ("paper_high_flex", "rk4"): (0.054, 1296.3),
+        ("paper_high_flex_3d", "rk4"): (40.0, 1.8),
+        ("paper_high_flex_3d", "rk4-fast"): (0.35, 200.0),
     }
-    assert b["flights"] == {("paper_high_flex", "rk4"): (0.054, 1296.3)}
     assert readme_figures._k(91300) == "91.3k" and readme_figures._k(546123) == "546k"
     with pytest.raises(ValueError, match="no line matching"):
         readme_figures.parse_bench("single env\n")
+    assert readme_figures.parse_vec_adapter(
+        "  native:      94000 env steps/s\n subproc:       7800 env steps/s\n"
+    ) == {
+        "native": 94000.0,
+        "subproc": 7800.0,
+    }
+    with pytest.raises(ValueError, match="no native or subproc line"):
+        readme_figures.parse_vec_adapter("  native:      94000 env steps/s\n")
+    m = readme_figures.parse_mc_wall("flew 1000 runs in 12.5 s (80.00 runs/s)\n")
+    assert m == (1000, 12.5, 80.0)
     r = readme_figures.parse_render_bench(
         "  flexrocket/FlexRocket-v0   384x512x3   120    3.40   2.10   97.00  60.00   28.6  ok\n"
     )
@@ -570,6 +606,21 @@ def test_figure_markers_are_checked():
         bad.write_text("<!-- figures: design -->\n")
         with pytest.raises(ValueError, match="x.md:1: malformed figures marker"):
             readme_figures.regions(bad)
+
+
+def test_rewrite_finds_a_block_by_name_after_an_edit(tmp_path):
+    """A slow generation rewrites the block it generated even if the document was edited
+    above it meanwhile (blocks are found by name and occurrence, not by line number)."""
+    doc = tmp_path / "x.md"
+    mark = "<!-- figures: python tests/readme_figures.py {} -->\n{}\n<!-- /figures -->\n"
+    doc.write_text("a\n" + mark.format("design", "old") + "b\n" + mark.format("bench", "old2"))
+    assert list(readme_figures._keyed(doc)) == [("design", 0), ("bench", 0)]
+    doc.write_text("an edit\nof two lines\n" + doc.read_text())
+    readme_figures.rewrite(doc, {("bench", 0): "fresh\nlines"})
+    assert doc.read_text() == (
+        "an edit\nof two lines\na\n" + mark.format("design", "old") + "b\n"
+        + mark.format("bench", "fresh\nlines")
+    )  # fmt: skip
 
 
 def _region_params():
@@ -594,8 +645,8 @@ def test_figure_block_is_fresh(region, paper_run, tmp_path_factory):
             f"{path}: missing; python tests/readme_figures.py --refresh {block.name}"
         )
         dirs = [path]
-    else:
-        cache = tmp_path_factory.mktemp("figures")
+    else:  # one cache for the module: blocks drawn from the same run share it (Block.cache)
+        cache = tmp_path_factory.getbasetemp() / "readme-figures"
         dirs = readme_figures.result_dirs(block, cache=cache)
     fresh = readme_figures.generate(block, region.text, dirs)
     assert readme_figures.flat(fresh) == readme_figures.flat(region.text), (
