@@ -56,6 +56,7 @@ BUDGETS: dict[str, dict[str, str | None]] = {
     "montecarlo --replay": {},
     "design": {"--times": "3"},
     "bench": {"--quick": None},
+    "video": {"--max-steps": "20"},
     "train": {"--timesteps": "1000", "--n-envs": "2", "--no-progress-bar": None},
     "train --resume": {"--timesteps": "2000", "--no-progress-bar": None},
 }
@@ -80,9 +81,10 @@ TRAIN_FAST = {
     ],
 }
 #: sessions that train, fly a campaign, run the reproduction or the design study (which
-#: designs the LQR at every scheduled time whatever --times is): 20 s to a minute or two each
-#: (the reproduction runs once in the default suite, for the figure and image checks)
-SLOW_SUBCOMMANDS = {"train", "montecarlo", "reproduce", "design"}
+#: designs the LQR at every scheduled time whatever --times is), or tune the PID by gradient
+#: (minutes even on a small budget): 20 s to minutes each (the reproduction runs once in the
+#: default suite, for the figure and image checks)
+SLOW_SUBCOMMANDS = {"train", "montecarlo", "reproduce", "design", "tune"}
 
 
 @dataclass
