@@ -49,7 +49,8 @@ _PLACEHOLDER = re.compile(r"(?<![\w.-])(?:[A-Z][A-Z_]*[A-Z]|N|S|K|B)(?![a-z])")
 
 #: small budgets, per subcommand: option -> value (replaced if given, appended if not); a
 #: value of None adds the flag.  Training gets tiny rollouts (and the algorithm's fast
-#: hyperparameters, appended after the README's own); campaigns 50 runs; evaluation 1 episode.
+#: hyperparameters, appended after the README's own); campaigns 50 runs; evaluation 1 episode;
+#: gradient tuning 2 episodes and one step; a video 20 steps.
 BUDGETS: dict[str, dict[str, str | None]] = {
     "evaluate": {"--episodes": "1", "--quiet": None},
     "montecarlo": {"--runs": "50", "--batch-size": "25", "--quiet": None},
@@ -57,6 +58,8 @@ BUDGETS: dict[str, dict[str, str | None]] = {
     "design": {"--times": "3"},
     "bench": {"--quick": None},
     "video": {"--max-steps": "20"},
+    # 2 episodes, 1 Adam step over a 0.5 s window (the README's runs: 16 x 6 x 2 s, 15-20 min)
+    "tune": {"--episodes": "2", "--iterations": "1", "--window": "0.5"},
     "train": {"--timesteps": "1000", "--n-envs": "2", "--no-progress-bar": None},
     "train --resume": {"--timesteps": "2000", "--no-progress-bar": None},
 }
@@ -81,10 +84,9 @@ TRAIN_FAST = {
     ],
 }
 #: sessions that train, fly a campaign, run the reproduction or the design study (which
-#: designs the LQR at every scheduled time whatever --times is), or tune the PID by gradient
-#: (minutes even on a small budget): 20 s to minutes each (the reproduction runs once in the
-#: default suite, for the figure and image checks)
-SLOW_SUBCOMMANDS = {"train", "montecarlo", "reproduce", "design", "tune"}
+#: designs the LQR at every scheduled time whatever --times is): 20 s to a minute or two each
+#: (the reproduction runs once in the default suite, for the figure and image checks)
+SLOW_SUBCOMMANDS = {"train", "montecarlo", "reproduce", "design"}
 
 
 @dataclass
@@ -301,6 +303,8 @@ def test_shrink_keeps_the_options_and_lowers_the_budget():
     assert "--episodes 1 " in c and "--dispersion dispersed" in c
     c = shrink("flexrocket train --algo sac --env-kwargs dispersion=off --timesteps 200000")
     assert "--env-kwargs dispersion=off --timesteps 1000" in c and "learning_starts=400" in c
+    c = shrink("flexrocket tune --action-mode angle --episodes 16 --iterations 6 --out r")
+    assert c.endswith("--episodes 2 --iterations 1 --out r --window 0.5")
     assert is_reference("flexrocket evaluate --controller MODEL.zip")
     assert is_reference("flexrocket bench")
     assert not is_reference("flexrocket modes --vehicle paper_high_flex --t 30 --json")
