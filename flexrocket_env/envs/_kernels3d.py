@@ -535,27 +535,62 @@ def _normalise_quat(y: np.ndarray) -> None:
         y[lx.QUAT + a] /= nq
 
 
+#: scratch of :func:`_step_one3`, allocated once per kernel call (serial) or per chunk of
+#: rows (parallel) instead of once per rocket step: RK4 stages ``k`` (5, n), ``ynew``,
+#: ``ysave`` (n,), modal row ``md``, torques ``tq``, ``tacc``, ``tau``, ``wind`` (3,), input ``u``,
+#: station moments ``M`` (n_stations, 3), ``loads`` (3,), the kernel's scratch ``ws``
+Step3 = namedtuple(  # noqa: PYI024
+    "Step3", ("k", "ynew", "ysave", "md", "tq", "tacc", "tau", "wind", "u", "M", "loads", "ws")
+)
+
+
+@njit
+def step_scratch3(n: int, mu: int, n_modal: int, n_stations: int) -> Step3:
+    """Fresh :class:`Step3` for states of length ``n``, ``mu`` modes, modal rows of
+    ``n_modal`` entries and ``n_stations`` load stations (0 in v0)."""
+    return Step3(
+        np.empty((5, n)), np.empty(n), np.empty(n), np.empty(n_modal), np.empty(2),
+        np.empty(2), np.empty(2), np.empty(3), np.empty(2), np.empty((n_stations, 3)),
+        np.empty(3), work3d(mu),
+    )  # fmt: skip
+
+
+@njit
+def _scratch_for(b: K.Batch, tabs: Tables, lt: LoadTables3D) -> Step3:
+    """:func:`step_scratch3` sized for the rockets of batch ``b``."""
+    mu = int(b.P[0, lx.MU3]) if b.P.shape[0] else 0
+    return step_scratch3(b.Y.shape[1], mu, tabs.TAB.shape[1], lt.SX.shape[0])
+
+
 @njit
 def _step_one3(
-    r: int, action: np.ndarray, b: K.Batch, tabs: Tables, lt: LoadTables3D, C: np.ndarray
+    r: int,
+    action: np.ndarray,
+    b: K.Batch,
+    tabs: Tables,
+    lt: LoadTables3D,
+    C: np.ndarray,
+    sc: Step3,
 ) -> None:
+    """One control step of rocket ``r`` on the scratch ``sc`` (every entry written before it
+    is read: the same values as fresh arrays)."""
     y, p, d, Tm = b.Y[r], b.P[r], b.D[r], b.T
     TAB = tabs.TAB
     n = y.shape[0]
     mu = int(p[lx.MU3])
-    k = np.empty((5, n))
-    ynew = np.empty(n)
-    md = np.empty(TAB.shape[1])
-    tq = np.empty(2)
-    tacc = np.zeros(2)
-    ws = work3d(mu)
-    ysave = y.copy()
+    k, ynew, md, tq, ws = sc.k, sc.ynew, sc.md, sc.tq, sc.ws
+    tacc = sc.tacc
+    tacc[0] = 0.0
+    tacc[1] = 0.0
+    ysave = sc.ysave
+    for jj in range(n):
+        ysave[jj] = y[jj]
     t0 = Tm[r]
     ap = min(max(action[r, 0], -1.0), 1.0)  # pitch axis (delta_2)
     ayw = min(max(action[r, 1], -1.0), 1.0)  # yaw axis (delta_1)
-    wind = np.empty(3)
+    wind = sc.wind
     wind3(y[lx.POS + 1], t0, d, wind)
-    u = np.empty(2)  # kernel order: (delta_1 yaw, delta_2 pitch)
+    u = sc.u  # kernel order: (delta_1 yaw, delta_2 pitch)
     lim, rl = C[T.theta2_limit_rad], C[T.rate_limit_radps]
     torque = C[T.angle_mode] == 0.0
     mode = _mode3(C)
@@ -569,8 +604,9 @@ def _step_one3(
     nsub = int(C[T.substeps])
     ok = True
     nst = lt.SX.shape[0]
-    M = np.empty((nst, 3))
-    loads = np.zeros(3)  # max resultant |M| (N m), its station (m), max |M| / M_allow
+    M = sc.M
+    loads = sc.loads  # max resultant |M| (N m), its station (m), max |M| / M_allow
+    loads[0] = loads[1] = loads[2] = 0.0
     for st in range(nsub):
         _rk4(t0 + st * h, y, p, d, C, TAB, mode, u, wind, h, ynew, k, md, tq, tacc, ws)
         if nst:  # v1 station loads at the substep's start, k[0] = rhs there
@@ -583,7 +619,7 @@ def _step_one3(
         _normalise_quat(y)
         if torque:
             _clamp_gimbal(y, lim, rl)
-    tau = np.empty(2)
+    tau = sc.tau
     tau[0] = tacc[0] / nsub
     tau[1] = tacc[1] / nsub
     if ok:
@@ -615,6 +651,10 @@ def _step_one3(
     )
 
 
+#: rows per scratch (and per unit of work) of :func:`step3d_parallel`
+CHUNK_ROWS = 16
+
+
 # entry points: the Batch and Tables fields positionally (see _kernels.step_serial)
 # fmt: off
 @njit
@@ -623,12 +663,13 @@ def step3d_serial(
     TIP, LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT, C
 ):  # noqa: ANN001
 # fmt: on
-    """One control step of every rocket, one thread."""
+    """One control step of every rocket, one thread (one scratch for all rows)."""
     b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
     lt = LoadTables3D(LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT)
+    sc = _scratch_for(b, tabs, lt)
     for r in range(Y.shape[0]):
-        _step_one3(r, action, b, tabs, lt, C)
+        _step_one3(r, action, b, tabs, lt, C, sc)
 
 
 # fmt: off
@@ -638,12 +679,16 @@ def step3d_parallel(
     TIP, LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT, C
 ):  # noqa: ANN001
 # fmt: on
-    """One control step of every rocket, numba threads over the rows."""
+    """One control step of every rocket, numba threads over chunks of rows (one scratch per
+    chunk of :data:`CHUNK_ROWS`)."""
     b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
     lt = LoadTables3D(LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT)
-    for r in prange(Y.shape[0]):
-        _step_one3(r, action, b, tabs, lt, C)
+    nr = Y.shape[0]
+    for ch in prange((nr + CHUNK_ROWS - 1) // CHUNK_ROWS):
+        sc = _scratch_for(b, tabs, lt)
+        for r in range(ch * CHUNK_ROWS, min(nr, (ch + 1) * CHUNK_ROWS)):
+            _step_one3(r, action, b, tabs, lt, C, sc)
 
 
 # fmt: off
