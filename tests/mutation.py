@@ -1,18 +1,25 @@
-"""Mutation testing of the task and agents layers with mutmut (a separately run job, not CI).
+"""Mutation testing of the task, agents and experiments layers with mutmut (a separately run
+job, not CI).
 
     python tests/mutation.py --job task      # task.py, task3d.py: episode draws, constants
     python tests/mutation.py --job agents    # the PID law and schedule, the shared servo stage
+    python tests/mutation.py --job experiments   # Monte Carlo draws, interval, store checks,
+                                             # reproduce cases, design times, gradtune cost
     python tests/mutation.py --job kernel    # the reward/end rule of the step kernel
     python tests/mutation.py --job task --max-children 2 --list   # also list survivors
     python tests/mutation.py --job task --again --list   # rerun the survivors (new tests)
     python tests/mutation.py --job task --sample 150     # a seeded random sample of mutants
     python tests/mutation.py --job agents --only '*linear_controller*'   # one method's mutants
+    python tests/mutation.py --job agents --sample 40 --exclude '*linear_controller*'  # the rest
+    python tests/mutation.py --job agents --no-run --only '*'   # score every decided mutant
 
 Each job copies the packages, the configs and its test files into ``.mutation/<job>/`` (a
 scratch folder, git-ignored) with a ``[tool.mutmut]`` section naming the files to mutate and
 the fast tests that guard them, runs ``mutmut run`` there and prints the score (killed /
 (killed + survived); timeouts count as killed, mutants no selected test reaches are reported
-separately) and the survivors.  ``mutmut show <name>`` inside that folder shows a mutant.
+separately) and the survivors; the survivors listed in ``EQUIVALENT`` are left out of the
+score and printed with the reason they are equivalent.  ``mutmut show <name>`` inside that
+folder shows a mutant.
 
 Numba: mutmut rewrites each mutated function into a trampoline that picks the active mutant
 at run time, which nopython code cannot call.  The task and agents files have no JIT code
@@ -83,7 +90,13 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
         ["tests/test_agents.py::test_pid_act_and_reset",
          "tests/test_agents.py::test_bad_config_is_a_clear_error",
          "tests/test_agents.py::test_pid_rejects_bad_dt",
-         "tests/test_controllers.py",
+         # the registry's protocol check of the planar angle-mode PID and the rollout of a
+         # vector env against single envs; the torque-mode and 3-D cases (45 s and 150 s a run
+         # on this loaded machine, the 3-D one flying pid3d) are left to the full suite:
+         # the torque-mode law is checked by the batch and dispersed-episode tests below
+         "tests/test_controllers.py::test_registered_controllers_follow_the_protocol"
+         "[pid-flexrocket/FlexRocket-v0-angle]",
+         "tests/test_controllers.py::test_rollout_flies_a_vector_env_like_single_envs",
          "tests/test_agents.py::test_pid_integrator_clamps_and_resets",
          "tests/test_agents.py::test_pid_anti_windup_under_saturation",
          "tests/test_agents.py::test_pid_gains_are_scheduled",
@@ -104,6 +117,45 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
             "agents/controllers/common.py": ["servo_torque", "output_stage"],
         },
     ),
+    "experiments": (
+        ["flexrocket_env/experiments/montecarlo/spec.py",
+         "flexrocket_env/experiments/montecarlo/statistics.py",
+         "flexrocket_env/experiments/montecarlo/store.py",
+         "flexrocket_env/experiments/reproduce/cases.py",
+         "flexrocket_env/experiments/design.py",
+         "flexrocket_env/experiments/gradtune.py"],
+        # the direct tests of the decision functions (about 3 s, plus one 26-step flight for
+        # the gradient tuner's pieces, marked slow: the job runs it anyway) and the Monte
+        # Carlo tests of the draws and the interval that take no flight
+        ["tests/test_experiments_mutants.py",
+         "tests/test_montecarlo.py::test_truncated_normal_stays_inside_its_bounds",
+         "tests/test_montecarlo.py::test_run_seed_is_the_spawned_seed_sequence",
+         "tests/test_montecarlo.py::test_wilson_interval_closed_forms",
+         "tests/test_montecarlo.py::test_bad_dispersion_file_names_the_field"],
+        {},
+        {
+            "flexrocket_env/experiments/montecarlo/spec.py": [
+                "Distribution", "parse_distribution", "DispersionSpec",
+                "dispersion_from_mapping", "Campaign", "run_seed_sequence", "run_parameters",
+            ],
+            "flexrocket_env/experiments/montecarlo/statistics.py": [
+                "wilson_interval", "_correlations",
+            ],
+            "flexrocket_env/experiments/montecarlo/store.py": [
+                "config_hash", "new_manifest", "load_manifest", "StoreCheck", "check_store",
+                "done_batches",
+            ],
+            "flexrocket_env/experiments/reproduce/cases.py": [
+                "CaseRun", "_failure_time", "loss_of_control_time", "value_at",
+            ],
+            "flexrocket_env/experiments/design.py": [
+                "transmission_zeros", "frozen_times", "margins_table",
+            ],
+            "flexrocket_env/experiments/gradtune.py": [
+                "controller_state", "torch_pid", "concat_starts", "window_cost",
+            ],
+        },
+    ),
     "kernel": (
         ["flexrocket_env/envs/_kernels.py"],
         ["tests/test_task_spec.py::test_caps_at_their_boundary",
@@ -113,6 +165,74 @@ JOBS: dict[str, tuple[list[str], list[str], dict[str, str], dict[str, list[str]]
         {"NUMBA_DISABLE_JIT": "1"},
         {"flexrocket_env/envs/_kernels.py": ["reward_and_end", "_capped", "_penalty"]},
     ),
+}  # fmt: skip
+
+
+#: job -> {mutmut name: why the mutant is equivalent (no test can tell it from the code)};
+#: a survivor listed here is left out of the score and printed with its reason.  The names
+#: hold for the code they were read from (mutmut numbers the mutants of a function in order):
+#: after an edit of a listed function, check them with ``mutmut show NAME``.
+EQUIVALENT: dict[str, dict[str, str]] = {
+    "agents": {
+        "agents.controllers.pid.xǁPIDControllerǁcommand__mutmut_29":
+            "self._first[:] = None: None stored into a bool array is False",
+        "agents.controllers.pid.xǁPIDControllerǁcommand__mutmut_38":
+            "attitude_offset(o, s, None, first): no attitude_offset reads a_f (the plain "
+            "PID's returns None, pid_lr's filters its own relief signal from o)",
+        "agents.controllers.pid.xǁPIDControllerǁcommand__mutmut_103":
+            "xi <= self.xi for xi < self.xi in the hold test: where xi == self.xi, holding "
+            "keeps xi and gives cmd = base - xi, the values not holding gives",
+        "agents.controllers.pid.xǁPIDControllerǁcommand__mutmut_107":
+            "xi >= self.xi for xi > self.xi (the lower limit): as command__mutmut_103",
+        "agents.controllers.pid.xǁPIDControllerǁ__init____mutmut_51":
+            "_first = np.ones(n, dtype=None): a float 1/0 row mask; every reader makes it "
+            "bool (.any(), Biquad.reset's np.asarray(mask, dtype=bool), stores of True/False)",
+        "agents.controllers.pid.xǁPIDControllerǁ__init____mutmut_53":
+            "np.ones(n) without dtype: as __init____mutmut_51",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_11":
+            "z = control.tf([1, 0], [1], None): the returned system is rebuilt from the "
+            "matrices with dt given",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_20":
+            "if (ki > 0) or True: the gains are >= 0 (config check), and at ki = 0 "
+            "python-control reduces kp + 0 z/(z-1) to the static kp, the same system",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_27":
+            "if ki >= 0: as linear_controller__mutmut_20",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_31":
+            "static PI control.tf([kp], [1], None): a static gain has no timebase, and the "
+            "system is rebuilt with dt",
+        "agents.controllers.pid.xǁPIDControllerǁlinear_controller__mutmut_34":
+            "static PI control.tf([kp], [1]) without dt: as linear_controller__mutmut_31",
+    },
+    "task": {
+        "flexrocket_env.envs.task.x_draw_uniforms__mutmut_15":
+            "rng.integers(0, 2**63 - 1) without dtype=np.int64: Generator.integers' default "
+            "dtype is np.int64, the same draw",
+        "flexrocket_env.envs.task.x_draw_uniforms__mutmut_13":
+            "rng.integers(2**63 - 1, dtype=np.int64): one bound is the high one, [0, 2**63 - 1)"
+            ", the same draw",
+        "flexrocket_env.envs.task.x_sample_episodes__mutmut_117":
+            "draw_structure(E, u[:, : 2 + mu], mu): it reads only the first 1 + mu columns",
+        "flexrocket_env.envs.task.x_sample_episodes__mutmut_125":
+            "draw_propulsion_aero(E, u[:, :5]): it reads only the first 4 columns",
+        "flexrocket_env.envs.task3d.x_task_constants3d__mutmut_26":
+            "gimbal_stop_lock=2.0 for 1.0: a flag the kernel reads as != 0.0",
+    },
+    "experiments": {
+        "flexrocket_env.experiments.design.x_transmission_zeros__mutmut_2":
+            "n = A.shape[1] for A.shape[0]: A is the square state matrix",
+        "flexrocket_env.experiments.gradtune.x_controller_state__mutmut_5":
+            "np.array(...) without dtype=np.float64: every state array of the numpy PID "
+            "(xi, last_cmd, the filters' s1, s2) is float64 already",
+        "flexrocket_env.experiments.montecarlo.statistics.x_wilson_interval__mutmut_66":
+            "min(2.0, centre + half) for min(1.0, ...): for k < n the Wilson upper bound is "
+            "below 1 by far more than rounding (k = n takes the other branch)",
+        "flexrocket_env.experiments.montecarlo.statistics.x__correlations__mutmut_3":
+            ".astype(None) for .astype(float): numpy's dtype None is float64",
+        "flexrocket_env.experiments.montecarlo.store.x_config_hash__mutmut_8":
+            "json.dumps(allow_nan=None) for False: json tests the flag's truth only",
+        "flexrocket_env.experiments.montecarlo.store.x_load_manifest__mutmut_26":
+            "ok = None for ok = False: only `not ok` reads it",
+    },
 }  # fmt: skip
 
 
@@ -193,13 +313,20 @@ def mutant_names(work: Path, files: list[str]) -> list[str]:
     return sorted(out)
 
 
-def sample(work: Path, files: list[str], k: int, seed: int) -> list[str]:
+def sample(
+    work: Path, files: list[str], k: int, seed: int, exclude: list[str] | None = None
+) -> list[str]:
     """``k`` mutants drawn without replacement by a seeded generator (a simple random sample:
-    its kill fraction estimates the job's score, with a binomial confidence interval); kept
-    in ``sample.txt`` so that a report or a rerun reads the same sample."""
+    its kill fraction estimates the job's score, with a binomial confidence interval) from
+    the job's mutants whose names match no ``exclude`` glob (those scored in full by
+    ``--only``); kept in ``sample.txt`` so that a report or a rerun reads the same sample."""
     import numpy as np
 
-    names = mutant_names(work, files)
+    names = [
+        n
+        for n in mutant_names(work, files)
+        if not any(fnmatch.fnmatch(n, g) for g in exclude or [])
+    ]
     pick = np.random.default_rng(seed).choice(len(names), size=min(k, len(names)), replace=False)
     chosen = sorted(names[i] for i in pick)
     (work / "sample.txt").write_text("\n".join(chosen) + "\n")
@@ -248,7 +375,17 @@ def main(argv: list[str] | None = None) -> int:
         help="run (and score) only the mutants whose mutmut name matches GLOB (fnmatch, e.g. "
         "'*linear_controller*'); repeatable; not with --sample",
     )
+    ap.add_argument(
+        "--exclude",
+        action="append",
+        default=[],
+        metavar="GLOB",
+        help="with --sample: draw the sample from the mutants matching no GLOB (the ones "
+        "scored in full by an earlier --only run); repeatable",
+    )
     a = ap.parse_args(argv)
+    if a.exclude and not a.sample:
+        ap.error("--exclude: only with --sample")
     if a.only and a.sample:
         ap.error("--only: not with --sample (a sample is drawn from the whole job)")
     if a.max_children < 1:
@@ -260,15 +397,18 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--again: no earlier run in {work}; run without --again first")
         for t in {t.split("::")[0] for t in JOBS[a.job][1]} | {"tests/conftest.py"}:
             shutil.copy(ROOT / t, work / t)  # new tests are picked up by mutmut's stats
-        survivors = results(work).get("survived", [])
+        before = results(work)
+        decided = {n for k in ("killed", "timeout", "survived") for n in before.get(k, [])}
+        run = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children)]
+        survivors = before.get("survived", [])
         if survivors:
-            subprocess.run(
-                [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children)]
-                + survivors,
-                cwd=work,
-                env=env,
-                check=False,
-            )
+            subprocess.run(run + survivors, cwd=work, env=env, check=False)
+            # mutmut forgets every verdict on a function that an edited test file covers:
+            # rerun the mutants decided before that are unchecked now
+            reset = sorted(decided & set(results(work).get("not checked", [])))
+            if reset:
+                print(f"rerunning {len(reset)} mutants whose verdicts the test change reset")
+                subprocess.run(run + reset, cwd=work, env=env, check=False)
     elif not a.no_run:
         run = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children)]
         if a.sample and (work / "mutants").is_dir() and not (work / "sample.txt").exists():
@@ -277,7 +417,9 @@ def main(argv: list[str] | None = None) -> int:
             work = prepare(a.job, a.max_children)
             if a.sample:  # generate the mutants only (no name matches: mutmut stops there)
                 subprocess.run([*run, "no-such-mutant"], cwd=work, env=env, capture_output=True)
-        names = sample(work, JOBS[a.job][0], a.sample, a.seed) if a.sample else list(a.only)
+        names = (
+            sample(work, JOBS[a.job][0], a.sample, a.seed, a.exclude) if a.sample else list(a.only)
+        )
         if names and a.sample:  # sampled mutants an earlier run of these files decided stand
             done = {n for k, v in results(work).items() if k != "not checked" for n in v}
             names = [n for n in names if n not in done]
@@ -289,18 +431,25 @@ def main(argv: list[str] | None = None) -> int:
             k: [n for n in v if any(fnmatch.fnmatch(n, g) for g in a.only)] for k, v in res.items()
         }
         print(f"mutants matching {a.only}")
-    if (work / "sample.txt").exists():
+    sampled = not a.only and (work / "sample.txt").exists()
+    if sampled:
         chosen = set((work / "sample.txt").read_text().split())
         res = {k: [n for n in v if n in chosen] for k, v in res.items()}
         print(f"random sample of {len(chosen)} mutants (sample.txt)")
     killed = len(res.get("killed", [])) + len(res.get("timeout", []))
-    survived = res.get("survived", [])
+    equivalent = [n for n in res.get("survived", []) if n in EQUIVALENT.get(a.job, {})]
+    survived = [n for n in res.get("survived", []) if n not in equivalent]
     other = {k: len(v) for k, v in res.items() if k not in ("killed", "timeout", "survived")}
     total = killed + len(survived)
     score = killed / total if total else float("nan")
-    print(f"job {a.job}: {killed} killed, {len(survived)} survived, other {other}")
-    print(f"mutation score {score:.1%} ({killed}/{total})")
-    if (work / "sample.txt").exists() and total:
+    print(
+        f"job {a.job}: {killed} killed, {len(survived)} survived, {len(equivalent)} "
+        f"equivalent, other {other}"
+    )
+    print(f"mutation score {score:.1%} ({killed}/{total}, equivalent mutants excluded)")
+    for name in equivalent:
+        print(f"equivalent: {name}: {EQUIVALENT[a.job][name]}")
+    if sampled and total:
         from scipy.stats import binomtest
 
         ci = binomtest(killed, total).proportion_ci(0.95, method="exact")

@@ -158,6 +158,47 @@ def test_dispersed_sensor_station_is_clipped_to_the_body():
         assert (np.abs(inside - station) <= 0.03 + 1e-12).all()
 
 
+def test_3d_dispersed_sensor_station_is_clipped_to_the_body():
+    """FlexRocket3D-v1, as the planar env: from 0.01 L about half the draws of station
+    + U(-0.03, 0.03) L land below 0 and are clipped to 0 exactly."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401
+    from flexrocket_env.dynamics import layout as ix
+    from flexrocket_env.records import EPISODE_3D_V1
+
+    env = gym.make("flexrocket/FlexRocket3D-v1", dispersion="dispersed", sensor_station=0.01)
+    core = env.unwrapped.core
+    L = core.p0[ix.L]
+    xs = []
+    for k in range(16):
+        env.reset(seed=k)
+        xs.append(float(np.ravel(EPISODE_3D_V1.view(core.D, int(core.mu)).sensor_station_m)[0]))
+    xs = np.array(xs) / L
+    assert (xs >= 0.0).all() and 2 <= (xs == 0.0).sum() <= 14
+    assert (np.abs(xs[xs != 0.0] - 0.01) <= 0.03 + 1e-12).all()
+
+
+def test_v1_task_constants_are_in_the_packed_vector():
+    """task_constants of a v1 task carries v1_constants: station loads on, the bending load
+    limit, the accelerometer axis flag (1 for deformed); a v0 task holds zeros there."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401
+    from flexrocket_env.records import TASK
+
+    for axis, flag in (("deformed", 1.0), ("undeformed", 0.0)):
+        env = gym.make("flexrocket/FlexRocket-v1", accelerometer_axis=axis, bending_load_limit=2.5)
+        c = TASK.unpack(env.unwrapped.core.C)
+        assert (c["station_loads"], c["bending_load_limit"], c["accel_deformed_axis"]) == (
+            1.0,
+            2.5,
+            flag,
+        )
+    c = TASK.unpack(gym.make("flexrocket/FlexRocket-v0").unwrapped.core.C)
+    assert (c["station_loads"], c["accel_deformed_axis"]) == (0.0, 0.0)
+
+
 def _station_rows(core, mu):
     from flexrocket_env.records import EPISODE
 
@@ -428,6 +469,36 @@ def test_3d_draws_are_the_documented_map_of_the_generator(level):
         assert p[k] == pytest.approx(p0[k] * (0.85 + 0.3 * w[2]), rel=1e-15)
     for k in (ix.CX0, ix.CXA):
         assert p[k] == pytest.approx(p0[k] * (0.9 + 0.2 * w[3]), rel=1e-15)
+
+
+def test_3d_severe_draws_are_the_design_wind_along_the_drawn_azimuth():
+    """task3d._severe_wind3d (FlexRocket3D-v1): the severe level maps the dispersed level's
+    wind uniforms to the design profile, peak 30 x (0.8 + 0.2 u1) m/s, height 7.5 + 2 u2 km,
+    width 2 km, the gust of 9 m/s blowing with the wind (its azimuth); the wind azimuth, the
+    gust's start and duration and the vehicle are the dispersed draws of the same seed."""
+    import gymnasium as gym
+
+    import flexrocket_env  # noqa: F401
+    from flexrocket_env.records import EPISODE_3D_V1 as REC
+
+    def draws(level):
+        env = gym.make("flexrocket/FlexRocket3D-v1", dispersion=level)
+        env.reset(seed=9)
+        core = env.unwrapped.core
+        v = REC.view(core.D, int(core.mu))
+        return {k: float(np.ravel(getattr(v, k))[0]) for k in REC.names}, core.P[0]
+
+    (sev, p_sev), (disp, p_disp) = draws("severe"), draws("dispersed")
+    _, u = _rng_draws(9, 7)
+    assert sev["wind_peak_mps"] == 30.0 * (0.8 + 0.2 * u[1])
+    assert sev["wind_peak_height_m"] == 7.5e3 + 2e3 * u[2]
+    assert sev["wind_width_m"] == 2e3
+    assert sev["gust_amplitude_mps"] == 9.0
+    assert sev["gust_azimuth_rad"] == sev["wind_azimuth_rad"] == disp["wind_azimuth_rad"]
+    assert disp["gust_azimuth_rad"] != disp["wind_azimuth_rad"]
+    for k in ("gust_start_s", "gust_duration_s", "ei_factor", "flow_factor", "sensor_station_m"):
+        assert sev[k] == disp[k], k
+    np.testing.assert_array_equal(p_sev, p_disp)
 
 
 def test_3d_overrides_replace_the_drawn_values():
