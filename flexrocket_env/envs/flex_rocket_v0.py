@@ -7,6 +7,7 @@ with the vector env (:mod:`.vector`), of which this env is the N = 1 case.
 
 from __future__ import annotations
 
+import math
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -292,14 +293,23 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._reset_needed is not None:
             raise ResetNeeded(f"{self._reset_needed}; call env.reset() to start an episode")
         m = self._n_actions
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (m,):
-            raise ValueError(f"action: expected shape ({m},), got {np.shape(action)}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action: must be finite, got {a[0] if a.size == 1 else a.tolist()!r}")
-        if m == 1:
-            self._a[0, 0] = a[0]  # a scalar store is cheaper than a slice assignment
+        if type(action) is np.ndarray and action.dtype.kind == "f" and action.size == m:
+            # the usual action (a float array of m entries, any shape, as below): its floats,
+            # each checked finite; scalar tests cost a tenth of the array checks (step is hot)
+            xs = [action.item()] if m == 1 else action.reshape(-1).tolist()
+            for x in xs:
+                if not math.isfinite(x):
+                    raise ValueError(f"action: must be finite, got {xs[0] if m == 1 else xs!r}")
+            for j in range(m):
+                self._a[0, j] = xs[j]  # scalar stores: cheaper than a slice assignment
         else:
+            a = np.asarray(action, dtype=np.float64).reshape(-1)
+            if a.shape != (m,):
+                raise ValueError(f"action: expected shape ({m},), got {np.shape(action)}")
+            if not np.isfinite(a).all():
+                raise ValueError(
+                    f"action: must be finite, got {a[0] if a.size == 1 else a.tolist()!r}"
+                )
             self._a[0, :] = a
         c = self.core
         c.step(self._a)

@@ -471,9 +471,8 @@ def sample_episodes(
     # factors of 1 and additions of 0 at the lower levels leave p0 exactly as it is
     P = np.tile(p0, (R, 1))
     D = np.zeros((R, EPISODE.size(mu)))
-    dv = EPISODE.view(D, mu)
-    for k in WIND_NOISE_FIELDS:
-        dv[k] = E[k]
+    for k, j in _WIND_NOISE_COLUMNS:  # columns by name, generated once (reset is hot)
+        D[:, j] = E[k]
     if mu:
         o = ix.offsets(mu)
         P[:, o["ZETA"]] += task.structural_damping
@@ -481,7 +480,7 @@ def sample_episodes(
         P[:, o["ZETA"]] += np.stack([E[f"{_MODAL_DAMPING}{i + 1}"] for i in range(mu)], axis=1)
     scale_propulsion_aero(P, E)
     xs = E["sensor_station"] * L
-    dv.sensor_station_m = xs
+    D[:, EPISODE.at.sensor_station_m] = xs
     if mu:
         if task.dispersion in ("dispersed", "severe"):
             slope, phi = modes.phi(xs, deriv=1), modes.phi(xs)
@@ -490,11 +489,13 @@ def sample_episodes(
             slope, phi = np.tile(slope, (R, 1)), np.tile(phi, (R, 1))
             if moved.any():
                 slope[moved], phi[moved] = modes.phi(xs[moved], deriv=1), modes.phi(xs[moved])
-        dv.station_slope = slope
-        dv.station_phi = phi
+        D[:, EPISODE.slice("station_slope", mu)] = slope
+        D[:, EPISODE.slice("station_phi", mu)] = phi
         # root bending moment per unit q: k_i EI(0) phi_i''(0) / k_i^basis (the basis' EI,
         # scaled with the drawn stiffness factor)
-        dv.root_moment_per_q = P[:, o["K"]] * modes.root_moment_per_stiffness
+        D[:, EPISODE.slice("root_moment_per_q", mu)] = (
+            P[:, o["K"]] * modes.root_moment_per_stiffness
+        )
     return P, D, seeds
 
 
@@ -510,6 +511,8 @@ WIND_NOISE_FIELDS = (
     "attitude_noise_rad",
     "accel_noise_mps2",
 )
+#: (name, column of ``D``) of each of them
+_WIND_NOISE_COLUMNS = tuple((k, EPISODE.index(k)) for k in WIND_NOISE_FIELDS)
 
 
 @lru_cache(maxsize=32)

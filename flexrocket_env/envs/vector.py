@@ -145,6 +145,9 @@ class FlexRocketVectorEnv(VectorEnv):
         self._autoreset = np.zeros(N, dtype=bool)
         self._mask = np.ones(N, dtype=bool)
         self._all = np.arange(N)
+        #: the info keys of the diagnostics and reward terms and of their masks (``_infos``)
+        self._info_keys = self.core.info_record.names + REWARDS.names
+        self._mask_keys = tuple("_" + k for k in self._info_keys)
         self._renderer = None if render_mode is None else make_renderer(self.core, render_mode)
 
     def reset(
@@ -239,8 +242,8 @@ class FlexRocketVectorEnv(VectorEnv):
             a = a.reshape(N, 1)
         elif a.shape != (N, m):
             raise ValueError(f"actions: expected shape ({N}, {m}), got {a.shape}")
-        bad = ~np.isfinite(a.reshape(N, -1)).all(axis=1)
-        if bad.any():
+        if not np.isfinite(a).all():  # the sub-envs at fault only on the error path
+            bad = ~np.isfinite(a.reshape(N, -1)).all(axis=1)
             raise ValueError(
                 f"actions: must be finite, got non-finite values in sub-envs "
                 f"{np.flatnonzero(bad).tolist()}"
@@ -319,12 +322,14 @@ class FlexRocketVectorEnv(VectorEnv):
         c = self.core
         mask = self._mask if mask is None else mask
         out: dict[str, Any] = {}
-        for j, name in enumerate(self.core.info_record.names):
-            out[name] = c.info[:, j].copy()
-            out["_" + name] = mask
-        for j, name in enumerate(REWARDS.names):
-            out[name] = c.terms[:, j].copy()
-            out["_" + name] = mask
+        # the info rows and reward terms in one transposed copy, each entry's array one row of
+        # it (one copy instead of one strided column copy per entry)
+        values = np.concatenate(
+            (c.info.T, c.terms.T), out=np.empty((len(self._info_keys), c.num_envs))
+        )
+        for name, mask_name, v in zip(self._info_keys, self._mask_keys, values):
+            out[name] = v
+            out[mask_name] = mask
         if self._numeric_info:
             out["termination_code"] = code.astype(np.int64)
             out["_termination_code"] = mask
