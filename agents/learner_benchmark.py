@@ -41,6 +41,7 @@ import numpy as np  # noqa: E402
 from flexrocket_env import ENV_ID_RESIDUAL  # noqa: E402
 from flexrocket_env.atomic import write_atomic  # noqa: E402
 from flexrocket_env.config import builtin_config_dir  # noqa: E402
+from flexrocket_env.experiments.bench import cpu_name  # noqa: E402
 
 from . import training  # noqa: E402
 from .evaluation import evaluate  # noqa: E402
@@ -88,15 +89,7 @@ def _versions() -> dict[str, str]:
 
 
 def _machine() -> dict[str, Any]:
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu or platform.machine(), "cores": os.cpu_count()}
+    return {"cpu": cpu_name() or platform.machine(), "cores": os.cpu_count()}
 
 
 _NAMES = {"sbx": "SBX PPO (JAX, 1 thread)", "sb3": "SB3 PPO (torch, 1 thread)"}

@@ -31,6 +31,8 @@ import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 
+from flexrocket_env.experiments.bench import cpu_name
+
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "measurements" / "coverage.json"
 
@@ -211,18 +213,10 @@ def combine(suite: Path, *kernels: Path) -> dict:
 
 
 def machine() -> dict:
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     import coverage
 
     return {
-        "cpu": cpu or platform.machine(),
+        "cpu": cpu_name() or platform.machine(),
         "cores": os.cpu_count(),
         "load_1min": round(os.getloadavg()[0], 2),
         "python": platform.python_version(),

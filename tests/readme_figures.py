@@ -64,6 +64,8 @@ from typing import Any
 
 import numpy as np
 
+from flexrocket_env.experiments.bench import cpu_name
+
 ROOT = Path(__file__).resolve().parents[1]
 CACHE = ROOT / "results" / "readme-figures"
 MEASUREMENTS = ROOT / "docs" / "measurements"
@@ -180,14 +182,8 @@ def result_dirs(block: Block, refresh: bool = False, cache: Path = CACHE) -> lis
 
 def machine() -> dict[str, Any]:
     """What a timing depends on: CPU model and count, load before the run, versions."""
-    cpu = ""
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
     return {
-        "cpu": cpu or platform.processor() or platform.machine(),
+        "cpu": cpu_name() or platform.processor() or platform.machine(),
         "cores": os.cpu_count(),
         "load_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
         "system": platform.platform(),
