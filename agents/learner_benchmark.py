@@ -33,15 +33,17 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+if __name__ == "__main__":  # run as a script: one thread each (set before numba starts any);
+    # never on import, where numba may already run threads (it refuses a changed count)
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
 from flexrocket_env import ENV_ID_RESIDUAL  # noqa: E402
 from flexrocket_env.atomic import write_atomic  # noqa: E402
 from flexrocket_env.config import builtin_config_dir  # noqa: E402
-from flexrocket_env.experiments.bench import cpu_name  # noqa: E402
+from flexrocket_env.machine import cpu_name  # noqa: E402
 
 from . import training  # noqa: E402
 from .evaluation import evaluate  # noqa: E402

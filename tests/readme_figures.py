@@ -64,7 +64,7 @@ from typing import Any
 
 import numpy as np
 
-from flexrocket_env.experiments.bench import cpu_name
+from flexrocket_env.machine import cpu_name
 
 ROOT = Path(__file__).resolve().parents[1]
 CACHE = ROOT / "results" / "readme-figures"

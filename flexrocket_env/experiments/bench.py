@@ -18,7 +18,6 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -58,17 +57,6 @@ __all__ = [
 #: vector-env sizes of a full and a quick run
 FULL_N = (1, 64, 1024, 16384)
 QUICK_N = (1, 64)
-
-
-def cpu_name() -> str:
-    """The CPU's model name (``/proc/cpuinfo``), or "" where the OS does not say."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return ""
 
 
 def load_average() -> float:
