@@ -6,6 +6,7 @@ Prints the trajectory difference and the cost of each (wall time, eigen-solves).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from flexrocket_env.config import load_vehicle3d
 from flexrocket_env.dynamics.params import PAPER
@@ -34,6 +35,7 @@ def _yaw_profile():
     )
 
 
+@pytest.mark.slow  # 8 s of re-solved 3-D flight (an eigen-solve per stage): ~35 s idle
 def test_resolved_vs_interpolated_modes_trajectory_and_cost() -> None:
     v = load_vehicle3d("tank_aft_heavy_3d")
     g = gimbal3d_from_planar(paper_gimbal(), _yaw_profile())

@@ -616,7 +616,12 @@ def test_planar_full_state_observation():
     np.testing.assert_allclose(obs, np.clip(exp, -10, 10), rtol=2e-7, atol=1e-7)
 
 
-@pytest.mark.parametrize("level, factor", [("nominal", 1.0), ("dispersed", 2.0)])
+@pytest.mark.parametrize(
+    "level, factor",
+    # 1,200 steps with an independent sensor model in Python each (~18 s idle): the dispersed
+    # level's doubled sigmas in the slow run
+    [("nominal", 1.0), pytest.param("dispersed", 2.0, marks=pytest.mark.slow)],
+)
 def test_sensor_noise_has_the_stated_sigma(level, factor):
     """obs - truth on the gyro and attitude: zero mean, 1 sigma 1e-3 (x 2 dispersed); the
     accelerometer's 0.05 m/s^2.  Over n = 1200 samples the sample sigma has a relative
