@@ -43,10 +43,12 @@ from flexrocket_env import ENV_ID
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError
 
+from .controllers.registry import make_controller
 from .controllers.residual_env import combine, normalize_obs, save_obs_stats
 from .controllers.sb3 import SB3Controller, write_safe_model
 
 __all__ = [
+    "TEACHERS",
     "DistillConfig",
     "FrameStack",
     "batched_teacher",
@@ -54,6 +56,10 @@ __all__ = [
     "plot_rounds",
     "save_student",
 ]
+
+
+#: registered controllers that can teach (the rest of the teachers are SB3 model paths)
+TEACHERS = ("pid",)
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,11 @@ class DistillConfig:
     beta: float = 0.0
     #: learning rate of round r: learning_rate * lr_decay ** r
     lr_decay: float = 1.0
+    #: the student's own last ``action_stack`` actions as inputs too (0: none): an ARX
+    #: structure, so a linear filter (the PID's) is representable exactly
+    action_stack: int = 0
+    #: config (built-in name or YAML) of a registered teacher (``teacher: pid``); None: its own
+    teacher_config: str | None = None
 
     def __post_init__(self) -> None:
         for name, lo, hi in (
@@ -84,6 +95,7 @@ class DistillConfig:
             ("epochs", 1, 1000),
             ("batch_size", 16, 1 << 20),
             ("seed", 0, 2**31),
+            ("action_stack", 0, 64),
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
@@ -101,6 +113,15 @@ class DistillConfig:
                 raise ConfigError(f"{name}: must be a number in [0, 1], got {v!r}")
         if not 0.0 < self.learning_rate <= 1.0:
             raise ConfigError(f"learning_rate: must be in (0, 1], got {self.learning_rate!r}")
+        if not isinstance(self.teacher, str) or not (
+            self.teacher in TEACHERS or self.teacher.endswith(".zip") or Path(self.teacher).is_dir()
+        ):
+            raise ConfigError(
+                f"teacher: must be one of {list(TEACHERS)} or an SB3 model (.zip or run "
+                f"directory), got {self.teacher!r}"
+            )
+        if self.teacher_config is not None and self.teacher not in TEACHERS:
+            raise ConfigError(f"teacher_config: only with teacher {list(TEACHERS)}")
         if self.dispersion not in ("off", "nominal", "dispersed"):
             raise ConfigError(
                 f"dispersion: must be off, nominal or dispersed, got {self.dispersion!r}"
@@ -164,31 +185,39 @@ def _mean(policy: Any, x: torch.Tensor) -> torch.Tensor:
 
 def _fly(
     venv: Any,
-    teacher: SB3Controller,
+    teacher: Any,
     label: Callable[[NDArray[np.float32]], NDArray[np.float32]],
     student: Callable[[NDArray[np.float32]], NDArray[np.float32]] | None,
     stack: FrameStack,
     seeds: Sequence[int],
     by_teacher: NDArray[np.bool_] | None = None,
+    actions: FrameStack | None = None,
 ) -> tuple[NDArray[np.float32], NDArray[np.float32], dict[str, float]]:
     """One round: whole episodes of every row, flown by ``student`` (None: the teacher;
     ``by_teacher``: rows the teacher flies), labelled by the teacher.  Returns (stacked obs,
-    labels, flight summary of the student's rows, all rows when the teacher flies all)."""
+    labels, flight summary of the student's rows, all rows when the teacher flies all).
+    ``actions``: the last actions flown, appended to the stacked observations."""
     obs, _ = venv.reset(seed=list(seeds))
     teacher.reset()
     stack.reset()
+    if actions is not None:
+        actions.reset()
     alive = np.ones(venv.num_envs, dtype=bool)
     xs, ys = [], []
     se = n_err = 0.0
     ok = np.zeros(venv.num_envs, dtype=bool)
     while alive.any():
         s = stack.push(obs)
+        if actions is not None:
+            s = np.concatenate([s, actions.buf.reshape(s.shape[0], -1)], axis=1)
         y = label(obs)
         xs.append(s[alive])
         ys.append(y[alive])
         a = y if student is None else student(s)
         if student is not None and by_teacher is not None:
             a = np.where(by_teacher[:, None], y, a)
+        if actions is not None:
+            actions.push(np.asarray(a, dtype=np.float32))
         obs, _, te, tr, info = venv.step(a)
         e = np.asarray(info["pitch_error_rad"])
         own = alive if (student is None or by_teacher is None) else alive & ~by_teacher
@@ -217,16 +246,26 @@ def distill(
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     env_kwargs = {"action_mode": "torque", "dispersion": cfg.dispersion}
-    teacher = SB3Controller.load(cfg.teacher, n=cfg.n_envs)
-    label = batched_teacher(teacher)
+    teacher: Any
+    if cfg.teacher in TEACHERS:  # a classical law, batch-first: its act labels
+        configs = {} if cfg.teacher_config is None else {cfg.teacher: cfg.teacher_config}
+        teacher, _, _ = make_controller(cfg.teacher, env_kwargs, configs, n=cfg.n_envs)
+        label = teacher.act
+    else:
+        teacher = SB3Controller.load(cfg.teacher, n=cfg.n_envs)
+        label = batched_teacher(teacher)
     venv = gym.make_vec(
         ENV_ID, num_envs=cfg.n_envs, vectorization_mode="vector_entry_point", **env_kwargs
     )
     d = int(venv.single_observation_space.shape[0])
     k = cfg.frame_stack
     stack = FrameStack(cfg.n_envs, k, d)
-    lo = np.tile(venv.single_observation_space.low, k)
-    hi = np.tile(venv.single_observation_space.high, k)
+    m = int(venv.single_action_space.shape[0])
+    actions = FrameStack(cfg.n_envs, cfg.action_stack, m) if cfg.action_stack else None
+    act_lo = np.tile(venv.single_action_space.low, cfg.action_stack)
+    act_hi = np.tile(venv.single_action_space.high, cfg.action_stack)
+    lo = np.concatenate([np.tile(venv.single_observation_space.low, k), act_lo])
+    hi = np.concatenate([np.tile(venv.single_observation_space.high, k), act_hi])
     spaces_env = _Spaces(gym.spaces.Box(lo, hi, dtype=np.float32), venv.single_action_space)
     from stable_baselines3 import PPO
 
@@ -260,7 +299,7 @@ def distill(
         for g in opt.param_groups:
             g["lr"] = cfg.learning_rate * cfg.lr_decay**r
         x, y, flown = _fly(
-            venv, teacher, label, None if r == 0 else student, stack, seeds, by_teacher
+            venv, teacher, label, None if r == 0 else student, stack, seeds, by_teacher, actions
         )
         X.append(x)
         Y.append(y)
@@ -336,6 +375,7 @@ def save_student(
         "hyperparams": {
             "policy": "MlpPolicy",
             "frame_stack": cfg.frame_stack,
+            "action_stack": cfg.action_stack,
             "normalize": {"norm_obs": True, "norm_reward": False},
             "policy_kwargs": {"net_arch": list(cfg.net_arch), "activation_fn": "tanh"},
             "env_kwargs": env_kwargs,
@@ -346,13 +386,15 @@ def save_student(
     write_atomic(out.parent / f"{out.name}_config.yaml", yaml.safe_dump(config, sort_keys=False))
     write_atomic(out.parent / f"{out.name}_distill.json", json.dumps(list(history), indent=1))
     try:
-        plot_rounds(history, out.parent / f"{out.name}_learning_curve.png")
+        plot_rounds(history, out.parent / f"{out.name}_learning_curve.png", cfg.teacher)
     except ImportError:  # matplotlib is optional
         pass
     return out.with_suffix(".zip")
 
 
-def plot_rounds(history: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
+def plot_rounds(
+    history: Sequence[Mapping[str, Any]], path: str | Path, teacher: str = "the teacher"
+) -> Path:
     """PNG of the DAgger rounds: success rate and pitch RMS of each round's flights (the
     student's rockets; round 0: the teacher) against the labelled samples so far."""
     import io
@@ -371,7 +413,7 @@ def plot_rounds(history: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     ax2.plot(x, [h["success_rate"] for h in history], "C1-s", label="success rate")
     ax2.set_ylabel("success rate", color="C1")
     ax2.set_ylim(-0.05, 1.05)
-    ax.set_title("stand-alone policy: DAgger from the residual policy + PID")
+    ax.set_title(f"stand-alone policy: DAgger from {teacher}")
     ax.legend(loc="upper right")
     fig.tight_layout()
     buf = io.BytesIO()
@@ -397,6 +439,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=d.seed)
     ap.add_argument("--beta", type=float, default=d.beta)
     ap.add_argument("--lr-decay", type=float, default=d.lr_decay)
+    ap.add_argument("--action-stack", type=int, default=d.action_stack)
+    ap.add_argument("--teacher-config", default=d.teacher_config)
     ap.add_argument("--force", action="store_true", help="replace an existing OUT.zip")
     a = ap.parse_args(argv)
     out = Path(a.out).with_suffix("")
@@ -416,6 +460,8 @@ def main(argv: list[str] | None = None) -> int:
             seed=a.seed,
             beta=a.beta,
             lr_decay=a.lr_decay,
+            action_stack=a.action_stack,
+            teacher_config=a.teacher_config,
         )
     except ConfigError as e:
         print(f"distill: error: {e}", file=sys.stderr)

@@ -70,6 +70,7 @@ from flexrocket_env.folderlock import FolderBusyError, FolderLock
 from flexrocket_env.records import SENSORS
 
 from . import checkpoints
+from .controllers.residual_env import BASE_ENV_IDS
 from .controllers.sb3 import ALGOS, parse_policy_kwargs, save_vecnormalize_stats
 from .rollout import rollout
 
@@ -119,7 +120,8 @@ PIPELINE_KEYS: dict[str, str] = {
     "bc_noise": "guide: std of Gaussian noise added to the flown PID actions (default 0)",
     "bc_dagger": "guide: DAgger rounds flown by the clone and labelled by the PID (default 0)",
     "residual": "pid: the policy's action is a residual on the PID's nozzle-angle command "
-    "(agents.controllers.residual; action 0 is the PID); null: off",
+    "(agents.controllers.residual; action 0 is the PID); pid_lr: on the PID with load relief's "
+    "(planar envs); null: off",
     "residual_scale_deg": "residual: command residual in deg at an action of +-1 (default 1)",
     "residual_filter_hz": "residual: 2nd-order low-pass of the residual in Hz (null: none)",
     "learner": "sb3 (stable-baselines3, torch) or sbx (sbx-rl, JAX; ppo only; the final "
@@ -355,7 +357,7 @@ def _check_residual(hp: Mapping[str, Any], where: str) -> None:
     obs_mode = (hp.get("env_kwargs") or {}).get("observation_mode", "sensors")
     if r is not None and obs_mode != "sensors":
         raise ConfigError(
-            f"{where}: residual: pid: the PID flies sensors observations; "
+            f"{where}: residual: {r}: the PID flies sensors observations; "
             f"env_kwargs.observation_mode must be sensors, got {obs_mode!r}"
         )
 
@@ -533,6 +535,10 @@ def resolve_config(
         )
     _check_schedules(hp, "resolved config")
     _check_residual(hp, "resolved config")
+    if hp.get("residual") is not None and env_id not in BASE_ENV_IDS:
+        raise ConfigError(
+            f"residual: {hp['residual']}: flies a planar env, {list(BASE_ENV_IDS)}; got {env_id}"
+        )
     hp.setdefault("policy", "MlpPolicy")
     hp.setdefault("n_envs", 1)
     hp.setdefault("n_timesteps", 100_000)
@@ -698,12 +704,14 @@ def _train_env(cfg: TrainConfig, seed: int, steps: int) -> Any:
     hp = cfg.hyperparams
     kw, _ = _stage_kwargs(cfg, steps)
     env = make_vec_env(cfg.env_id, int(hp["n_envs"]), kw, hp.get("vec_env", "native"), seed=seed)
-    env = _residual_wrap(env, hp, kw)
+    env = _residual_wrap(env, hp, kw, cfg.env_id)
     nk = _normalize_kwargs(hp)
     return VecNormalize(env, **nk) if nk is not None else env
 
 
-def _residual_wrap(env: Any, hp: Mapping[str, Any], env_kwargs: Mapping[str, Any]) -> Any:
+def _residual_wrap(
+    env: Any, hp: Mapping[str, Any], env_kwargs: Mapping[str, Any], env_id: str = ENV_ID
+) -> Any:
     """``env`` behind the PID-residual wrapper (inside VecNormalize: the PID sees raw obs)."""
     from .controllers.residual import residual_settings
 
@@ -712,7 +720,7 @@ def _residual_wrap(env: Any, hp: Mapping[str, Any], env_kwargs: Mapping[str, Any
         return env
     from .controllers.residual import ResidualPIDVecEnv
 
-    return ResidualPIDVecEnv(env, env_kwargs, scale, filter_hz)
+    return ResidualPIDVecEnv(env, env_kwargs, scale, filter_hz, kind, env_id)
 
 
 def _build_envs(cfg: TrainConfig, seed: int, steps: int = 0) -> tuple[Any, Any]:
@@ -726,7 +734,7 @@ def _build_envs(cfg: TrainConfig, seed: int, steps: int = 0) -> tuple[Any, Any]:
     n_eval = int(hp.get("n_eval_episodes", 10))
     eval_kw = {**ekw, **dict(hp.get("eval_env_kwargs") or {})}
     eval_env = _residual_wrap(
-        make_vec_env(cfg.env_id, min(n_eval, MAX_EVAL_ENVS), eval_kw, kind), hp, eval_kw
+        make_vec_env(cfg.env_id, min(n_eval, MAX_EVAL_ENVS), eval_kw, kind), hp, eval_kw, cfg.env_id
     )
     nk = _normalize_kwargs(hp)
     if nk is not None:

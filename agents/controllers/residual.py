@@ -8,7 +8,9 @@ to the gimbal limit, goes through the PID's own output stage (``angle`` mode: cm
 ``torque`` mode: the inner gimbal servo, :func:`agents.controllers.common.output_stage`).
 So ``a = 0`` is exactly the PID, and the policy's actions are on the scale of the PID's
 commands (a degree) rather than of the torque limit (the PID's torques are ~0.005 of full
-scale, which Gaussian exploration noise on a torque action would swamp).
+scale, which Gaussian exploration noise on a torque action would swamp).  ``residual:
+pid_lr`` puts the residual on the PID with load relief (:mod:`agents.controllers.pid_lr`)
+instead, on ``FlexRocket-v0`` or ``FlexRocket-v1`` (the training env id).
 
 The PID keeps its own state (integrator, bending filters) and runs on the observations
 alone: the residual does not feed back into its anti-windup.  With ``residual_filter_hz`` the
@@ -38,7 +40,10 @@ from numpy.typing import NDArray
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
+from flexrocket_env import ENV_ID
+
 from .residual_env import (
+    BASES,
     DEFAULT_SCALE_DEG,
     ResidualPIDEnv,
     combine,
@@ -61,7 +66,7 @@ __all__ = [
 ]
 
 #: allowed values of the ``residual`` pipeline key (None: off)
-RESIDUALS = ("pid",)
+RESIDUALS = BASES
 
 
 class ResidualPIDVecEnv(VecEnvWrapper):
@@ -74,6 +79,10 @@ class ResidualPIDVecEnv(VecEnvWrapper):
     env_kwargs : the envs' keyword arguments (action mode, limits for the PID).
     scale_deg : command residual (deg) at an action of +-1.
     filter_hz : low-pass of the residual (Hz), or None.
+    base : the autopilot under the residual, one of :data:`RESIDUALS` (``pid_lr``: the PID
+        with load relief, :mod:`agents.controllers.pid_lr`).
+    env_id : the planar env id the rows fly (``FlexRocket-v0`` or ``-v1``; the task of
+        ``env_kwargs`` is read with it).
     """
 
     def __init__(
@@ -82,9 +91,11 @@ class ResidualPIDVecEnv(VecEnvWrapper):
         env_kwargs: Mapping[str, Any],
         scale_deg: float,
         filter_hz: float | None = None,
+        base: str = "pid",
+        env_id: str = ENV_ID,
     ) -> None:
         super().__init__(venv)
-        self.pid = make_pid(env_kwargs, venv.num_envs)
+        self.pid = make_pid(env_kwargs, venv.num_envs, base, env_id)
         self.scale_deg = float(scale_deg)
         self.scale_rad = math.radians(self.scale_deg)
         self.filter = residual_filter(filter_hz, self.pid.dt, venv.num_envs)

@@ -38,7 +38,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from flexrocket_env import ENV_ID
+from flexrocket_env import ENV_ID, ENV_ID_V1
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.dynamics.params import ConfigError
 from flexrocket_env.envs.flex_rocket_v0 import FlexRocketEnv
@@ -46,8 +46,11 @@ from flexrocket_env.envs.flex_rocket_v0 import FlexRocketEnv
 from ..filters import Biquad, lowpass_tf
 from .common import Actuator, task_of
 from .pid import PIDConfig, PIDController
+from .pid_lr import PIDLRConfig, PIDLRController
 
 __all__ = [
+    "BASES",
+    "BASE_ENV_IDS",
     "DEFAULT_FILTER_HZ",
     "DEFAULT_SCALE_DEG",
     "OBS_STATS_KEYS",
@@ -66,6 +69,10 @@ __all__ = [
 DEFAULT_SCALE_DEG = 1.0
 #: default ``residual_filter_hz`` of FlexRocketResidual-v0 (the shipped policy's)
 DEFAULT_FILTER_HZ = 1.0
+#: the autopilots a residual can sit on (the ``residual`` pipeline key), built-in configs
+BASES = ("pid", "pid_lr")
+#: the envs a residual autopilot flies (planar, sensors)
+BASE_ENV_IDS = (ENV_ID, ENV_ID_V1)
 #: arrays of an observation-statistics ``.npz`` (VecNormalize's obs_rms and its settings)
 OBS_STATS_KEYS = ("mean", "var", "epsilon", "clip_obs")
 
@@ -87,17 +94,29 @@ def residual_filter(hz: float | None, dt: float, n: int = 1) -> Biquad | None:
     return Biquad(lowpass_tf(hz, 0.7, dt), n)
 
 
-def make_pid(env_kwargs: Mapping[str, Any], n: int = 1) -> PIDController:
-    """The built-in PID for ``FlexRocket-v0`` envs of ``env_kwargs``, ``n`` rows."""
+def make_pid(
+    env_kwargs: Mapping[str, Any], n: int = 1, base: str = "pid", env_id: str = ENV_ID
+) -> PIDController:
+    """The built-in autopilot ``base`` (``pid``, or ``pid_lr``: the PID with load relief) for
+    the planar env ``env_id`` (``FlexRocket-v0`` or ``-v1``) of ``env_kwargs``, ``n`` rows."""
     kw = dict(env_kwargs)
     if kw.get("observation_mode", "sensors") != "sensors":
         raise ConfigError(
-            "residual: pid: the PID flies sensors observations; env_kwargs.observation_mode "
+            f"residual: {base}: the PID flies sensors observations; env_kwargs.observation_mode "
             f"must be sensors, got {kw['observation_mode']!r}"
         )
+    if base not in BASES:
+        raise ConfigError(f"residual: must be one of {list(BASES)}, got {base!r}")
+    if env_id not in BASE_ENV_IDS:
+        raise ConfigError(
+            f"residual: {base}: the residual flies a planar env, {list(BASE_ENV_IDS)}; "
+            f"got {env_id!r}"
+        )
     kw["observation_mode"] = "sensors"
-    task = task_of(kw)
-    return PIDController(PIDConfig.load(), Actuator.from_task(task), task.dt, n)
+    task = task_of(kw, env_id)
+    cfg = PIDLRConfig.load() if base == "pid_lr" else PIDConfig.load()
+    cls = PIDLRController if base == "pid_lr" else PIDController
+    return cls(cfg, Actuator.from_task(task), task.dt, n)
 
 
 def combine(

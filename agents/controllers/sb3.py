@@ -71,7 +71,7 @@ from stable_baselines3 import A2C, DDPG, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
-from flexrocket_env import ENV_ID_RESIDUAL
+from flexrocket_env import ENV_ID, ENV_ID_RESIDUAL
 from flexrocket_env.dynamics.params import ConfigError
 
 from .base import reset_rows
@@ -725,7 +725,9 @@ class SB3Controller:
             filter_hz = None if hz is None else float(hz)
             kw.pop("obs_stats", None)
         if kind is not None:
-            self.pid = make_pid(kw, self.n)
+            env_id = self.config.get("env_id") or ENV_ID
+            base_id = ENV_ID if env_id == ENV_ID_RESIDUAL else env_id
+            self.pid = make_pid(kw, self.n, kind, base_id)
             self.residual_scale_rad = math.radians(scale_deg)
             self.residual_filter = residual_filter(filter_hz, self.pid.dt, self.n)
             self.name = f"{name}+{kind}"
@@ -737,6 +739,16 @@ class SB3Controller:
             raise ConfigError(f"frame_stack: must be a whole number in [1, 64], got {k!r}")
         self.frame_stack = k
         self._frames: NDArray[np.float32] | None = None
+        # action_stack j: the policy also sees its own last j actions, oldest first (zeros
+        # before the episode's first), after the frames, then normalised: an ARX structure,
+        # the network's memory of its outputs (agents.distillation trains so)
+        j = hp.get("action_stack", 0)
+        if isinstance(j, bool) or not isinstance(j, int) or not 0 <= j <= 64:
+            raise ConfigError(f"action_stack: must be a whole number in [0, 64], got {j!r}")
+        if j and self.pid is not None:
+            raise ConfigError("action_stack: not with a residual policy (its action is the sum)")
+        self.action_stack = j
+        self._actions: NDArray[np.float32] | None = None
 
     @classmethod
     def load(
@@ -772,7 +784,7 @@ class SB3Controller:
         if env is not None:
             obs_space = getattr(env, "single_observation_space", env.observation_space)
             act_space = getattr(env, "single_action_space", env.action_space)
-        if hp.get("frame_stack", 1) != 1:
+        if hp.get("frame_stack", 1) != 1 or hp.get("action_stack", 0):
             obs_space = None  # the model sees stacked frames: its space is read from the file
         model = load_model(art.model, name, obs_space, act_space, pk)
         stats = None
@@ -814,8 +826,9 @@ class SB3Controller:
         obs_space = getattr(env, "single_observation_space", env.observation_space)
         act_space = getattr(env, "single_action_space", env.action_space)
         obs_shape = self.model.observation_space.shape
-        if self.frame_stack > 1 and len(obs_shape) == 1:
-            obs_shape = (obs_shape[0] // self.frame_stack,)
+        if (self.frame_stack > 1 or self.action_stack) and len(obs_shape) == 1:
+            m = int(np.prod(self.model.action_space.shape))
+            obs_shape = ((obs_shape[0] - self.action_stack * m) // self.frame_stack,)
         if obs_space.shape != obs_shape:
             raise ValueError(
                 f"env: observation shape {obs_space.shape} differs from the model's {obs_shape}"
@@ -846,23 +859,35 @@ class SB3Controller:
         rows = reset_rows(self.n, mask)
         if self._frames is not None:
             self._frames[rows] = 0.0
+        if self._actions is not None:
+            self._actions[rows] = 0.0
         if self.pid is not None:
             self.pid.reset(rows)
         if self.residual_filter is not None:
             self.residual_filter.reset(0.0, rows)
 
     def policy_action(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
-        """The policy's own deterministic outputs, (N, m), clipped to [-1, 1], row by row."""
+        """The policy's own deterministic outputs, (N, m), clipped to [-1, 1], row by row
+        (with ``action_stack``, also kept as the next step's input: call once per step)."""
         o = np.asarray(obs, dtype=np.float32)
         if self.frame_stack > 1:
             o = self._stack(o)
+        if self.action_stack:
+            m = int(np.prod(self.model.action_space.shape))
+            if self._actions is None or self._actions.shape[0] != o.shape[0]:
+                self._actions = np.zeros((o.shape[0], self.action_stack, m), dtype=np.float32)
+            o = np.concatenate([o, self._actions.reshape(o.shape[0], -1)], axis=1)
         out = []
         for row in o:
             if self.obs_stats is not None:
                 row = normalize_obs(row, self.obs_stats)
             action, _ = self.model.predict(row, deterministic=True)
             out.append(np.asarray(action, dtype=np.float32).reshape(-1))
-        return np.clip(np.stack(out), -1.0, 1.0)
+        a = np.clip(np.stack(out), -1.0, 1.0)
+        if self.action_stack and self._actions is not None:
+            self._actions[:, :-1] = self._actions[:, 1:].copy()
+            self._actions[:, -1] = a
+        return a
 
     def _stack(self, o: NDArray[np.float32]) -> NDArray[np.float32]:
         """(N, k d): the last ``frame_stack`` observations of each row, ``o`` the newest."""
