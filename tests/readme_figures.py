@@ -575,6 +575,58 @@ residual policy) {burnouts(teacher)}, {teacher["pitch_rms_deg"]:.3f} deg and
 second command); the teacher is {above} the issue's 1.1 x PID cap on that load ({cap:.3f}).""")
 
 
+LOAD_RELIEF = (
+    "flexrocket evaluate --env flexrocket/FlexRocket-v1 --controller pid pid_lr lqr zero "
+    "agents/pretrained/flexrocket_v1_severe_load_relief.zip --episodes 100 --dispersion severe"
+)
+SB3_LR = "sb3:flexrocket_v1_severe_load_relief.zip"
+
+
+def render_load_relief(dirs: list[Path], current: str) -> str:
+    """The load-relief policy against pid, pid_lr, lqr on 100 severe episodes, and which of
+    issue 17 item 2's targets it meets."""
+    by = {s["controller"]: s for s in summary(dirs[0] / "summary.csv")}
+    body = []
+    for name, s in by.items():
+        body.append(
+            [
+                str(name),
+                burnouts(s),
+                f"{s['pitch_rms_deg']:.3f} deg" if s["success_rate"] > 0 else "",
+                f"{s['mean_qalpha_Pa_rad']:.0f}, {s['max_qalpha_Pa_rad']:.0f} Pa rad",
+                f"{s['mean_bending_frac']:.3f}, {s['max_bending_frac']:.3f}",
+                f"{s['mean_return']:.0f}",
+                _failures_v1(s),
+            ]
+        )
+    header = ["controller", "success", "pitch RMS", "peak q alpha (mean, max)"]
+    header += ["peak load (mean, max)", "mean return", "failures"]
+    pol, pid, lr = by[SB3_LR], by["pid"], by["pid_lr"]
+
+    def change(a: dict, ref: dict, key: str) -> float:
+        return 100 * (a[key] / ref[key] - 1)
+
+    q, b = change(pol, pid, "mean_qalpha_Pa_rad"), change(pol, pid, "mean_bending_frac")
+    q_lr, b_lr = change(pol, lr, "mean_qalpha_Pa_rad"), change(pol, lr, "mean_bending_frac")
+    q0, b0 = change(lr, pid, "mean_qalpha_Pa_rad"), change(lr, pid, "mean_bending_frac")
+    d_rms = pol["pitch_rms_deg"] - pid["pitch_rms_deg"]
+    met = [
+        pol["success_rate"] >= pid["success_rate"],
+        q <= -20 and b <= -20,
+        q_lr < 0 or b_lr < 0,
+        d_rms <= 0.5,
+    ]
+    verdict = "meets all four" if all(met) else f"meets {sum(met)} of the four"
+    return f"""{_table(header, body)}
+
+Against the plain PID the policy changes the mean peak q alpha by {q:+.1f} % and the mean peak
+load by {b:+.1f} % (`pid_lr`: {q0:+.1f} % and {b0:+.1f} %), against `pid_lr` by {q_lr:+.1f} %
+and {b_lr:+.1f} %; its pitch RMS is {d_rms:+.2f} deg from the PID's, and it burns out in
+{burnouts(pol)} episodes (the PID {burnouts(pid)}, `pid_lr` {burnouts(lr)}). Of issue 17's
+targets (success at least the PID's, both means 20 % or more below the PID's, below `pid_lr`
+on one of them, pitch RMS within 0.5 deg of the PID's) it {verdict}."""
+
+
 def _where(label: str) -> str:
     """``t=10s`` -> ``t = 10 s`` (design.frozen_times labels); the others as they are."""
     m = re.fullmatch(r"t=(\d+)s", label)
@@ -1162,6 +1214,13 @@ BLOCKS: dict[str, Block] = {
             (STANDALONE, STANDALONE_REF),
             slow=True,
             doc="the stand-alone policy, the PID and the teacher on unseen dispersed episodes",
+        ),
+        Block(
+            "load-relief",
+            render_load_relief,
+            (LOAD_RELIEF,),
+            slow=True,
+            doc="the v1 severe load-relief policy against pid, pid_lr, lqr, zero (100 episodes)",
         ),
         Block(
             "margins-3d",
