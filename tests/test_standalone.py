@@ -79,3 +79,37 @@ def test_frame_stack_matches_the_controller_and_bad_configs_are_errors():
         DistillConfig(frame_stack=0)
     with pytest.raises(ConfigError, match="net_arch"):
         DistillConfig(net_arch=())
+
+
+def test_action_stack_feeds_the_policy_its_own_last_actions():
+    """``action_stack: j``: the input is the stacked frames, then the last j actions the
+    controller returned (oldest first, zeros after a reset); bad values are errors."""
+    from stable_baselines3 import PPO
+
+    from agents.distillation import _Spaces
+
+    box = gym.spaces.Box(-np.inf, np.inf, (2 * 11 + 2,), np.float32)
+    model = PPO("MlpPolicy", _Spaces(box, gym.spaces.Box(-1, 1, (1,), np.float32)), device="cpu")
+    cfg = {"hyperparams": {"frame_stack": 2, "action_stack": 2}}
+    ctrl = SB3Controller(model, None, cfg, n=2)
+    seen = []
+    predict = model.predict
+    model.predict = lambda x, deterministic: (seen.append(x.copy()), predict(x, deterministic))[1]
+    obs = np.ones((2, 11), np.float32)
+    a1 = ctrl.act(obs)
+    a2 = ctrl.act(2 * obs)
+    assert seen[0][-2:].tolist() == [0, 0] and seen[2][-2:].tolist() == [0, a1[0, 0]]
+    assert seen[2][:22].tolist() == [1] * 11 + [2] * 11
+    ctrl.act(obs)
+    assert seen[4][-2:].tolist() == [a1[0, 0], a2[0, 0]]
+    ctrl.reset(np.array([True, False]))
+    ctrl.act(obs)
+    assert seen[6][-2:].tolist() == [0, 0] and seen[7][-2:].tolist() != [0, 0]
+    with pytest.raises(ConfigError, match="action_stack"):
+        SB3Controller(model, None, {"hyperparams": {"action_stack": -1}})
+    with pytest.raises(ConfigError, match="action_stack"):
+        DistillConfig(action_stack=65)
+    with pytest.raises(ConfigError, match="teacher"):
+        DistillConfig(teacher="lqr")
+    with pytest.raises(ConfigError, match="teacher_config"):
+        DistillConfig(teacher_config="pid")
