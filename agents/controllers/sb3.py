@@ -40,7 +40,8 @@ A *residual* policy (trained with ``residual: pid`` or on ``flexrocket/FlexRocke
 runs the PID on the raw observation and adds the policy's output, times
 ``residual_scale_deg``, to the PID's nozzle-angle command, exactly as the training wrapper
 ``ResidualPIDVecEnv`` and the env ``FlexRocketResidual-v0`` do.  So the controller flies
-``FlexRocket-v0``.
+``FlexRocket-v0``.  With ``residual: pid_lr`` the base is the PID with load relief, on the
+planar env id of the config (``FlexRocket-v0`` or ``FlexRocket-v1``).
 
 Batch-first like every controller: ``act`` takes (N, k) observations and predicts row by row
 (a batched forward pass may round differently, and a rocket's actions must not depend on
