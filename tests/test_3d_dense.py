@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -152,19 +154,20 @@ def test_torque_angle_round_trip_both_axes() -> None:
     y0[lx.GYAWD : lx.GYAWD + 2] = rate(0.0)
     wind = np.array([5.0, 0.0, -4.0])
     d, tau = np.empty_like(y0), np.empty(2)
+    flat = functools.cache(src.flat)  # the re-solved modes of a time, once (f_tq asks twice)
 
     def f_acc(t, y):
-        rhs3d(t, y, p, src.flat(t), lx.MODE_ACCEL, acc(t), wind, d, tau)
+        rhs3d(t, y, p, flat(t), lx.MODE_ACCEL, acc(t), wind, d, tau)
         return d.copy()
 
     s1 = solve_ivp(f_acc, (0, 2.0), y0, method="DOP853", rtol=1e-11, atol=1e-12, dense_output=True)
 
     def torque(t):
-        rhs3d(t, s1.sol(t), p, src.flat(t), lx.MODE_ACCEL, acc(t), wind, d, tau)
+        rhs3d(t, s1.sol(t), p, flat(t), lx.MODE_ACCEL, acc(t), wind, d, tau)
         return tau.copy()
 
     def f_tq(t, y):
-        rhs3d(t, y, p, src.flat(t), lx.MODE_TORQUE, torque(t), wind, d, tau)
+        rhs3d(t, y, p, flat(t), lx.MODE_TORQUE, torque(t), wind, d, tau)
         return d.copy()
 
     s2 = solve_ivp(f_tq, (0, 2.0), y0, method="DOP853", rtol=1e-11, atol=1e-12)

@@ -116,8 +116,11 @@ def test_simulate_in_plane_equals_planar_simulate(v3c, opts) -> None:
 
 
 def test_uniform_fe_beam_is_close_to_cantilever_model(v3c) -> None:
+    """The FE beam's modes against the cantilever's, not one code path against another: both
+    flights on the fast path (equal to the verification path to 1e-10 for these linear-in-time
+    modal data, tests/test_simulate3d_fast.py; 1e8 below the tolerances here)."""
     v3 = load_vehicle3d("paper_high_flex_3d")  # 24 elements, FE modes
-    kw = dict(t_end=5.0, dt=2e-3, integrator="rk4", output_dt=0.05)
+    kw = dict(t_end=5.0, dt=2e-3, integrator="rk4", output_dt=0.05, fast=True)
     a = simulate3d(v3c, PAPER, "paper", **kw)
     b = simulate3d(v3, PAPER, "paper", **kw)
     e_pitch = _rel(b["theta1_rad"] - np.pi / 2, a["theta1_rad"] - np.pi / 2)

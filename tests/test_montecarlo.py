@@ -366,27 +366,22 @@ def test_resume_after_interrupt(tmp_path):
     assert mc.run_campaign(camp, out, workers=1, progress=False, resume=True)["runs_flown"] == 0
 
 
-def test_local_pool_equals_dask_fast(tmp_path):
-    pytest.importorskip("distributed")
-    camp = mc.Campaign("pid", 8, seed=5, batch_size=3)
-    mc.run_campaign(camp, tmp_path / "one", workers=1, progress=False)
-    mc.run_campaign(camp, tmp_path / "pool", workers=2, progress=False)
-    mc.run_campaign(camp, tmp_path / "dask", backend="dask", workers=2, progress=False)
-    t = _table(tmp_path / "one")
-    assert t.num_rows == 8
-    assert t.equals(_table(tmp_path / "pool"))
-    assert t.equals(_table(tmp_path / "dask"))
-
-
 def test_local_equals_dask_200_runs(tmp_path):
-    """The issue's check: 200 PID runs, local process pool vs a 2-worker LocalCluster (about
-    20 s on 2 cores, so in the default run)."""
+    """The issue's check: 200 PID runs, local process pool vs a 2-worker LocalCluster, in
+    uneven batches (30 x 6 + 20); and a run's row does not depend on the campaign it is in,
+    nor on the process that flies it: the first 8 rows equal an 8-run campaign of the same
+    seed flown in this process in batches of 3.  One pool and one cluster (their start-up is
+    most of the cost)."""
     pytest.importorskip("distributed")
-    camp = mc.Campaign("pid", 200, seed=2026)
+    camp = mc.Campaign("pid", 200, seed=2026, batch_size=30)
     mc.run_campaign(camp, tmp_path / "local", workers=2, progress=False)
     mc.run_campaign(camp, tmp_path / "dask", backend="dask", workers=2, progress=False)
     t = _table(tmp_path / "local")
     assert t.num_rows == 200 and t.equals(_table(tmp_path / "dask"))
+    mc.run_campaign(
+        mc.Campaign("pid", 8, seed=2026, batch_size=3), tmp_path / "one", workers=1, progress=False
+    )
+    assert _table(tmp_path / "one").equals(t.slice(0, 8))
 
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):

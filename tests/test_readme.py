@@ -58,8 +58,10 @@ BUDGETS: dict[str, dict[str, str | None]] = {
     "design": {"--times": "3"},
     "bench": {"--quick": None},
     "video": {"--max-steps": "20"},
-    # 2 episodes, 1 Adam step over a 0.5 s window (the README's runs: 16 x 6 x 2 s, 15-20 min)
-    "tune": {"--episodes": "2", "--iterations": "1", "--window": "0.5"},
+    # 2 episodes, 1 Adam step over a 0.5 s window (the README's runs: 16 x 6 x 2 s, 15-20 min);
+    # no margins.md (28 python-control margin evaluations, half of a small run: the table is
+    # the README's gradtune-margins block, checked in the slow suite)
+    "tune": {"--episodes": "2", "--iterations": "1", "--window": "0.5", "--no-margins": None},
     "train": {"--timesteps": "1000", "--n-envs": "2", "--no-progress-bar": None},
     "train --resume": {"--timesteps": "2000", "--no-progress-bar": None},
 }
@@ -304,7 +306,7 @@ def test_shrink_keeps_the_options_and_lowers_the_budget():
     c = shrink("flexrocket train --algo sac --env-kwargs dispersion=off --timesteps 200000")
     assert "--env-kwargs dispersion=off --timesteps 1000" in c and "learning_starts=400" in c
     c = shrink("flexrocket tune --action-mode angle --episodes 16 --iterations 6 --out r")
-    assert c.endswith("--episodes 2 --iterations 1 --out r --window 0.5")
+    assert c.endswith("--episodes 2 --iterations 1 --out r --window 0.5 --no-margins")
     assert is_reference("flexrocket evaluate --controller MODEL.zip")
     assert is_reference("flexrocket bench")
     assert not is_reference("flexrocket modes --vehicle paper_high_flex --t 30 --json")

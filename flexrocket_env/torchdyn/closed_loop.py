@@ -51,20 +51,16 @@ class TorchOps:
     flow through every operation, the float32 rounding as through an identity)."""
 
     @staticmethod
+    def _as(x: Any, dtype: torch.dtype) -> Tensor:
+        return x.to(dtype) if isinstance(x, Tensor) else torch.as_tensor(x, dtype=dtype)
+
+    @staticmethod
     def as_float64(x: Any) -> Tensor:
-        return (
-            x.to(torch.float64)
-            if isinstance(x, Tensor)
-            else torch.as_tensor(x, dtype=torch.float64)
-        )
+        return TorchOps._as(x, torch.float64)
 
     @staticmethod
     def as_float32(x: Any) -> Tensor:
-        return (
-            x.to(torch.float32)
-            if isinstance(x, Tensor)
-            else torch.as_tensor(x, dtype=torch.float32)
-        )
+        return TorchOps._as(x, torch.float32)
 
     @staticmethod
     def clip(x: Tensor, lo: Any, hi: Any) -> Tensor:
