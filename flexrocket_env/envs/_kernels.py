@@ -162,8 +162,14 @@ def _servo_accel(th2: float, th2d: float, cmd: float, C: np.ndarray) -> float:
 
 @njit
 def _measure(
-    r: int,
-    b: Batch,
+    y: np.ndarray,
+    p: np.ndarray,
+    d: np.ndarray,
+    t: float,
+    seed: np.uint64,
+    k: int,
+    obs: np.ndarray,
+    info: np.ndarray,
     C: np.ndarray,
     u: float,
     tau: float,
@@ -171,10 +177,12 @@ def _measure(
     dy: np.ndarray,
     loads: np.ndarray,
 ) -> None:
-    """Observation and diagnostics of rocket ``r`` at its current state; ``dy`` is scratch;
-    ``loads`` (3,): the step's station-load maxima (:func:`max_load`; v1 info only)."""
-    y, p, d, obs, info = b.Y[r], b.P[r], b.D[r], b.obs[r], b.info[r]
-    t = b.T[r]
+    """Observation ``obs`` and diagnostics ``info`` of one rocket (the rows ``y``, ``p``,
+    ``d`` of the batch) at time ``t`` after ``k`` control steps (``seed``: its noise seed);
+    ``dy`` is scratch; ``loads`` (3,): the step's station-load maxima (:func:`max_load`; v1
+    info only).  The rows come as arguments, not as a :class:`Batch` and a row number: numba
+    counts the references of an array taken out of a tuple at every use, about 15 % of this
+    function's time."""
     mu = int(p[ix.MU])
     q0, qd0 = ix.NQ0, ix.NQ0 + mu
     mode = ix.MODE_ACCEL if C[T.angle_mode] != 0.0 else ix.MODE_TORQUE
@@ -201,8 +209,7 @@ def _measure(
         tip += p[oT + i] * y[q0 + i]
     th1, w = y[ix.TH1], y[ix.W]
     ref = pitch_reference(t, C)
-    k = int(b.steps[r])
-    s = b.seeds[r]
+    s = seed
     att = th1 + slope + d[E.attitude_noise_rad] * _gauss(s, k, 0)
     gyro = w + slope_rate + d[E.gyro_noise_radps] * _gauss(s, k, 1)
     # lateral specific force at the station: a_O2 + alpha x_s - w^2 d + d_ddot - g_y1
@@ -372,26 +379,41 @@ def bending_ratio(mroot: float, loads: np.ndarray, C: np.ndarray) -> float:
 
 
 @njit
-def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray) -> None:
-    y, p, d, Tm = b.Y[r], b.P[r], b.D[r], b.T
+def _step_one(
+    r: int,
+    action: np.ndarray,
+    Y: np.ndarray,
+    Tm: np.ndarray,
+    P: np.ndarray,
+    D: np.ndarray,
+    seeds: np.ndarray,
+    steps: np.ndarray,
+    obs: np.ndarray,
+    info: np.ndarray,
+    terms: np.ndarray,
+    reward: np.ndarray,
+    code: np.ndarray,
+    STAB: np.ndarray,
+    ALLOW: np.ndarray,
+    C: np.ndarray,
+    k: np.ndarray,
+    ynew: np.ndarray,
+    ysave: np.ndarray,
+    M: np.ndarray,
+    loads: np.ndarray,
+    keep: np.ndarray,
+) -> None:
+    """One control step of rocket ``r``: the :class:`Batch` fields, the :class:`Stations`
+    fields, ``C``, then the :class:`Scratch` fields (of :func:`_scratch`, shared by the rows
+    one thread steps), each as an argument (see :func:`_measure`)."""
+    y, p, d = Y[r], P[r], D[r]
     n = y.shape[0]
     mu = int(p[ix.MU])
-    nst = st.STAB.shape[0]
     nsub = int(C[T.substeps])
-    nkeep = nsub if nst else 0
-    # one scratch block per rocket-step: RK4 stages (5, n), the new and the saved state, the
-    # station moments (nst), the step's load maxima (3) and (v1) each substep's start state
-    # and rhs (2 n per substep)
-    work = np.empty(7 * n + nst + 3 + 2 * n * nkeep)
-    k = work[: 5 * n].reshape((5, n))
-    ynew = work[5 * n : 6 * n]
-    ysave = work[6 * n : 7 * n]
+    nkeep = keep.shape[0]
     for j in range(n):
         ysave[j] = y[j]
-    M = work[7 * n : 7 * n + nst]
-    loads = work[7 * n + nst : 7 * n + nst + 3]
     loads[:] = 0.0  # max |M| (N m), its station (m), max |M| / M_allow
-    keep = work[7 * n + nst + 3 :].reshape((nkeep, 2 * n))
     t0 = Tm[r]
     a = min(max(action[r, 0], -1.0), 1.0)
     wind = wind_speed(y[ix.Y], t0, d)
@@ -426,8 +448,8 @@ def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray)
     # station loads at every substep's start (k[0] = rhs there, with the step's input); out
     # of the substep loop, which stays as lean as v0's
     for s in range(done if nkeep else 0):
-        station_moments(t0 + s * h, keep[s, :n], keep[s, n:], p, wind, st.STAB, math.nan, M)
-        max_load(M, st.ALLOW, st.STAB, loads)
+        station_moments(t0 + s * h, keep[s, :n], keep[s, n:], p, wind, STAB, math.nan, M)
+        max_load(M, ALLOW, STAB, loads)
     tau = acc / nsub
     if ok:
         for i in range(mu):  # small-deflection validity of the modal model
@@ -440,11 +462,11 @@ def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray)
             tau = 0.0
     else:
         Tm[r] = t0 + C[T.dt_s]
-    b.steps[r] += 1
-    _measure(r, b, C, u, tau, wind, ynew, loads)
-    inf = b.info[r]
+    steps[r] += 1
+    inf = info[r]
+    _measure(y, p, d, Tm[r], seeds[r], int(steps[r]), obs[r], inf, C, u, tau, wind, ynew, loads)
     x = abs(tau) / C[T.torque_limit_Nm]
-    b.code[r], b.reward[r] = reward_and_end(
+    code[r], reward[r] = reward_and_end(
         ok,
         inf[IN.pitch_error_rad],
         inf[IN.qalpha_Pa_rad],
@@ -453,40 +475,71 @@ def _step_one(r: int, action: np.ndarray, b: Batch, st: Stations, C: np.ndarray)
         y[ix.Y],
         Tm[r],
         C,
-        b.terms[r],
+        terms[r],
+    )
+
+
+#: the scratch arrays of a rocket-step (:func:`_scratch`): RK4 stages ``k`` (5, n), the new
+#: and the saved state (n each), the station moments ``M`` (K), the step's load maxima
+#: ``loads`` (3) and (v1) each substep's start state and rhs ``keep`` (substeps, 2 n)
+Scratch = namedtuple("Scratch", ("k", "ynew", "ysave", "M", "loads", "keep"))  # noqa: PYI024
+
+#: rows per scratch block of the parallel step (one allocation per block, not per row)
+SCRATCH_ROWS = 64
+
+
+@njit
+def _scratch(n: int, nst: int, C: np.ndarray) -> Scratch:
+    """Scratch for stepping rockets of ``n`` states with ``nst`` load stations, one block."""
+    nkeep = int(C[T.substeps]) if nst else 0
+    work = np.empty(7 * n + nst + 3 + 2 * n * nkeep)
+    return Scratch(
+        work[: 5 * n].reshape((5, n)),
+        work[5 * n : 6 * n],
+        work[6 * n : 7 * n],
+        work[7 * n : 7 * n + nst],
+        work[7 * n + nst : 7 * n + nst + 3],
+        work[7 * n + nst + 3 :].reshape((nkeep, 2 * n)),
     )
 
 
 # numba's dispatcher types a namedtuple argument in Python (a few us per call), so the entry
-# points take the Batch fields positionally (splat by the core) and bundle them again inside
+# points take the Batch fields positionally (splat by the core), and pass them on as arrays
 @njit
 def step_serial(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB, ALLOW, C):  # noqa: ANN001, E501
     """One control step of every rocket, one thread (small batches, the single env)."""
-    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
-    st = Stations(STAB, ALLOW)
+    k, ynew, ysave, M, loads, keep = _scratch(Y.shape[1], STAB.shape[0], C)
     for r in range(Y.shape[0]):
-        _step_one(r, action, b, st, C)
+        _step_one(
+            r, action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB, ALLOW, C,
+            k, ynew, ysave, M, loads, keep,
+        )  # fmt: skip
 
 
 @njit(parallel=True)
 def step_parallel(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB, ALLOW, C):  # noqa: ANN001, E501
-    """One control step of every rocket, numba threads over the rows."""
-    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
-    st = Stations(STAB, ALLOW)
-    for r in prange(Y.shape[0]):
-        _step_one(r, action, b, st, C)
+    """One control step of every rocket, numba threads over blocks of rows."""
+    N = Y.shape[0]
+    for blk in prange((N + SCRATCH_ROWS - 1) // SCRATCH_ROWS):
+        k, ynew, ysave, M, loads, keep = _scratch(Y.shape[1], STAB.shape[0], C)
+        for r in range(blk * SCRATCH_ROWS, min(N, (blk + 1) * SCRATCH_ROWS)):
+            _step_one(
+                r, action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB,
+                ALLOW, C, k, ynew, ysave, M, loads, keep,
+            )  # fmt: skip
 
 
 @njit
 def observe_rows(rows, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, C):  # noqa: ANN001
     """Observation and diagnostics of the given rows at their current state (after reset)."""
-    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     dy = np.empty(Y.shape[1])
     loads = np.zeros(3)  # no step yet: the station-load maxima start at 0
     for j in range(rows.shape[0]):
         r = rows[j]
-        wind = wind_speed(Y[r, ix.Y], T[r], D[r])
-        _measure(r, b, C, 0.0, 0.0, wind, dy, loads)
+        y, d = Y[r], D[r]
+        wind = wind_speed(y[ix.Y], T[r], d)
+        t, p = T[r], P[r]
+        _measure(y, p, d, t, seeds[r], int(steps[r]), obs[r], info[r], C, 0.0, 0.0, wind, dy, loads)
 
 
 @njit
