@@ -49,8 +49,31 @@ def rk4_step(
 
     Returns the gimbal torque at the start of the step (N m).
     """
+    return rk4_stages(t, y, p, mode, u0, uh, u1, wind, h, out, k[0], k[1], k[2], k[3], k[4])
+
+
+@njit
+def rk4_stages(
+    t: float,
+    y: np.ndarray,
+    p: np.ndarray,
+    mode: int,
+    u0: float,
+    uh: float,
+    u1: float,
+    wind: float,
+    h: float,
+    out: np.ndarray,
+    k1: np.ndarray,
+    k2: np.ndarray,
+    k3: np.ndarray,
+    k4: np.ndarray,
+    yt: np.ndarray,
+) -> float:
+    """:func:`rk4_step` with the stage scratch as five (n,) arrays (the env's step kernel:
+    taking the rows of ``k`` per step costs numba a reference count each, a few per cent of
+    a planar env step)."""
     n = y.shape[0]
-    k1, k2, k3, k4, yt = k[0], k[1], k[2], k[3], k[4]
     tau = rhs(t, y, p, mode, u0, wind, k1)
     for j in range(n):
         yt[j] = y[j] + 0.5 * h * k1[j]

@@ -3,7 +3,7 @@
 Everything the env does per step for one rocket is :func:`_step_one`; :func:`step_serial` and
 :func:`step_parallel` run it over the rows of the batch (the parallel one with numba threads),
 so the single env (N = 1, serial) and the vector env (parallel) run the same code.  The
-dynamics are :func:`flexrocket_env.dynamics.integrators.rk4_step` (the order-n kernel,
+dynamics are :func:`flexrocket_env.dynamics.integrators.rk4_stages` (the order-n kernel,
 :func:`flexrocket_env.dynamics.kernel.rhs`): nothing here is a copy of the physics, only the
 env's adapter (actuator model, wind, sensor model, reward and termination) around it.
 
@@ -26,7 +26,7 @@ import numpy as np
 
 from ..dynamics import layout as ix
 from ..dynamics._jit import njit, prange
-from ..dynamics.integrators import rk4_step
+from ..dynamics.integrators import rk4_stages
 from ..dynamics.kernel import rhs
 from ..dynamics.loads import aero_air_data, air_data
 from ..dynamics.section_loads import max_load, station_moments
@@ -396,7 +396,11 @@ def _step_one(
     STAB: np.ndarray,
     ALLOW: np.ndarray,
     C: np.ndarray,
-    k: np.ndarray,
+    k1: np.ndarray,
+    k2: np.ndarray,
+    k3: np.ndarray,
+    k4: np.ndarray,
+    yt: np.ndarray,
     ynew: np.ndarray,
     ysave: np.ndarray,
     M: np.ndarray,
@@ -429,12 +433,12 @@ def _step_one(
     ok = True
     done = 0
     for s in range(nsub):
-        acc += rk4_step(t0 + s * h, y, p, mode, u, u, u, wind, h, ynew, k)
+        acc += rk4_stages(t0 + s * h, y, p, mode, u, u, u, wind, h, ynew, k1, k2, k3, k4, yt)
         done += 1
-        if nkeep:  # v1: the substep's start state and rhs k[0] for the station loads below
+        if nkeep:  # v1: the substep's start state and rhs k1 for the station loads below
             for j in range(n):
                 keep[s, j] = y[j]
-                keep[s, n + j] = k[0, j]
+                keep[s, n + j] = k1[j]
         if not _finite_row(ynew):
             ok = False
             break
@@ -445,7 +449,7 @@ def _step_one(
                 y[ix.TH2D] = rl
             elif y[ix.TH2D] < -rl:
                 y[ix.TH2D] = -rl
-    # station loads at every substep's start (k[0] = rhs there, with the step's input); out
+    # station loads at every substep's start (k1 = rhs there, with the step's input); out
     # of the substep loop, which stays as lean as v0's
     for s in range(done if nkeep else 0):
         station_moments(t0 + s * h, keep[s, :n], keep[s, n:], p, wind, STAB, math.nan, M)
@@ -479,10 +483,13 @@ def _step_one(
     )
 
 
-#: the scratch arrays of a rocket-step (:func:`_scratch`): RK4 stages ``k`` (5, n), the new
+#: the scratch arrays of a rocket-step (:func:`_scratch`): RK4 stages ``k1``-``k4`` and the
+#: stage state ``yt`` (n each, :func:`~flexrocket_env.dynamics.integrators.rk4_stages`), the new
 #: and the saved state (n each), the station moments ``M`` (K), the step's load maxima
 #: ``loads`` (3) and (v1) each substep's start state and rhs ``keep`` (substeps, 2 n)
-Scratch = namedtuple("Scratch", ("k", "ynew", "ysave", "M", "loads", "keep"))  # noqa: PYI024
+Scratch = namedtuple(  # noqa: PYI024
+    "Scratch", ("k1", "k2", "k3", "k4", "yt", "ynew", "ysave", "M", "loads", "keep")
+)  # noqa: PYI024
 
 #: rows per scratch block of the parallel step (one allocation per block, not per row)
 SCRATCH_ROWS = 64
@@ -494,7 +501,11 @@ def _scratch(n: int, nst: int, C: np.ndarray) -> Scratch:
     nkeep = int(C[T.substeps]) if nst else 0
     work = np.empty(7 * n + nst + 3 + 2 * n * nkeep)
     return Scratch(
-        work[: 5 * n].reshape((5, n)),
+        work[:n],
+        work[n : 2 * n],
+        work[2 * n : 3 * n],
+        work[3 * n : 4 * n],
+        work[4 * n : 5 * n],
         work[5 * n : 6 * n],
         work[6 * n : 7 * n],
         work[7 * n : 7 * n + nst],
@@ -508,11 +519,12 @@ def _scratch(n: int, nst: int, C: np.ndarray) -> Scratch:
 @njit
 def step_serial(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB, ALLOW, C):  # noqa: ANN001, E501
     """One control step of every rocket, one thread (small batches, the single env)."""
-    k, ynew, ysave, M, loads, keep = _scratch(Y.shape[1], STAB.shape[0], C)
+    sc = _scratch(Y.shape[1], STAB.shape[0], C)
+    k1, k2, k3, k4, yt, ynew, ysave, M, loads, keep = sc
     for r in range(Y.shape[0]):
         _step_one(
             r, action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB, ALLOW, C,
-            k, ynew, ysave, M, loads, keep,
+            k1, k2, k3, k4, yt, ynew, ysave, M, loads, keep,
         )  # fmt: skip
 
 
@@ -521,11 +533,12 @@ def step_parallel(action, Y, T, P, D, seeds, steps, obs, info, terms, reward, co
     """One control step of every rocket, numba threads over blocks of rows."""
     N = Y.shape[0]
     for blk in prange((N + SCRATCH_ROWS - 1) // SCRATCH_ROWS):
-        k, ynew, ysave, M, loads, keep = _scratch(Y.shape[1], STAB.shape[0], C)
+        sc = _scratch(Y.shape[1], STAB.shape[0], C)
+        k1, k2, k3, k4, yt, ynew, ysave, M, loads, keep = sc
         for r in range(blk * SCRATCH_ROWS, min(N, (blk + 1) * SCRATCH_ROWS)):
             _step_one(
                 r, action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, STAB,
-                ALLOW, C, k, ynew, ysave, M, loads, keep,
+                ALLOW, C, k1, k2, k3, k4, yt, ynew, ysave, M, loads, keep,
             )  # fmt: skip
 
 
