@@ -491,8 +491,9 @@ Scratch = namedtuple(  # noqa: PYI024
     "Scratch", ("k1", "k2", "k3", "k4", "yt", "ynew", "ysave", "M", "loads", "keep")
 )  # noqa: PYI024
 
-#: rows per scratch block of the parallel step (one allocation per block, not per row)
-SCRATCH_ROWS = 64
+#: rows per scratch block of the parallel step: one allocation per block, not per row, and
+#: blocks enough for the threads at the smallest parallel batch (core.PARALLEL_MIN_ROWS = 64)
+SCRATCH_ROWS = 16
 
 
 @njit
