@@ -52,7 +52,7 @@ def rk4_step(
     return rk4_stages(t, y, p, mode, u0, uh, u1, wind, h, out, k[0], k[1], k[2], k[3], k[4])
 
 
-@njit
+@njit(inline="always")
 def rk4_stages(
     t: float,
     y: np.ndarray,
@@ -70,9 +70,9 @@ def rk4_stages(
     k4: np.ndarray,
     yt: np.ndarray,
 ) -> float:
-    """:func:`rk4_step` with the stage scratch as five (n,) arrays (the env's step kernel:
-    taking the rows of ``k`` per step costs numba a reference count each, a few per cent of
-    a planar env step)."""
+    """:func:`rk4_step` with the stage scratch as five (n,) arrays, inlined into its caller
+    (the env's step kernel: numba counts a reference of every array a compiled function
+    takes or makes, here the rows of ``k`` and the ten arguments, at every substep)."""
     n = y.shape[0]
     tau = rhs(t, y, p, mode, u0, wind, k1)
     for j in range(n):
