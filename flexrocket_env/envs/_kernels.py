@@ -181,7 +181,7 @@ def _measure(
     ``d`` of the batch) at time ``t`` after ``k`` control steps (``seed``: its noise seed);
     ``dy`` is scratch; ``loads`` (3,): the step's station-load maxima (:func:`max_load`; v1
     info only).  The rows come as arguments, not as a :class:`Batch` and a row number: numba
-    counts the references of an array taken out of a tuple at every use, about 15 % of this
+    counts the references of an array taken out of a tuple at every use, about 10 % of this
     function's time."""
     mu = int(p[ix.MU])
     q0, qd0 = ix.NQ0, ix.NQ0 + mu
