@@ -62,7 +62,7 @@ import numpy as np
 import yaml
 from stable_baselines3.common.callbacks import ProgressBarCallback
 
-from flexrocket_env import ENV_ID, ENV_ID_RESIDUAL
+from flexrocket_env import ENV_ID, ENV_ID_RESIDUAL, ENV_ID_V1
 from flexrocket_env import REWARD_THRESHOLD as _REWARD_THRESHOLD
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError, builtin_config_dir, parse_overrides, read_yaml
@@ -141,9 +141,21 @@ def _config_dir() -> Any:
     return builtin_config_dir("sb3")
 
 
+#: algorithms of sb3-contrib that ``flexrocket train`` takes (the rl extra; trained by the same
+#: pipeline, flown by :mod:`flexrocket_env.experiments.benchmark`)
+CONTRIB_ALGOS = ("recurrentppo",)
+
+
 def _algo_class(algo: str) -> type:
+    if algo == "recurrentppo":
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError as e:
+            raise ConfigError(f"algo: recurrentppo needs sb3-contrib (the rl extra): {e}") from None
+        return RecurrentPPO
     if algo not in ALGOS:
-        raise ConfigError(f"algo: unknown algorithm {algo!r}; allowed: {sorted(ALGOS)}")
+        allowed = sorted([*ALGOS, *CONTRIB_ALGOS])
+        raise ConfigError(f"algo: unknown algorithm {algo!r}; allowed: {allowed}")
     return ALGOS[algo]
 
 
@@ -215,7 +227,7 @@ def load_hyperparams(
     _algo_class(algo)
     f = _config_dir() / f"{algo}.yml"
     where = f"configs/sb3/{algo}.yml"
-    data = yaml.safe_load(f.read_text()) or {}
+    data = (yaml.safe_load(f.read_text()) or {}) if f.is_file() else {}
     hp = pipeline_settings(env_id)
     zoo = _block(data, env_id, where, required=config is None)
     _validate(zoo, algo, where, env_id)
@@ -531,6 +543,11 @@ def resolve_config(
             f"residual: {hp['residual']}: {ENV_ID_RESIDUAL} has the PID inside already; "
             f"residual is for {ENV_ID} (pass --hyperparams residual=null)"
         )
+    if hp.get("residual") is not None and env_id not in (ENV_ID, ENV_ID_V1):
+        raise ConfigError(
+            f"residual: {hp['residual']}: the PID residual is planar ({ENV_ID}, {ENV_ID_V1}); "
+            f"got env {env_id}"
+        )
     _check_schedules(hp, "resolved config")
     _check_residual(hp, "resolved config")
     hp.setdefault("policy", "MlpPolicy")
@@ -698,12 +715,14 @@ def _train_env(cfg: TrainConfig, seed: int, steps: int) -> Any:
     hp = cfg.hyperparams
     kw, _ = _stage_kwargs(cfg, steps)
     env = make_vec_env(cfg.env_id, int(hp["n_envs"]), kw, hp.get("vec_env", "native"), seed=seed)
-    env = _residual_wrap(env, hp, kw)
+    env = _residual_wrap(env, hp, kw, cfg.env_id)
     nk = _normalize_kwargs(hp)
     return VecNormalize(env, **nk) if nk is not None else env
 
 
-def _residual_wrap(env: Any, hp: Mapping[str, Any], env_kwargs: Mapping[str, Any]) -> Any:
+def _residual_wrap(
+    env: Any, hp: Mapping[str, Any], env_kwargs: Mapping[str, Any], env_id: str = ENV_ID
+) -> Any:
     """``env`` behind the PID-residual wrapper (inside VecNormalize: the PID sees raw obs)."""
     from .controllers.residual import residual_settings
 
@@ -712,7 +731,7 @@ def _residual_wrap(env: Any, hp: Mapping[str, Any], env_kwargs: Mapping[str, Any
         return env
     from .controllers.residual import ResidualPIDVecEnv
 
-    return ResidualPIDVecEnv(env, env_kwargs, scale, filter_hz)
+    return ResidualPIDVecEnv(env, env_kwargs, scale, filter_hz, env_id)
 
 
 def _build_envs(cfg: TrainConfig, seed: int, steps: int = 0) -> tuple[Any, Any]:
@@ -726,7 +745,7 @@ def _build_envs(cfg: TrainConfig, seed: int, steps: int = 0) -> tuple[Any, Any]:
     n_eval = int(hp.get("n_eval_episodes", 10))
     eval_kw = {**ekw, **dict(hp.get("eval_env_kwargs") or {})}
     eval_env = _residual_wrap(
-        make_vec_env(cfg.env_id, min(n_eval, MAX_EVAL_ENVS), eval_kw, kind), hp, eval_kw
+        make_vec_env(cfg.env_id, min(n_eval, MAX_EVAL_ENVS), eval_kw, kind), hp, eval_kw, cfg.env_id
     )
     nk = _normalize_kwargs(hp)
     if nk is not None:

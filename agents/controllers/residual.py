@@ -38,6 +38,8 @@ from numpy.typing import NDArray
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
+from flexrocket_env import ENV_ID
+
 from .residual_env import (
     DEFAULT_SCALE_DEG,
     ResidualPIDEnv,
@@ -74,6 +76,7 @@ class ResidualPIDVecEnv(VecEnvWrapper):
     env_kwargs : the envs' keyword arguments (action mode, limits for the PID).
     scale_deg : command residual (deg) at an action of +-1.
     filter_hz : low-pass of the residual (Hz), or None.
+    env_id : the planar env id of ``venv``'s rockets (``FlexRocket-v0`` or ``-v1``).
     """
 
     def __init__(
@@ -82,9 +85,10 @@ class ResidualPIDVecEnv(VecEnvWrapper):
         env_kwargs: Mapping[str, Any],
         scale_deg: float,
         filter_hz: float | None = None,
+        env_id: str = ENV_ID,
     ) -> None:
         super().__init__(venv)
-        self.pid = make_pid(env_kwargs, venv.num_envs)
+        self.pid = make_pid(env_kwargs, venv.num_envs, env_id)
         self.scale_deg = float(scale_deg)
         self.scale_rad = math.radians(self.scale_deg)
         self.filter = residual_filter(filter_hz, self.pid.dt, venv.num_envs)

@@ -87,8 +87,9 @@ def residual_filter(hz: float | None, dt: float, n: int = 1) -> Biquad | None:
     return Biquad(lowpass_tf(hz, 0.7, dt), n)
 
 
-def make_pid(env_kwargs: Mapping[str, Any], n: int = 1) -> PIDController:
-    """The built-in PID for ``FlexRocket-v0`` envs of ``env_kwargs``, ``n`` rows."""
+def make_pid(env_kwargs: Mapping[str, Any], n: int = 1, env_id: str = ENV_ID) -> PIDController:
+    """The built-in PID for the planar envs ``env_id`` (``FlexRocket-v0`` or ``-v1``) of
+    ``env_kwargs``, ``n`` rows."""
     kw = dict(env_kwargs)
     if kw.get("observation_mode", "sensors") != "sensors":
         raise ConfigError(
@@ -96,7 +97,7 @@ def make_pid(env_kwargs: Mapping[str, Any], n: int = 1) -> PIDController:
             f"must be sensors, got {kw['observation_mode']!r}"
         )
     kw["observation_mode"] = "sensors"
-    task = task_of(kw)
+    task = task_of(kw, env_id)
     return PIDController(PIDConfig.load(), Actuator.from_task(task), task.dt, n)
 
 

@@ -71,7 +71,7 @@ from stable_baselines3 import A2C, DDPG, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
-from flexrocket_env import ENV_ID_RESIDUAL
+from flexrocket_env import ENV_ID, ENV_ID_RESIDUAL
 from flexrocket_env.dynamics.params import ConfigError
 
 from .base import reset_rows
@@ -725,7 +725,8 @@ class SB3Controller:
             filter_hz = None if hz is None else float(hz)
             kw.pop("obs_stats", None)
         if kind is not None:
-            self.pid = make_pid(kw, self.n)
+            base_id = self.config.get("env_id") or ENV_ID
+            self.pid = make_pid(kw, self.n, ENV_ID if base_id == ENV_ID_RESIDUAL else base_id)
             self.residual_scale_rad = math.radians(scale_deg)
             self.residual_filter = residual_filter(filter_hz, self.pid.dt, self.n)
             self.name = f"{name}+{kind}"

@@ -31,6 +31,7 @@ SUBCOMMANDS: dict[str, str] = {
     "video": "flexrocket_env.cli.video:main",
     "identify": "flexrocket_env.cli.identify:main",
     "tune": "flexrocket_env.cli.tune:main",
+    "benchmark": "flexrocket_env.cli.benchmark:main",
 }
 
 USAGE = (
@@ -45,7 +46,8 @@ USAGE = (
     "  montecarlo Monte Carlo dispersion campaigns (local or on a Dask cluster)\n"
     "  video      an mp4 of one episode of a controller (the video extra)\n"
     "  identify   fit vehicle fields to a recorded flight (the diff extra)\n"
-    "  tune       tune the PID gains by gradient through the torch closed loop (diff extra)\n\n"
+    "  tune       tune the PID gains by gradient through the torch closed loop (diff extra)\n"
+    "  benchmark  the benchmark table: learners x tasks x seeds against PID, PID-LR, LQR\n\n"
     "flexrocket SUBCOMMAND --help for its options; --debug (or FLEXROCKET_DEBUG=1) prints\n"
     "the traceback of an unexpected error, which is otherwise one line and exit status 1;\n"
     "a bad option is one line naming it and exit status 2"
