@@ -62,6 +62,16 @@ BUDGETS: dict[str, dict[str, str | None]] = {
     "tune": {"--episodes": "2", "--iterations": "1", "--window": "0.5"},
     "train": {"--timesteps": "1000", "--n-envs": "2", "--no-progress-bar": None},
     "train --resume": {"--timesteps": "2000", "--no-progress-bar": None},
+    # one cheap cell (TD3 before its first update) and the references on one episode each
+    "benchmark": {
+        "--algorithms": "td3",
+        "--tasks": "v0_torque",
+        "--seeds": "0",
+        "--budget": "256",
+        "--eval-episodes": "1",
+        "--curve-points": "1",
+        "--curve-episodes": "1",
+    },
 }
 TRAIN_FAST = {
     "ppo": [
@@ -86,7 +96,7 @@ TRAIN_FAST = {
 #: sessions that train, fly a campaign, run the reproduction or the design study (which
 #: designs the LQR at every scheduled time whatever --times is): 20 s to a minute or two each
 #: (the reproduction runs once in the default suite, for the figure and image checks)
-SLOW_SUBCOMMANDS = {"train", "montecarlo", "reproduce", "design"}
+SLOW_SUBCOMMANDS = {"train", "montecarlo", "reproduce", "design", "benchmark"}
 
 
 @dataclass

@@ -570,6 +570,69 @@ def failures(data: Mapping[str, Any], spec: BenchmarkSpec, task: str) -> list[st
     return out
 
 
+def _mean_success(data: Mapping[str, Any], spec: BenchmarkSpec, task: str, algo: str) -> Any:
+    ok = [data["cells"].get(f"{task}/{algo}/{s}") for s in spec.seeds]
+    vals = [c["metrics"]["success_rate"] for c in ok if c and c.get("status") == "ok"]
+    return float(np.mean(vals)) if vals else None
+
+
+def reading(data: Mapping[str, Any], spec: BenchmarkSpec, command: str) -> list[str]:
+    """The paragraph under the header: what the figures say at this budget, from the data."""
+    cells = [
+        (t, a, s)
+        for s in spec.seeds
+        for t in spec.tasks
+        for a in spec.algorithms
+        if t not in ALGORITHMS[a].not_on
+    ]
+    got = [data["cells"].get(f"{t}/{a}/{s}") for t, a, s in cells]
+    done = [c for c in got if c]
+    failed = [c for c in done if c.get("status") == "failed"]
+    cpu = sum(float(c.get("cpu_s", 0.0)) for c in done)
+    out = [
+        f"**Reading it.** {len(done)} of {len(cells)} training cells ran "
+        f"({len(failed)} failed), {cpu / 60:.0f} CPU-minutes in all."
+    ]
+    if len(done) < len(cells):
+        out.append(
+            f"{len(cells) - len(done)} cells were not run when this file was written (shown "
+            "as *not run*); the same command finishes them (finished cells are kept)."
+        )
+    alone = [a for a in spec.algorithms if a != "residual_ppo"]
+    best = {
+        a: max(
+            (m for t in spec.tasks if (m := _mean_success(data, spec, t, a)) is not None),
+            default=None,
+        )
+        for a in alone
+    }
+    learned = {a: b for a, b in best.items() if b}
+    if best and not learned:
+        out.append(
+            f"At {spec.budget:,} env steps per run (about {spec.budget / 3500:.0f} burns of "
+            "experience) none of the stand-alone learners "
+            f"({', '.join(ALGORITHMS[a].label for a in alone)}) brings a rocket to burnout in "
+            "any evaluation episode of any task: they are far from the classical references "
+            "at this budget, which is what the table shows, not a ranking of the algorithms."
+        )
+    elif learned:
+        out.append(
+            "Best mean success of a stand-alone learner over the tasks: "
+            + ", ".join(f"{ALGORITHMS[a].label} {b:.2f}" for a, b in learned.items())
+            + "."
+        )
+    if "residual_ppo" in spec.algorithms:
+        out.append(
+            "The PID residual starts as the PID (zero residual, small initial action noise), "
+            "so its row stays close to the PID's at a small budget."
+        )
+    out.append(
+        "The same command with `--budget N` (and its own `--run`, `--out`, `--images-dir`) "
+        "reproduces a larger study on the same evaluation episodes."
+    )
+    return [" ".join(out), ""]
+
+
 def markdown(
     data: Mapping[str, Any],
     spec: BenchmarkSpec,
@@ -603,6 +666,7 @@ def markdown(
         "budget, not tuned per task); learning curves: the periodic evaluations of the "
         f"training runs ({spec.curve_episodes} episodes from seed training seed + 1,000,000).",
         "",
+        *reading(data, spec, command),
     ]
     for t in spec.tasks:
         task = TASKS[t]
