@@ -99,6 +99,12 @@ def test_tiny_grid_table_and_resume(capsys, tmp_path, monkeypatch):
     err = capsys.readouterr().err.strip()
     assert "manifest" in err and "eval_episodes" in err and "\n" not in err
     assert cell.stat().st_mtime_ns == before
+    # the table alone from the run folder (nothing trained); not from a folder without a grid
+    assert main([*args, "--table-only", "--out", str(tmp_path / "d.md")]) == 0
+    assert parse_markdown((tmp_path / "d.md").read_text()) == parse_markdown(text)
+    empty = ["--run", str(tmp_path / "none"), "--out", str(tmp_path / "e.md")]
+    assert main([*args, "--table-only", *empty]) == 2
+    assert "--table-only" in capsys.readouterr().err
 
 
 @pytest.mark.slow  # the three references on full episodes and the figure: about a minute

@@ -117,6 +117,12 @@ def build_parser() -> Parser:
     )
     ap.add_argument("--no-images", action="store_true", help="no learning-curve PNGs")
     ap.add_argument(
+        "--table-only",
+        action="store_true",
+        help="train nothing: write the table and figures from the finished cells of --run "
+        "(a grid stopped part way; the cells not run are shown so)",
+    )
+    ap.add_argument(
         "--force",
         action="store_true",
         help="replace the markdown and PNGs; a run folder made with other settings is "
@@ -161,7 +167,7 @@ def main(argv: list[str]) -> int:
         curve_episodes=a.curve_episodes,
     ).check()
     cmd = shlex.join(["flexrocket", "benchmark", *argv])
-    data = run_benchmark(spec, run, command=cmd, force=a.force)
+    data = run_benchmark(spec, run, command=cmd, force=a.force, table_only=a.table_only)
     for p in write_outputs(data, spec, run, out, images, cmd):
         print(os.fspath(p))
     return 0

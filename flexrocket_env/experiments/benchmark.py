@@ -399,10 +399,19 @@ def run_benchmark(
     *,
     command: str,
     force: bool = False,
+    table_only: bool = False,
     log: Callable[[str], None] = lambda m: print(m, file=sys.stderr),
 ) -> dict[str, Any]:
-    """Run the grid of ``spec`` in ``run`` (resumable), return the collected results."""
+    """Run the grid of ``spec`` in ``run`` (resumable), return the collected results.
+
+    ``table_only``: train and fly nothing, collect the finished cells of an existing run
+    folder made with the same settings (the others are *not run* in the table)."""
     spec.check()
+    if table_only:
+        if not (run / MANIFEST).is_file():
+            raise ConfigError(f"--table-only: --run {run} has no {MANIFEST} (no grid run there)")
+        check_run_folder(run, spec, force=False)
+        return collect(run, spec)
     check_run_folder(run, spec, force)
     # seed by seed: a grid stopped part way has every (task, algorithm) at the first seeds
     cells = [
@@ -596,7 +605,8 @@ def reading(data: Mapping[str, Any], spec: BenchmarkSpec, command: str) -> list[
     if len(done) < len(cells):
         out.append(
             f"{len(cells) - len(done)} cells were not run when this file was written (shown "
-            "as *not run*); the same command finishes them (finished cells are kept)."
+            "as *not run*); the grid command (without `--table-only`) finishes them, keeping "
+            "the finished cells."
         )
     alone = [a for a in spec.algorithms if a != "residual_ppo"]
     best = {
