@@ -143,9 +143,21 @@ def _config_dir() -> Any:
     return builtin_config_dir("sb3")
 
 
+#: algorithms of sb3-contrib that ``flexrocket train`` takes (the rl extra; trained by the same
+#: pipeline, flown by :mod:`flexrocket_env.experiments.benchmark`)
+CONTRIB_ALGOS = ("recurrentppo",)
+
+
 def _algo_class(algo: str) -> type:
+    if algo == "recurrentppo":
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError as e:
+            raise ConfigError(f"algo: recurrentppo needs sb3-contrib (the rl extra): {e}") from None
+        return RecurrentPPO
     if algo not in ALGOS:
-        raise ConfigError(f"algo: unknown algorithm {algo!r}; allowed: {sorted(ALGOS)}")
+        allowed = sorted([*ALGOS, *CONTRIB_ALGOS])
+        raise ConfigError(f"algo: unknown algorithm {algo!r}; allowed: {allowed}")
     return ALGOS[algo]
 
 
@@ -217,7 +229,7 @@ def load_hyperparams(
     _algo_class(algo)
     f = _config_dir() / f"{algo}.yml"
     where = f"configs/sb3/{algo}.yml"
-    data = yaml.safe_load(f.read_text()) or {}
+    data = (yaml.safe_load(f.read_text()) or {}) if f.is_file() else {}
     hp = pipeline_settings(env_id)
     zoo = _block(data, env_id, where, required=config is None)
     _validate(zoo, algo, where, env_id)
