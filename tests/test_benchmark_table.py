@@ -132,7 +132,7 @@ def test_committed_document_carries_its_command_and_parses():
         assert len(rows) == len(a.algorithms) + len(REFERENCES)
         assert all(set(r) == set(COLUMNS) for r in rows)
     for t in a.tasks:  # the learning curves the command drew
-        assert (DOC.parent / "images" / "benchmark" / f"benchmark_{t}.png").is_file()
+        assert (DOC.parent / "benchmark" / f"benchmark_{t}.png").is_file()
 
 
 @pytest.mark.slow  # SBX's first compile and an LSTM: about a minute on a loaded machine

@@ -112,7 +112,7 @@ def build_parser() -> Parser:
     ap.add_argument("--out", default="docs/benchmark.md", help="the markdown table")
     ap.add_argument(
         "--images-dir",
-        default="docs/images/benchmark",
+        default="docs/benchmark",
         help="learning-curve PNGs, one per task",
     )
     ap.add_argument("--no-images", action="store_true", help="no learning-curve PNGs")

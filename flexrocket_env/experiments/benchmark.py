@@ -672,9 +672,10 @@ def markdown(
         "the env's limit, mean over episodes; peak q-alpha likewise; return: the env's "
         "reward, mean over episodes. CPU s: training and evaluation of one seed "
         "(process CPU time, one thread).",
-        "- **Hyperparameters**: `configs/sb3/benchmark/ALGO.yml` (cheap settings for a small "
-        "budget, not tuned per task); learning curves: the periodic evaluations of the "
-        f"training runs ({spec.curve_episodes} episodes from seed training seed + 1,000,000).",
+        "- **Hyperparameters**: `configs/sb3/benchmark/*.yml`, one per algorithm (cheap "
+        "settings for a small budget, not tuned per task); learning curves: the periodic "
+        f"evaluations of the training runs ({spec.curve_episodes} episodes from seed "
+        "training seed + 1,000,000).",
         "",
         *reading(data, spec, command),
     ]
