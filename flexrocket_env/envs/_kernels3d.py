@@ -29,6 +29,7 @@ from ..dynamics import layout3d as lx
 from ..dynamics._jit import njit, prange
 from ..dynamics.gimbal_stop3d import MODE_TORQUE_STOP, rhs3d_stop_ws
 from ..dynamics.kernel3d import Work3, rhs3d_ws, work3d
+from ..dynamics.kernel3d_batch import rhs3d_batch, uniform_block, work3d_batch
 from ..dynamics.kinematics3d import quat_to_dcm
 from ..dynamics.loads3d import air_data3d, air_data3d_at, cp_state
 from ..dynamics.modal_table3d import table_coordinate, table_row
@@ -563,6 +564,78 @@ def _scratch_for(b: K.Batch, tabs: Tables, lt: LoadTables3D) -> Step3:
 
 
 @njit
+def _begin_step3(r: int, action: np.ndarray, b: K.Batch, C: np.ndarray, sc: Step3) -> None:
+    """Start of a control step of rocket ``r``: its state saved in ``sc.ysave``, the torque
+    accumulator cleared, the wind at the step's start in ``sc.wind`` and the kernel input of
+    the clipped action in ``sc.u``."""
+    y, d = b.Y[r], b.D[r]
+    tacc = sc.tacc
+    tacc[0] = 0.0
+    tacc[1] = 0.0
+    ysave = sc.ysave
+    for jj in range(y.shape[0]):
+        ysave[jj] = y[jj]
+    t0 = b.T[r]
+    ap = min(max(action[r, 0], -1.0), 1.0)  # pitch axis (delta_2)
+    ayw = min(max(action[r, 1], -1.0), 1.0)  # yaw axis (delta_1)
+    wind3(y[lx.POS + 1], t0, d, sc.wind)
+    u = sc.u  # kernel order: (delta_1 yaw, delta_2 pitch)
+    lim = C[T.theta2_limit_rad]
+    if C[T.angle_mode] == 0.0:
+        u[0] = ayw * C[T.torque_limit_Nm]
+        u[1] = ap * C[T.torque_limit_Nm]
+    else:
+        u[0] = _servo_accel(y[lx.GYAW], y[lx.GYAWD], ayw * lim, C)
+        u[1] = _servo_accel(y[lx.GPITCH], y[lx.GPITCHD], ap * lim, C)
+
+
+@njit
+def _end_step3(
+    r: int, ok: bool, t0: float, b: K.Batch, tabs: Tables, lt: LoadTables3D, C: np.ndarray,
+    sc: Step3,
+) -> None:  # fmt: skip
+    """End of a control step of rocket ``r`` (its integrated state in ``b.Y[r]``, ``ok``
+    False after a non-finite RK4 step; the step's torques ``sc.tacc`` summed, the station-load
+    maxima in ``sc.loads``): the small-deflection check, the restore of a failed step, the
+    clock, the sensors and info row, the reward and end code."""
+    y, p, Tm = b.Y[r], b.P[r], b.T
+    mu = int(p[lx.MU3])
+    nsub = int(C[T.substeps])
+    tau = sc.tau
+    tau[0] = sc.tacc[0] / nsub
+    tau[1] = sc.tacc[1] / nsub
+    if ok:
+        for i in range(mu):  # small-deflection validity of the modal model
+            if abs(y[lx.NQ0 + i]) > p[ix.L]:
+                ok = False
+    if not ok:
+        ysave = sc.ysave
+        for jj in range(y.shape[0]):
+            y[jj] = ysave[jj]
+        for a in range(2):
+            if not math.isfinite(tau[a]):
+                tau[a] = 0.0
+    else:
+        Tm[r] = t0 + C[T.dt_s]
+    b.steps[r] += 1
+    loads = sc.loads
+    _measure3(r, b, tabs, C, sc.u, tau, sc.wind, sc.ynew, sc.md, lt, loads, sc.ws)
+    inf = b.info[r]
+    tmax2 = C[T.torque_limit_Nm] * C[T.torque_limit_Nm]
+    b.code[r], b.reward[r] = reward_and_end(
+        ok,
+        inf[IN.attitude_error_rad],
+        inf[IN.qalpha_Pa_rad],
+        bending_ratio(inf[IN.root_moment_Nm], loads, C),
+        (tau[0] * tau[0] + tau[1] * tau[1]) / tmax2,
+        y[lx.POS + 1],
+        Tm[r],
+        C,
+        b.terms[r],
+    )
+
+
+@njit
 def _step_one3(
     r: int,
     action: np.ndarray,
@@ -574,32 +647,16 @@ def _step_one3(
 ) -> None:
     """One control step of rocket ``r`` on the scratch ``sc`` (every entry written before it
     is read: the same values as fresh arrays)."""
-    y, p, d, Tm = b.Y[r], b.P[r], b.D[r], b.T
+    y, p, d = b.Y[r], b.P[r], b.D[r]
     TAB = tabs.TAB
     n = y.shape[0]
-    mu = int(p[lx.MU3])
     k, ynew, md, tq, ws = sc.k, sc.ynew, sc.md, sc.tq, sc.ws
-    tacc = sc.tacc
-    tacc[0] = 0.0
-    tacc[1] = 0.0
-    ysave = sc.ysave
-    for jj in range(n):
-        ysave[jj] = y[jj]
-    t0 = Tm[r]
-    ap = min(max(action[r, 0], -1.0), 1.0)  # pitch axis (delta_2)
-    ayw = min(max(action[r, 1], -1.0), 1.0)  # yaw axis (delta_1)
-    wind = sc.wind
-    wind3(y[lx.POS + 1], t0, d, wind)
-    u = sc.u  # kernel order: (delta_1 yaw, delta_2 pitch)
+    _begin_step3(r, action, b, C, sc)
+    t0 = b.T[r]
+    wind, u, tacc = sc.wind, sc.u, sc.tacc
     lim, rl = C[T.theta2_limit_rad], C[T.rate_limit_radps]
     torque = C[T.angle_mode] == 0.0
     mode = _mode3(C)
-    if torque:
-        u[0] = ayw * C[T.torque_limit_Nm]
-        u[1] = ap * C[T.torque_limit_Nm]
-    else:
-        u[0] = _servo_accel(y[lx.GYAW], y[lx.GYAWD], ayw * lim, C)
-        u[1] = _servo_accel(y[lx.GPITCH], y[lx.GPITCHD], ap * lim, C)
     h = C[T.substep_s]
     nsub = int(C[T.substeps])
     ok = True
@@ -619,40 +676,215 @@ def _step_one3(
         _normalise_quat(y)
         if torque:
             _clamp_gimbal(y, lim, rl)
-    tau = sc.tau
-    tau[0] = tacc[0] / nsub
-    tau[1] = tacc[1] / nsub
-    if ok:
-        for i in range(mu):  # small-deflection validity of the modal model
-            if abs(y[lx.NQ0 + i]) > p[ix.L]:
-                ok = False
-    if not ok:
-        for jj in range(n):
-            y[jj] = ysave[jj]
+    _end_step3(r, ok, t0, b, tabs, lt, C, sc)
+
+
+# -- the batch-major path: blocks of BLOCK_ROWS rockets through kernel3d_batch --------------
+#: rockets per block of the batch-major kernel (:mod:`~flexrocket_env.dynamics.kernel3d_batch`)
+BLOCK_ROWS = 16
+
+#: scratch of :func:`_step_block3`, arrays (quantity, rocket): the block's states ``Y`` (and
+#: at the step's start ``YS``), RK4
+#: stages ``K`` (5, n, nb), ``YN``, modal rows ``MD``, times ``tv``, ``tt``, step start
+#: ``t0``, inputs ``U``, wind ``W``, torques ``TQ``, ``TACC``, ``TACCF`` (frozen at a failed
+#: substep), parameters transposed ``PT``, ``ok`` per rocket, the kernel's scratch ``wb``
+StepB = namedtuple(  # noqa: PYI024
+    "StepB",
+    ("Y", "YS", "K", "YN", "MD", "tv", "tt", "t0", "U", "W", "TQ", "TACC", "TACCF", "PT", "ok", "wb"),
+)
+
+
+@njit
+def step_scratch_block(n: int, mu: int, n_modal: int, n_params: int, nb: int) -> StepB:
+    """Fresh :class:`StepB` for blocks of ``nb`` rockets (states of length ``n``)."""
+    return StepB(
+        np.empty((n, nb)), np.empty((n, nb)), np.empty((5, n, nb)), np.empty((n, nb)),
+        np.empty((n_modal, nb)),
+        np.empty(nb), np.empty(nb), np.empty(nb), np.empty((2, nb)), np.empty((3, nb)),
+        np.empty((2, nb)), np.empty((2, nb)), np.empty((2, nb)), np.empty((n_params, nb)),
+        np.empty(nb, dtype=np.bool_), work3d_batch(mu, nb),
+    )  # fmt: skip
+
+
+@njit
+def _block_scratch_for(b: K.Batch, tabs: Tables) -> StepB:
+    """:func:`step_scratch_block` sized for the rockets of batch ``b``."""
+    mu = int(b.P[0, lx.MU3]) if b.P.shape[0] else 0
+    return step_scratch_block(b.Y.shape[1], mu, tabs.TAB.shape[1], b.P.shape[1], BLOCK_ROWS)
+
+
+@njit
+def _block_ok(r0: int, b: K.Batch, lt: LoadTables3D, C: np.ndarray) -> bool:
+    """Whether rows ``r0 .. r0 + BLOCK_ROWS`` can take the batch-major path: a full block,
+    no v1 station loads or stop lock, the option flags the same (kernel3d_batch.uniform_block)."""
+    if r0 + BLOCK_ROWS > b.Y.shape[0] or lt.SX.shape[0] != 0:
+        return False
+    if _mode3(C) == MODE_TORQUE_STOP:
+        return False
+    return uniform_block(b.P[r0 : r0 + BLOCK_ROWS])
+
+
+@njit
+def _modal_at_b(
+    tv: np.ndarray, P: np.ndarray, D: np.ndarray, C: np.ndarray, TAB: np.ndarray,
+    MD: np.ndarray,
+) -> None:  # fmt: skip
+    """:func:`modal_at` of each rocket of a block into the columns of ``MD`` (same operations)."""
+    nb = MD.shape[1]
+    mu = int(P[0, lx.MU3])
+    o = lx.modal_offsets(mu)
+    nm = MD.shape[0]
+    for bb in range(nb):
+        d = D[bb]
+        j, f = table_coordinate(
+            tv[bb], C[T.burn_time_s], d[E3.flow_factor], int(C[T3.table_rows])
+        )
+        ra, rb = TAB[j], TAB[j + 1]
+        for k in range(nm):
+            MD[k, bb] = ra[k] + f * (rb[k] - ra[k])
+        fe = d[E3.ei_factor]
+        if fe != 1.0:
+            sf = math.sqrt(fe)
+            for k in range(mu * mu):
+                MD[o.k + k, bb] *= fe
+                MD[o.c + k, bb] *= sf
+        for i in range(mu):
+            dz = d[E3.modal_damping_add + i]
+            if dz != 0.0:
+                kii = MD[o.k + i * mu + i, bb]
+                eii = MD[o.e + i * mu + i, bb]
+                MD[o.c + i * mu + i, bb] += 2.0 * dz * math.sqrt(max(kii * eii, 0.0))
+
+
+@njit
+def _rk4_b(
+    P: np.ndarray, D: np.ndarray, C: np.ndarray, TAB: np.ndarray, mode: int, h: float,
+    sb: StepB,
+) -> None:  # fmt: skip
+    """:func:`_rk4` of a block (states ``sb.Y`` at times ``sb.tv``, new states into
+    ``sb.YN``, torques summed into ``sb.TACC``): the same stage times and updates."""
+    Y, K4, YN, MD, tv, tt, TQ, TACC = sb.Y, sb.K, sb.YN, sb.MD, sb.tv, sb.tt, sb.TQ, sb.TACC
+    U, W, PT, wb = sb.U, sb.W, sb.PT, sb.wb
+    n, nb = Y.shape[0], Y.shape[1]
+    tmp = K4[4]
+    _modal_at_b(tv, P, D, C, TAB, MD)
+    rhs3d_batch(tv, Y, P, PT, MD, mode, U, W, K4[0], TQ, wb)
+    for a in range(2):
+        for bb in range(nb):
+            TACC[a, bb] += TQ[a, bb] / 6.0
+    for bb in range(nb):
+        tt[bb] = tv[bb] + 0.5 * h
+    _modal_at_b(tt, P, D, C, TAB, MD)
+    for s in range(1, 3):
+        ks = K4[s - 1]
+        for j in range(n):
+            for bb in range(nb):
+                tmp[j, bb] = Y[j, bb] + 0.5 * h * ks[j, bb]
+        rhs3d_batch(tt, tmp, P, PT, MD, mode, U, W, K4[s], TQ, wb)
         for a in range(2):
-            if not math.isfinite(tau[a]):
-                tau[a] = 0.0
-    else:
-        Tm[r] = t0 + C[T.dt_s]
-    b.steps[r] += 1
-    _measure3(r, b, tabs, C, u, tau, wind, ynew, md, lt, loads, ws)
-    inf = b.info[r]
-    tmax2 = C[T.torque_limit_Nm] * C[T.torque_limit_Nm]
-    b.code[r], b.reward[r] = reward_and_end(
-        ok,
-        inf[IN.attitude_error_rad],
-        inf[IN.qalpha_Pa_rad],
-        bending_ratio(inf[IN.root_moment_Nm], loads, C),
-        (tau[0] * tau[0] + tau[1] * tau[1]) / tmax2,
-        y[lx.POS + 1],
-        Tm[r],
-        C,
-        b.terms[r],
-    )
+            for bb in range(nb):
+                TACC[a, bb] += TQ[a, bb] / 3.0
+    k2 = K4[2]
+    for j in range(n):
+        for bb in range(nb):
+            tmp[j, bb] = Y[j, bb] + h * k2[j, bb]
+    for bb in range(nb):
+        tt[bb] = tv[bb] + h
+    _modal_at_b(tt, P, D, C, TAB, MD)
+    rhs3d_batch(tt, tmp, P, PT, MD, mode, U, W, K4[3], TQ, wb)
+    for a in range(2):
+        for bb in range(nb):
+            TACC[a, bb] += TQ[a, bb] / 6.0
+    k0, k1, k3 = K4[0], K4[1], K4[3]
+    for j in range(n):
+        for bb in range(nb):
+            YN[j, bb] = Y[j, bb] + h / 6.0 * (
+                k0[j, bb] + 2.0 * k1[j, bb] + 2.0 * k2[j, bb] + k3[j, bb]
+            )
 
 
-#: rows per scratch (and per unit of work) of :func:`step3d_parallel`
-CHUNK_ROWS = 16
+@njit
+def _step_block3(
+    r0: int,
+    action: np.ndarray,
+    b: K.Batch,
+    tabs: Tables,
+    lt: LoadTables3D,
+    C: np.ndarray,
+    sc: Step3,
+    sb: StepB,
+) -> None:
+    """One control step of the rockets ``r0 .. r0 + BLOCK_ROWS`` (:func:`_block_ok`), the RK4
+    steps batch-major (:func:`_rk4_b`), the rest per rocket as :func:`_step_one3`: the same
+    values, bit for bit (a rocket whose RK4 step fails keeps its torque sum of that step and
+    is not advanced further, as :func:`_step_one3` stops there)."""
+    nb = BLOCK_ROWS
+    P, D = b.P[r0 : r0 + nb], b.D[r0 : r0 + nb]
+    Y, YN, PT, ok, TACC, TACCF = sb.Y, sb.YN, sb.PT, sb.ok, sb.TACC, sb.TACCF
+    n = Y.shape[0]
+    for bb in range(nb):
+        r = r0 + bb
+        _begin_step3(r, action, b, C, sc)
+        y = b.Y[r]
+        for j in range(n):
+            Y[j, bb] = y[j]
+            sb.YS[j, bb] = y[j]
+        for a in range(2):
+            sb.U[a, bb] = sc.u[a]
+            TACC[a, bb] = 0.0
+        for a in range(3):
+            sb.W[a, bb] = sc.wind[a]
+        for k in range(P.shape[1]):
+            PT[k, bb] = P[bb, k]
+        sb.t0[bb] = b.T[r]
+        ok[bb] = True
+    lim, rl = C[T.theta2_limit_rad], C[T.rate_limit_radps]
+    torque = C[T.angle_mode] == 0.0
+    mode = _mode3(C)
+    h = C[T.substep_s]
+    nsub = int(C[T.substeps])
+    yc = sc.ynew
+    for st in range(nsub):
+        for bb in range(nb):
+            sb.tv[bb] = sb.t0[bb] + st * h
+        _rk4_b(P, D, C, tabs.TAB, mode, h, sb)
+        alive = False
+        for bb in range(nb):
+            if not ok[bb]:
+                continue
+            for j in range(n):
+                yc[j] = YN[j, bb]
+            if not _finite_row(yc):
+                ok[bb] = False
+                TACCF[0, bb], TACCF[1, bb] = TACC[0, bb], TACC[1, bb]
+                continue
+            _normalise_quat(yc)
+            if torque:
+                _clamp_gimbal(yc, lim, rl)
+            for j in range(n):
+                Y[j, bb] = yc[j]
+            alive = True
+        if not alive:
+            break
+    for bb in range(nb):
+        r = r0 + bb
+        y = b.Y[r]
+        for j in range(n):
+            y[j] = Y[j, bb]
+            sc.ysave[j] = sb.YS[j, bb]
+        src = TACC if ok[bb] else TACCF
+        sc.tacc[0], sc.tacc[1] = src[0, bb], src[1, bb]
+        for a in range(2):
+            sc.u[a] = sb.U[a, bb]
+        for a in range(3):
+            sc.wind[a] = sb.W[a, bb]
+        sc.loads[0] = sc.loads[1] = sc.loads[2] = 0.0
+        _end_step3(r, ok[bb], sb.t0[bb], b, tabs, lt, C, sc)
+
+
+#: rows per scratch (and per unit of work) of :func:`step3d_parallel`: one block of the
+#: batch-major path
+CHUNK_ROWS = BLOCK_ROWS
 
 
 # entry points: the Batch and Tables fields positionally (see _kernels.step_serial)
@@ -663,13 +895,26 @@ def step3d_serial(
     TIP, LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT, C
 ):  # noqa: ANN001
 # fmt: on
-    """One control step of every rocket, one thread (one scratch for all rows)."""
+    """One control step of every rocket, one thread (one scratch for all rows): full blocks
+    of :data:`BLOCK_ROWS` rows batch-major where :func:`_block_ok`, other rows one by one."""
     b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
     lt = LoadTables3D(LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT)
     sc = _scratch_for(b, tabs, lt)
-    for r in range(Y.shape[0]):
-        _step_one3(r, action, b, tabs, lt, C, sc)
+    nr = Y.shape[0]
+    if nr < BLOCK_ROWS:  # the single env: no block scratch
+        for r in range(nr):
+            _step_one3(r, action, b, tabs, lt, C, sc)
+        return
+    sb = _block_scratch_for(b, tabs)
+    r = 0
+    while r < nr:
+        if _block_ok(r, b, lt, C):
+            _step_block3(r, action, b, tabs, lt, C, sc, sb)
+            r += BLOCK_ROWS
+        else:
+            _step_one3(r, action, b, tabs, lt, C, sc)
+            r += 1
 
 
 # fmt: off
@@ -680,15 +925,19 @@ def step3d_parallel(
 ):  # noqa: ANN001
 # fmt: on
     """One control step of every rocket, numba threads over chunks of rows (one scratch per
-    chunk of :data:`CHUNK_ROWS`)."""
+    chunk of :data:`CHUNK_ROWS`; a full chunk batch-major where :func:`_block_ok`)."""
     b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
     tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
     lt = LoadTables3D(LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT)
     nr = Y.shape[0]
     for ch in prange((nr + CHUNK_ROWS - 1) // CHUNK_ROWS):
         sc = _scratch_for(b, tabs, lt)
-        for r in range(ch * CHUNK_ROWS, min(nr, (ch + 1) * CHUNK_ROWS)):
-            _step_one3(r, action, b, tabs, lt, C, sc)
+        r0 = ch * CHUNK_ROWS
+        if _block_ok(r0, b, lt, C):
+            _step_block3(r0, action, b, tabs, lt, C, sc, _block_scratch_for(b, tabs))
+        else:
+            for r in range(r0, min(nr, r0 + CHUNK_ROWS)):
+                _step_one3(r, action, b, tabs, lt, C, sc)
 
 
 # fmt: off
