@@ -210,7 +210,7 @@ def _body_b(
         C12[0, b], C12[1, b], C12[2, b] = c1 * c2, -c1 * s2, s1
         C12[3, b], C12[4, b], C12[5, b] = s2, c2, 0.0
         C12[6, b], C12[7, b], C12[8, b] = -s1 * c2, s1 * s2, c1
-        S[_SD, b], S[_CD, b] = math.sin(d2), math.cos(d2)
+        S[_SD, b], S[_CD, b] = s2, c2  # math.sin(d2), math.cos(d2) of the nozzle (Eq. 38)
         S[_T, b] = p[ix.THRUST] if t[b] < p[ix.TBURN] else 0.0
         g = p[ix.G]
         gv0, gv1, gv2 = -g * C[3, b], -g * C[4, b], -g * C[5, b]
@@ -324,9 +324,9 @@ def _body_b(
                     for b in range(nb):
                         M1[r, b] += (Y[q0 + i, b] * Y[q0 + j, b]) * MD[pa + c, b]
                 for b in range(nb):
-                    qj = Y[q0 + j, b]
-                    A1[6 * i + 3 + a, b] += qj * MD[dJI + a, b]
-                    NtTw[3 * i + a, b] += qj * (
+                    A1[6 * i + 3 + a, b] += Y[q0 + j, b] * MD[dJI + a, b]
+                for b in range(nb):
+                    NtTw[3 * i + a, b] += Y[q0 + j, b] * (
                         MD[pa, b] * Y[OM, b] + MD[pa + 1, b] * Y[OM + 1, b]
                         + MD[pa + 2, b] * Y[OM + 2, b]
                     )  # fmt: skip
@@ -341,9 +341,9 @@ def _body_b(
     for i in range(mu):
         for a in range(3):
             for b in range(nb):
-                qdi = Y[qd0 + i, b]
-                S[_BD0 + a, b] += MD[oB + a * mu + i, b] * qdi
-                S[_NQ0 + a, b] += qdi * NtTw[3 * i + a, b]
+                S[_BD0 + a, b] += MD[oB + a * mu + i, b] * Y[qd0 + i, b]
+            for b in range(nb):
+                S[_NQ0 + a, b] += Y[qd0 + i, b] * NtTw[3 * i + a, b]
     for b in range(nb):
         w0, w1, w2 = Y[OM, b], Y[OM + 1, b], Y[OM + 2, b]
         s0, s1, s2 = S[_S0, b], S[_S1, b], S[_S2, b]
@@ -371,11 +371,13 @@ def _body_b(
             ij = i * mu + j
             dJI = oD + 3 * (j * mu + i)
             for b in range(nb):
-                qj, qdj = Y[q0 + j, b], Y[qd0 + j, b]
-                S[_KQ, b] += MD[oK + ij, b] * qj
-                S[_CQ, b] += MD[oC + ij, b] * qdj
-                S[_GQ, b] += MD[oKT + ij, b] * qj
-                S[_DQ, b] += MD[oKD + ij, b] * qj
+                S[_KQ, b] += MD[oK + ij, b] * Y[q0 + j, b]
+            for b in range(nb):
+                S[_CQ, b] += MD[oC + ij, b] * Y[qd0 + j, b]
+            for b in range(nb):
+                S[_GQ, b] += MD[oKT + ij, b] * Y[q0 + j, b]
+            for b in range(nb):
+                S[_DQ, b] += MD[oKD + ij, b] * Y[q0 + j, b]
             for a in range(3):
                 for b in range(nb):
                     S[_CR0 + a, b] += MD[dJI + a, b] * Y[qd0 + j, b]

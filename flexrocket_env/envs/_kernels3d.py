@@ -690,27 +690,49 @@ BLOCK_ROWS = 16
 #: substep), parameters transposed ``PT``, ``ok`` per rocket, the kernel's scratch ``wb``
 StepB = namedtuple(  # noqa: PYI024
     "StepB",
-    ("Y", "YS", "K", "YN", "MD", "tv", "tt", "t0", "U", "W", "TQ", "TACC", "TACCF", "PT", "ok", "wb"),
-)
+    ("Y", "YS", "K", "YN", "MD", "tv", "tt", "t0", "U", "W", "TQ", "TACC", "TACCF", "PT", "ok", "wb",
+     "var"),
+)  # fmt: skip
 
 
 @njit
-def step_scratch_block(n: int, mu: int, n_modal: int, n_params: int, nb: int) -> StepB:
-    """Fresh :class:`StepB` for blocks of ``nb`` rockets (states of length ``n``)."""
+def step_scratch_block(
+    n: int, mu: int, n_modal: int, n_params: int, nb: int, var: np.ndarray
+) -> StepB:
+    """Fresh :class:`StepB` for blocks of ``nb`` rockets (states of length ``n``); ``var`` the
+    modal entries :func:`_modal_at_b` interpolates."""
     return StepB(
         np.empty((n, nb)), np.empty((n, nb)), np.empty((5, n, nb)), np.empty((n, nb)),
         np.empty((n_modal, nb)),
         np.empty(nb), np.empty(nb), np.empty(nb), np.empty((2, nb)), np.empty((3, nb)),
         np.empty((2, nb)), np.empty((2, nb)), np.empty((2, nb)), np.empty((n_params, nb)),
-        np.empty(nb, dtype=np.bool_), work3d_batch(mu, nb),
+        np.empty(nb, dtype=np.bool_), work3d_batch(mu, nb), var,
     )  # fmt: skip
 
 
 @njit
 def _block_scratch_for(b: K.Batch, tabs: Tables) -> StepB:
-    """:func:`step_scratch_block` sized for the rockets of batch ``b``."""
+    """:func:`step_scratch_block` sized for the rockets of batch ``b``, with the modal entries
+    that are constant over the table (most of the 302 zero entries of ``paper_high_flex_3d``'s
+    409) written once: their interpolated value ``a + f (a - a)`` is ``a + 0.0`` at every time
+    (f >= 0), so :func:`_modal_at_b` interpolates only the others (``sb.var``), bit-identical."""
     mu = int(b.P[0, lx.MU3]) if b.P.shape[0] else 0
-    return step_scratch_block(b.Y.shape[1], mu, tabs.TAB.shape[1], b.P.shape[1], BLOCK_ROWS)
+    TAB = tabs.TAB
+    o = lx.modal_offsets(mu)
+    const = np.ones(TAB.shape[1], dtype=np.bool_)
+    for k in range(TAB.shape[1]):
+        if o.k <= k < o.k + mu * mu or o.c <= k < o.c + mu * mu:  # EI factor, damping
+            const[k] = False
+        for j in range(TAB.shape[0]):
+            if TAB[j, k] != TAB[0, k] or not math.isfinite(TAB[j, k]):
+                const[k] = False
+    var = np.flatnonzero(~const)
+    sb = step_scratch_block(b.Y.shape[1], mu, TAB.shape[1], b.P.shape[1], BLOCK_ROWS, var)
+    for k in range(TAB.shape[1]):
+        if const[k]:
+            for bb in range(BLOCK_ROWS):
+                sb.MD[k, bb] = TAB[0, k] + 0.0
+    return sb
 
 
 @njit
@@ -727,20 +749,20 @@ def _block_ok(r0: int, b: K.Batch, lt: LoadTables3D, C: np.ndarray) -> bool:
 @njit
 def _modal_at_b(
     tv: np.ndarray, P: np.ndarray, D: np.ndarray, C: np.ndarray, TAB: np.ndarray,
-    MD: np.ndarray,
+    MD: np.ndarray, var: np.ndarray,
 ) -> None:  # fmt: skip
-    """:func:`modal_at` of each rocket of a block into the columns of ``MD`` (same operations)."""
+    """:func:`modal_at` of each rocket of a block into the columns of ``MD`` (same operations)
+    for the table columns ``var`` (the others are constant, :func:`_block_scratch_for`)."""
     nb = MD.shape[1]
     mu = int(P[0, lx.MU3])
     o = lx.modal_offsets(mu)
-    nm = MD.shape[0]
     for bb in range(nb):
         d = D[bb]
         j, f = table_coordinate(
             tv[bb], C[T.burn_time_s], d[E3.flow_factor], int(C[T3.table_rows])
         )
         ra, rb = TAB[j], TAB[j + 1]
-        for k in range(nm):
+        for k in var:  # the others are constant (written once, _block_scratch_for)
             MD[k, bb] = ra[k] + f * (rb[k] - ra[k])
         fe = d[E3.ei_factor]
         if fe != 1.0:
@@ -767,14 +789,14 @@ def _rk4_b(
     U, W, PT, wb = sb.U, sb.W, sb.PT, sb.wb
     n, nb = Y.shape[0], Y.shape[1]
     tmp = K4[4]
-    _modal_at_b(tv, P, D, C, TAB, MD)
+    _modal_at_b(tv, P, D, C, TAB, MD, sb.var)
     rhs3d_batch(tv, Y, P, PT, MD, mode, U, W, K4[0], TQ, wb)
     for a in range(2):
         for bb in range(nb):
             TACC[a, bb] += TQ[a, bb] / 6.0
     for bb in range(nb):
         tt[bb] = tv[bb] + 0.5 * h
-    _modal_at_b(tt, P, D, C, TAB, MD)
+    _modal_at_b(tt, P, D, C, TAB, MD, sb.var)
     for s in range(1, 3):
         ks = K4[s - 1]
         for j in range(n):
@@ -790,7 +812,7 @@ def _rk4_b(
             tmp[j, bb] = Y[j, bb] + h * k2[j, bb]
     for bb in range(nb):
         tt[bb] = tv[bb] + h
-    _modal_at_b(tt, P, D, C, TAB, MD)
+    _modal_at_b(tt, P, D, C, TAB, MD, sb.var)
     rhs3d_batch(tt, tmp, P, PT, MD, mode, U, W, K4[3], TQ, wb)
     for a in range(2):
         for bb in range(nb):
