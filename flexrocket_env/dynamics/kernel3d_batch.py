@@ -40,7 +40,8 @@ __all__ = ["rhs3d_batch", "work3d_batch", "WorkB", "uniform_block"]
 # rows of the per-rocket scalar scratch ``S`` (one row per scalar of the scalar kernel)
 (_S0, _S1, _S2, _T, _F0, _F1, _F2, _TQ0, _TQ1, _TQ2, _FX, _FL1, _FL2, _BD0, _BD1, _BD2,
  _NQ0, _NQ1, _NQ2, _KQ, _CQ, _GQ, _DQ, _CR0, _CR1, _CR2, _SD, _CD, _MI00, _MI01, _MI10,
- _MI11, _ACC, _AMAX, _FAC, NS) = range(36)  # fmt: skip
+ _MI11, _ACC, _AMAX, _FAC, _RG0, _RG1, _RG2, _V0, _V1, _V2, _E0, _E1, _E2, _X0, _X1, _X2,
+ _AT0, _AT1, _AT2, _G0, _G1, _G2, _H3, _H4, _H5, NS) = range(57)  # fmt: skip
 
 #: batch scratch of :func:`rhs3d_batch` (arrays (rows, nb); ``piv`` the pivot rows)
 WorkB = namedtuple(  # noqa: PYI024
@@ -482,58 +483,92 @@ def rhs3d_batch(
         M2[21, b], M2[28, b], M2[35, b] = PT[lx.J2X, b], PT[ix.J2, b], PT[ix.J2, b]
     torque = mode != lx.MODE_ACCEL
     gthrust = PT[ix.O_THRUST, 0] != 0.0
+    # one stored row per loop below (LLVM vectorises a loop over few arrays); rows of S:
+    # rg = R thetadot, v = w^(2), e = C12 R thetadot, x = w~ e, at, g2 = C12^t g
     for b in range(nb):
-        m2, r2, J2, J2x = PT[ix.M2, b], PT[ix.R2, b], PT[ix.J2, b], PT[lx.J2X, b]
-        d1d, d2d = Y[lx.GYAWD, b], Y[lx.GPITCHD, b]
-        w0, w1, w2 = Y[OM, b], Y[OM + 1, b], Y[OM + 2, b]
-        # Eq. (38): R = [[sin d2, 0], [cos d2, 0], [0, 1]]
-        sd, cd = S[_SD, b], S[_CD, b]
-        R00, R10, R21 = sd, cd, 1.0
-        I20, I21, I22 = J2x, J2, J2
-        rg0, rg1, rg2 = R00 * d1d, R10 * d1d, R21 * d2d
-        rd0, rd1 = cd * d2d * d1d, -sd * d2d * d1d
-        c00, c01, c02 = C12[0, b], C12[1, b], C12[2, b]
-        c10, c11, c12 = C12[3, b], C12[4, b], C12[5, b]
-        c20, c21, c22 = C12[6, b], C12[7, b], C12[8, b]
+        S[_RG0, b] = S[_SD, b] * Y[lx.GYAWD, b]  # Eq. (38): R = [[sin, 0], [cos, 0], [0, 1]]
+    for b in range(nb):
+        S[_RG1, b] = S[_CD, b] * Y[lx.GYAWD, b]
+    for b in range(nb):
+        S[_RG2, b] = 1.0 * Y[lx.GPITCHD, b]
+    for a in range(3):
         # Eq. (37): w^(2) = C12^t w^1 + R thetadot
-        v20 = c00 * w0 + c10 * w1 + c20 * w2 + rg0
-        v21 = c01 * w0 + c11 * w1 + c21 * w2 + rg1
-        v22 = c02 * w0 + c12 * w1 + c22 * w2 + rg2
+        for b in range(nb):
+            S[_V0 + a, b] = (
+                C12[a, b] * Y[OM, b] + C12[3 + a, b] * Y[OM + 1, b]
+                + C12[6 + a, b] * Y[OM + 2, b] + S[_RG0 + a, b]
+            )  # fmt: skip
+    for c in range(3):
         # Eq. (41) without the R thetaddot term: [Rdot + C12^t w~ C12 R] thetadot
-        e0 = c00 * rg0 + c01 * rg1 + c02 * rg2
-        e1 = c10 * rg0 + c11 * rg1 + c12 * rg2
-        e2 = c20 * rg0 + c21 * rg1 + c22 * rg2
-        x0, x1, x2 = w1 * e2 - w2 * e1, w2 * e0 - w0 * e2, w0 * e1 - w1 * e0
-        at0 = rd0 + c00 * x0 + c10 * x1 + c20 * x2
-        at1 = rd1 + c01 * x0 + c11 * x1 + c21 * x2
-        at2 = c02 * x0 + c12 * x1 + c22 * x2
-        s20 = -m2 * r2
-        # external loads on the nozzle: weight at its mass centre, thrust along x2 ('gimbal')
-        g0, g1, g2 = gv[0, b], gv[1, b], gv[2, b]
-        g20 = c00 * g0 + c10 * g1 + c20 * g2
-        g21 = c01 * g0 + c11 * g1 + c21 * g2
-        g22 = c02 * g0 + c12 * g1 + c22 * g2
-        f20, f21, f22 = m2 * g20, m2 * g21, m2 * g22
+        for b in range(nb):
+            S[_E0 + c, b] = (
+                C12[3 * c, b] * S[_RG0, b] + C12[3 * c + 1, b] * S[_RG1, b]
+                + C12[3 * c + 2, b] * S[_RG2, b]
+            )  # fmt: skip
+    for b in range(nb):
+        S[_X0, b] = Y[OM + 1, b] * S[_E2, b] - Y[OM + 2, b] * S[_E1, b]
+    for b in range(nb):
+        S[_X1, b] = Y[OM + 2, b] * S[_E0, b] - Y[OM, b] * S[_E2, b]
+    for b in range(nb):
+        S[_X2, b] = Y[OM, b] * S[_E1, b] - Y[OM + 1, b] * S[_E0, b]
+    for b in range(nb):  # Rdot thetadot
+        S[_AT0, b] = S[_CD, b] * Y[lx.GPITCHD, b] * Y[lx.GYAWD, b]
+    for b in range(nb):
+        S[_AT1, b] = -S[_SD, b] * Y[lx.GPITCHD, b] * Y[lx.GYAWD, b]
+    for a in range(2):
+        for b in range(nb):
+            S[_AT0 + a, b] = (
+                S[_AT0 + a, b] + C12[a, b] * S[_X0, b] + C12[3 + a, b] * S[_X1, b]
+                + C12[6 + a, b] * S[_X2, b]
+            )  # fmt: skip
+    for b in range(nb):
+        S[_AT2, b] = C12[2, b] * S[_X0, b] + C12[5, b] * S[_X1, b] + C12[8, b] * S[_X2, b]
+    for a in range(3):
+        for b in range(nb):
+            S[_G0 + a, b] = (
+                C12[a, b] * gv[0, b] + C12[3 + a, b] * gv[1, b] + C12[6 + a, b] * gv[2, b]
+            )
+    # Eq. (46) with the velocity part of alpha_t: X2v = M2 {0; at_v} + {w2~w2~ s2 - f2; ...}
+    # with s2 = (s20, 0, 0) (S[_FAC]), f2 = m2 g2 (+ thrust along x2, 'gimbal'), the weight's
+    # moment t2 = s2 x g2 and the nozzle's inertia diag(J2x, J2, J2)
+    for r in range(6):
+        for b in range(nb):
+            X2v[r, b] = (
+                M2[6 * r + 3, b] * S[_AT0, b] + M2[6 * r + 4, b] * S[_AT1, b]
+                + M2[6 * r + 5, b] * S[_AT2, b]
+            )  # fmt: skip
+    for b in range(nb):
+        f20 = PT[ix.M2, b] * S[_G0, b]
         if gthrust:
             f20 += S[_T, b]
-        t20, t21, t22 = 0.0 * g22 - 0.0 * g21, 0.0 * g20 - s20 * g22, s20 * g21 - 0.0 * g20
-        # Eq. (46) with the velocity part of alpha_t: X2v = M2 {0; at_v} + {w2~w2~ s2 - f2; ..}
-        x0, x1, x2 = v21 * 0.0 - v22 * 0.0, v22 * s20 - v20 * 0.0, v20 * 0.0 - v21 * s20
-        x0, x1, x2 = v21 * x2 - v22 * x1, v22 * x0 - v20 * x2, v20 * x1 - v21 * x0
-        y0, y1, y2 = x0 - f20, x1 - f21, x2 - f22
-        a0, a1, a2 = I20 * v20, I21 * v21, I22 * v22
-        x0, x1, x2 = v21 * a2 - v22 * a1, v22 * a0 - v20 * a2, v20 * a1 - v21 * a0
-        y3, y4, y5 = x0 - t20, x1 - t21, x2 - t22
-        X2v[0, b] = y0 + (M2[3, b] * at0 + M2[4, b] * at1 + M2[5, b] * at2)
-        X2v[1, b] = y1 + (M2[9, b] * at0 + M2[10, b] * at1 + M2[11, b] * at2)
-        X2v[2, b] = y2 + (M2[15, b] * at0 + M2[16, b] * at1 + M2[17, b] * at2)
-        X2v[3, b] = y3 + (M2[21, b] * at0 + M2[22, b] * at1 + M2[23, b] * at2)
-        X2v[4, b] = y4 + (M2[27, b] * at0 + M2[28, b] * at1 + M2[29, b] * at2)
-        X2v[5, b] = y5 + (M2[33, b] * at0 + M2[34, b] * at1 + M2[35, b] * at2)
+        v20, v21, v22, s20 = S[_V0, b], S[_V1, b], S[_V2, b], S[_FAC, b]
+        x1, x2 = v22 * s20 - v20 * 0.0, v20 * 0.0 - v21 * s20
+        X2v[0, b] = (v21 * x2 - v22 * x1 - f20) + X2v[0, b]
+    for b in range(nb):
+        v20, v21, v22, s20 = S[_V0, b], S[_V1, b], S[_V2, b], S[_FAC, b]
+        x0, x2 = v21 * 0.0 - v22 * 0.0, v20 * 0.0 - v21 * s20
+        X2v[1, b] = (v22 * x0 - v20 * x2 - PT[ix.M2, b] * S[_G1, b]) + X2v[1, b]
+    for b in range(nb):
+        v20, v21, v22, s20 = S[_V0, b], S[_V1, b], S[_V2, b], S[_FAC, b]
+        x0, x1 = v21 * 0.0 - v22 * 0.0, v22 * s20 - v20 * 0.0
+        X2v[2, b] = (v20 * x1 - v21 * x0 - PT[ix.M2, b] * S[_G2, b]) + X2v[2, b]
+    for b in range(nb):
+        v21, v22, J2 = S[_V1, b], S[_V2, b], PT[ix.J2, b]
+        t20 = 0.0 * S[_G2, b] - 0.0 * S[_G1, b]
+        X2v[3, b] = (v21 * (J2 * v22) - v22 * (J2 * v21) - t20) + X2v[3, b]
+    for b in range(nb):
+        v20, v22 = S[_V0, b], S[_V2, b]
+        t21 = 0.0 * S[_G0, b] - S[_FAC, b] * S[_G2, b]
+        X2v[4, b] = (v22 * (PT[lx.J2X, b] * v20) - v20 * (PT[ix.J2, b] * v22) - t21) + X2v[4, b]
+    for b in range(nb):
+        v20, v21 = S[_V0, b], S[_V1, b]
+        t22 = S[_FAC, b] * S[_G1, b] - 0.0 * S[_G0, b]
+        X2v[5, b] = (v20 * (PT[ix.J2, b] * v21) - v21 * (PT[lx.J2X, b] * v20) - t22) + X2v[5, b]
     # Eq. (44): W = diag(C12^t, C12^t); Eq. (A1): Pi = [0; R]; MP = M2 Pi
     for r in range(6):
         for b in range(nb):
             MP[2 * r, b] = M2[6 * r + 3, b] * S[_SD, b] + M2[6 * r + 4, b] * S[_CD, b]
+        for b in range(nb):
             MP[2 * r + 1, b] = M2[6 * r + 5, b] * 1.0
     if not torque:
         # Eq. (46): X2 = X2v + M2 {0; R thetaddot}; Eq. (53): [W^t M2 W + M1_hat] a = -(...)
@@ -556,7 +591,12 @@ def rhs3d_batch(
         for r in range(6):
             for b in range(nb):
                 H[2 * r, b] = MP[2 * r, b] * S[_MI00, b] + MP[2 * r + 1, b] * S[_MI10, b]
+            for b in range(nb):
                 H[2 * r + 1, b] = MP[2 * r, b] * S[_MI01, b] + MP[2 * r + 1, b] * S[_MI11, b]
+        for b in range(nb):  # Pi^t X2v
+            S[_X0, b] = S[_SD, b] * X2v[3, b] + S[_CD, b] * X2v[4, b]
+        for b in range(nb):
+            S[_X1, b] = 1.0 * X2v[5, b]
         for r in range(6):
             for c in range(6):
                 for b in range(nb):
@@ -564,11 +604,9 @@ def rhs3d_batch(
                         H[2 * r, b] * MP[2 * c, b] + H[2 * r + 1, b] * MP[2 * c + 1, b]
                     )
             for b in range(nb):
-                pt0 = S[_SD, b] * X2v[3, b] + S[_CD, b] * X2v[4, b]  # Pi^t X2v
-                pt1 = 1.0 * X2v[5, b]
-                Xn[r, b] = (X2v[r, b] - (H[2 * r, b] * pt0 + H[2 * r + 1, b] * pt1)) + (
-                    H[2 * r, b] * U[0, b] + H[2 * r + 1, b] * U[1, b]
-                )
+                Xn[r, b] = X2v[r, b] - (H[2 * r, b] * S[_X0, b] + H[2 * r + 1, b] * S[_X1, b])
+            for b in range(nb):
+                Xn[r, b] = Xn[r, b] + (H[2 * r, b] * U[0, b] + H[2 * r + 1, b] * U[1, b])
     # Eq. (53) / (A5): [W^t Mn W + M1_hat] a = -(W^t Xn + X1_hat)
     for r in range(6):
         for bj in range(2):
@@ -606,42 +644,69 @@ def rhs3d_batch(
                     + C12[6 + c, b] * Ab[7 * (3 * bi + 2) + 6, b]
                 )
     VL, NQ = lx.VEL, lx.NQ0
-    for b in range(nb):
-        h3 = h4 = h5 = 0.0
+    for a in range(3):
+        for b in range(nb):
+            S[_H3 + a, b] = 0.0
         for j in range(6):
-            h3 += M2[18 + j, b] * Wa[j, b]
-            h4 += M2[24 + j, b] * Wa[j, b]
-            h5 += M2[30 + j, b] * Wa[j, b]
-        R00, R10 = S[_SD, b], S[_CD, b]
-        if not torque:
-            # gimbal torques: tau = Pi^t (M2 W a + X2)  (Eq. 72 is -tau_2 in the plane)
-            TAU[0, b] = R00 * (h3 + Xn[3, b]) + R10 * (h4 + Xn[4, b])
-            TAU[1, b] = 1.0 * (h5 + Xn[5, b])
+            for b in range(nb):
+                S[_H3 + a, b] += M2[6 * (3 + a) + j, b] * Wa[j, b]
+    if not torque:
+        # gimbal torques: tau = Pi^t (M2 W a + X2)  (Eq. 72 is -tau_2 in the plane)
+        for b in range(nb):
+            TAU[0, b] = S[_SD, b] * (S[_H3, b] + Xn[3, b]) + S[_CD, b] * (S[_H4, b] + Xn[4, b])
+        for b in range(nb):
+            TAU[1, b] = 1.0 * (S[_H5, b] + Xn[5, b])
+        for b in range(nb):
             DY[lx.GYAWD, b] = U[0, b]
+        for b in range(nb):
             DY[lx.GPITCHD, b] = U[1, b]
-        else:
-            # Eq. (A6): thetaddot = -mu^-1 [Pi^t (M2 W a + X2) - tau]
-            e0 = U[0, b] - (R00 * (h3 + X2v[3, b]) + R10 * (h4 + X2v[4, b]))
-            e1 = U[1, b] - 1.0 * (h5 + X2v[5, b])
-            DY[lx.GYAWD, b] = S[_MI00, b] * e0 + S[_MI01, b] * e1
-            DY[lx.GPITCHD, b] = S[_MI10, b] * e0 + S[_MI11, b] * e1
-            TAU[0, b], TAU[1, b] = U[0, b], U[1, b]
-        # kinematics: Eq. (35) a^O = vdot + w~ v, Eq. (36) alpha^1 = wdot
-        w0, w1, w2 = Y[OM, b], Y[OM + 1, b], Y[OM + 2, b]
-        v0, v1, v2 = Y[VL, b], Y[VL + 1, b], Y[VL + 2, b]
-        for c in range(3):
-            DY[lx.POS + c, b] = C[3 * c, b] * v0 + C[3 * c + 1, b] * v1 + C[3 * c + 2, b] * v2
+    else:
+        # Eq. (A6): thetaddot = -mu^-1 [Pi^t (M2 W a + X2) - tau]
+        for b in range(nb):
+            S[_X0, b] = U[0, b] - (
+                S[_SD, b] * (S[_H3, b] + X2v[3, b]) + S[_CD, b] * (S[_H4, b] + X2v[4, b])
+            )
+        for b in range(nb):
+            S[_X1, b] = U[1, b] - 1.0 * (S[_H5, b] + X2v[5, b])
+        for b in range(nb):
+            DY[lx.GYAWD, b] = S[_MI00, b] * S[_X0, b] + S[_MI01, b] * S[_X1, b]
+        for b in range(nb):
+            DY[lx.GPITCHD, b] = S[_MI10, b] * S[_X0, b] + S[_MI11, b] * S[_X1, b]
+        for a in range(2):
+            for b in range(nb):
+                TAU[a, b] = U[a, b]
+    # kinematics: Eq. (35) a^O = vdot + w~ v, Eq. (36) alpha^1 = wdot
+    for c in range(3):
+        for b in range(nb):
+            DY[lx.POS + c, b] = (
+                C[3 * c, b] * Y[VL, b] + C[3 * c + 1, b] * Y[VL + 1, b]
+                + C[3 * c + 2, b] * Y[VL + 2, b]
+            )  # fmt: skip
+        for b in range(nb):
             DY[OM + c, b] = Ab[7 * (3 + c) + 6, b]
-        DY[VL, b] = Ab[6, b] - (w1 * v2 - w2 * v1)
-        DY[VL + 1, b] = Ab[13, b] - (w2 * v0 - w0 * v2)
-        DY[VL + 2, b] = Ab[20, b] - (w0 * v1 - w1 * v0)
-        # quaternion rate 1/2 q (x) (0, w) (kinematics3d.quat_rate)
-        qw, qx, qy, qz = Y[lx.QUAT, b], Y[lx.QUAT + 1, b], Y[lx.QUAT + 2, b], Y[lx.QUAT + 3, b]
-        DY[lx.QUAT, b] = 0.5 * (-qx * w0 - qy * w1 - qz * w2)
-        DY[lx.QUAT + 1, b] = 0.5 * (qw * w0 + qy * w2 - qz * w1)
-        DY[lx.QUAT + 2, b] = 0.5 * (qw * w1 + qz * w0 - qx * w2)
-        DY[lx.QUAT + 3, b] = 0.5 * (qw * w2 + qx * w1 - qy * w0)
+    for b in range(nb):
+        DY[VL, b] = Ab[6, b] - (Y[OM + 1, b] * Y[VL + 2, b] - Y[OM + 2, b] * Y[VL + 1, b])
+    for b in range(nb):
+        DY[VL + 1, b] = Ab[13, b] - (Y[OM + 2, b] * Y[VL, b] - Y[OM, b] * Y[VL + 2, b])
+    for b in range(nb):
+        DY[VL + 2, b] = Ab[20, b] - (Y[OM, b] * Y[VL + 1, b] - Y[OM + 1, b] * Y[VL, b])
+    # quaternion rate 1/2 q (x) (0, w) (kinematics3d.quat_rate)
+    Q = lx.QUAT
+    for b in range(nb):
+        DY[Q, b] = 0.5 * (-Y[Q + 1, b] * Y[OM, b] - Y[Q + 2, b] * Y[OM + 1, b]
+                          - Y[Q + 3, b] * Y[OM + 2, b])  # fmt: skip
+    for b in range(nb):
+        DY[Q + 1, b] = 0.5 * (Y[Q, b] * Y[OM, b] + Y[Q + 2, b] * Y[OM + 2, b]
+                              - Y[Q + 3, b] * Y[OM + 1, b])  # fmt: skip
+    for b in range(nb):
+        DY[Q + 2, b] = 0.5 * (Y[Q, b] * Y[OM + 1, b] + Y[Q + 3, b] * Y[OM, b]
+                              - Y[Q + 1, b] * Y[OM + 2, b])  # fmt: skip
+    for b in range(nb):
+        DY[Q + 3, b] = 0.5 * (Y[Q, b] * Y[OM + 2, b] + Y[Q + 1, b] * Y[OM + 1, b]
+                              - Y[Q + 2, b] * Y[OM, b])  # fmt: skip
+    for b in range(nb):
         DY[lx.GYAW, b] = Y[lx.GYAWD, b]
+    for b in range(nb):
         DY[lx.GPITCH, b] = Y[lx.GPITCHD, b]
     # Eq. (48): qddot = -E1^-1 (A1 a + Z1) = -(Y a + z)
     for i in range(mu):

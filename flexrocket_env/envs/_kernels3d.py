@@ -681,7 +681,7 @@ def _step_one3(
 
 # -- the batch-major path: blocks of BLOCK_ROWS rockets through kernel3d_batch --------------
 #: rockets per block of the batch-major kernel (:mod:`~flexrocket_env.dynamics.kernel3d_batch`)
-BLOCK_ROWS = 16
+BLOCK_ROWS = 32
 
 #: scratch of :func:`_step_block3`, arrays (quantity, rocket): the block's states ``Y`` (and
 #: at the step's start ``YS``), RK4
