@@ -32,8 +32,8 @@ import numpy as np
 from . import layout as ix
 from . import layout3d as lx
 from ._jit import njit
-from .loads3d import aero3d
 from .loads import density
+from .loads3d import aero3d
 
 __all__ = ["rhs3d_batch", "work3d_batch", "WorkB", "uniform_block"]
 

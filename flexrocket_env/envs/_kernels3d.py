@@ -690,8 +690,8 @@ BLOCK_ROWS = 32
 #: substep), parameters transposed ``PT``, ``ok`` per rocket, the kernel's scratch ``wb``
 StepB = namedtuple(  # noqa: PYI024
     "StepB",
-    ("Y", "YS", "K", "YN", "MD", "tv", "tt", "t0", "U", "W", "TQ", "TACC", "TACCF", "PT", "ok", "wb",
-     "var"),
+    ("Y", "YS", "K", "YN", "MD", "tv", "tt", "t0", "U", "W", "TQ", "TACC", "TACCF", "PT", "ok",
+     "wb", "var"),
 )  # fmt: skip
 
 
@@ -758,9 +758,7 @@ def _modal_at_b(
     o = lx.modal_offsets(mu)
     for bb in range(nb):
         d = D[bb]
-        j, f = table_coordinate(
-            tv[bb], C[T.burn_time_s], d[E3.flow_factor], int(C[T3.table_rows])
-        )
+        j, f = table_coordinate(tv[bb], C[T.burn_time_s], d[E3.flow_factor], int(C[T3.table_rows]))
         ra, rb = TAB[j], TAB[j + 1]
         for k in var:  # the others are constant (written once, _block_scratch_for)
             MD[k, bb] = ra[k] + f * (rb[k] - ra[k])
