@@ -75,6 +75,7 @@ def test_rhs3d_batch_is_rhs3d_ws_bit_for_bit(mode: int) -> None:
         assert np.all(np.isfinite(dy)) and np.abs(dy[lx.NQ0 + mu :]).max() > 0.0
 
 
+@pytest.mark.slow  # compiles a second full step kernel (_per_rocket): minutes under load
 @pytest.mark.parametrize("action_mode", ["torque", "angle"])
 def test_block_step_is_per_rocket_step(action_mode: str) -> None:
     # 2 full blocks + 3 rows on the per-rocket path (serial kernel), 40 dispersed steps
