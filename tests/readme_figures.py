@@ -812,9 +812,11 @@ wrapped `env.step` {pr["env"]:.1f} us (the profile line; where the time goes is 
 [docs/performance.md](docs/performance.md)). Issue 15's targets (200k env-steps/s at
 N = 1024, 0.25 x CartPole single) in this run: {met(v3[1024] >= 200_000)} and
 {met(b["ratio3d"] >= 0.25)} by the ratio of the bests, {met(b["ratio3d_median"] >= 0.25)}
-by the median of the paired ratios; the kernel evaluations alone ({b["n_rhs"]} x
-{pr["rhs"]:.2f} us) bound the vector env at about
-{bound:.0f}k env-steps/s on {cores} cores. `simulate3d` has a verification path (FE modal
+by the median of the paired ratios; the scalar kernel's evaluations alone ({b["n_rhs"]} x
+{pr["rhs"]:.2f} us) bound the single env and small N at about {bound:.0f}k env-steps/s on
+{cores} cores, while the vector env flies full blocks of 32 rockets through the batch-major
+kernel (`dynamics/kernel3d_batch.py`, bit-identical, about 0.65 us per rocket and evaluation
+in CPU time). `simulate3d` has a verification path (FE modal
 data re-evaluated in Python at every stage) and a fast path (`fast=True`, the `--fast`
 option of `flexrocket simulate`: the same RK4 steps in one JIT loop on a modal table of the
 same source, equal to the verification path to 1e-10 relative,
