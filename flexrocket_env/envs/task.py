@@ -440,12 +440,13 @@ def sample_episodes(
     nu = n_uniforms(task, mu)
     seeds, U = draw_uniforms(rngs, nu)
     # the episode parameters of every rocket (EPISODE_PARAMETERS), as drawn at the level
-    E = {k: np.zeros(R) for k in episode_parameter_names(mu)}
-    for k in ("stiffness_factor", "mass_flow_factor", "isp_factor"):
-        E[k][:] = 1.0
-    E["normal_force_factor"][:] = 1.0
-    E["axial_force_factor"][:] = 1.0
-    E["sensor_station"][:] = task.sensor_station
+    # (the rows of one array: one allocation and two fills instead of one per parameter;
+    # reset is hot, R is often 1-2 rows in a vector env's autoreset)
+    names, ones, station = _episode_rows(mu)
+    rows = np.zeros((len(names), R))
+    rows[ones] = 1.0
+    rows[station] = task.sensor_station
+    E = dict(zip(names, rows, strict=True))
     if nu:
         gain = 1.5 if task.dispersion == "dispersed" else 1.0
         sign = np.where(U[:, 0] < 0.5, 1.0, -1.0)
@@ -467,9 +468,9 @@ def sample_episodes(
         draw_propulsion_aero(E, u[:, :4])
         E["sensor_station"] = np.clip(E["sensor_station"] - 0.03 + 0.06 * u[:, 4], 0.0, 1.0)
     given = apply_overrides(E, overrides, mu, R)
-    moved = np.array(["sensor_station" in g for g in given], dtype=bool)
     # factors of 1 and additions of 0 at the lower levels leave p0 exactly as it is
-    P = np.tile(p0, (R, 1))
+    P = np.empty((R, p0.shape[0]))
+    P[:] = p0  # (np.tile's copy, without its reshapes)
     D = np.zeros((R, EPISODE.size(mu)))
     for k, j in _WIND_NOISE_COLUMNS:  # columns by name, generated once (reset is hot)
         D[:, j] = E[k]
@@ -485,8 +486,10 @@ def sample_episodes(
         if task.dispersion in ("dispersed", "severe"):
             slope, phi = modes.phi(xs, deriv=1), modes.phi(xs)
         else:
-            slope, phi = _station_shapes(modes, float(task.sensor_station * L))
-            slope, phi = np.tile(slope, (R, 1)), np.tile(phi, (R, 1))
+            slope1, phi1 = _station_shapes(modes, float(task.sensor_station * L))
+            slope, phi = np.empty((R, mu)), np.empty((R, mu))
+            slope[:], phi[:] = slope1, phi1
+            moved = np.array(["sensor_station" in g for g in given], dtype=bool)
             if moved.any():
                 slope[moved], phi[moved] = modes.phi(xs[moved], deriv=1), modes.phi(xs[moved])
         D[:, EPISODE.slice("station_slope", mu)] = slope
@@ -497,6 +500,16 @@ def sample_episodes(
             P[:, o["K"]] * modes.root_moment_per_stiffness
         )
     return P, D, seeds
+
+
+@lru_cache(maxsize=16)
+def _episode_rows(mu: int) -> tuple[tuple[str, ...], list[int], int]:
+    """(:func:`episode_parameter_names`, the rows of the factors that start at 1, the row of
+    ``sensor_station``) of the planar table for ``mu`` modes (:func:`sample_episodes`)."""
+    names = episode_parameter_names(mu)
+    ones = ("stiffness_factor", "mass_flow_factor", "isp_factor", "normal_force_factor",
+            "axial_force_factor")  # fmt: skip
+    return names, [names.index(k) for k in ones], names.index("sensor_station")
 
 
 #: episode constants drawn under the same name as their EPISODE field
