@@ -257,6 +257,7 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.observation_space = spaces.Box(-10.0, 10.0, (self.core.n_obs,), dtype=np.float32)
         self._a = np.zeros((1, m))
         self._info_names = self.core.info_record.names  # looked up once: step is hot
+        self._bind_step()
         self._renderer = None if render_mode is None else make_renderer(self.core, render_mode)
         #: why ``step`` must wait for ``reset`` (None while an episode runs)
         self._reset_needed: str | None = "step() called before reset()"
@@ -287,6 +288,25 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             c.info[0], c.terms[0], 0, self._info_names, self._numeric_info
         )
 
+    def _bind_step(self) -> None:
+        """Look up once what ``step`` touches (step is hot): row 0 views of the core's arrays
+        (allocated once, written in place by the core), the kernel and its arguments, the
+        info keys (the order of :func:`info_dict`)."""
+        c = self.core
+        self._a0 = self._a[0]
+        self._obs0, self._info0, self._terms0 = c.obs[0], c.info[0], c.terms[0]
+        self._kernel, self._kargs = c._step, c._args
+        end_key = "termination_code" if self._numeric_info else "termination_reason"
+        self._info_keys = (*self._info_names, *_REWARD_NAMES, end_key, "is_success")
+
+    def _info_of(self, code: int) -> dict[str, Any]:
+        """:func:`info_dict` of row 0 (the same keys, order and values) from one key tuple."""
+        vals = self._info0.tolist()
+        vals += self._terms0.tolist()
+        vals.append(code if self._numeric_info else END_REASONS[code])
+        vals.append(code == _END_SUCCESS)
+        return dict(zip(self._info_keys, vals))
+
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
@@ -300,8 +320,9 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             for x in xs:
                 if not math.isfinite(x):
                     raise ValueError(f"action: must be finite, got {xs[0] if m == 1 else xs!r}")
+            a0 = self._a0
             for j in range(m):
-                self._a[0, j] = xs[j]  # scalar stores: cheaper than a slice assignment
+                a0[j] = xs[j]  # scalar stores: cheaper than a slice assignment
         else:
             a = np.asarray(action, dtype=np.float64).reshape(-1)
             if a.shape != (m,):
@@ -312,22 +333,17 @@ class FlexRocketEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 )
             self._a[0, :] = a
         c = self.core
-        c.step(self._a)
+        self._kernel(self._a, *self._kargs)  # c.step(self._a), without its call
         code = int(c.code[0])
         if code != _END_NONE:
             self._reset_needed = (
                 f"step() called after the episode ended ({END_REASONS[code]}, terminated=True)"
             )
-        self._record()
-        if self.render_mode == "human":
-            self.render()
-        return (
-            c.obs[0].copy(),
-            float(c.reward[0]),
-            code != _END_NONE,
-            False,
-            info_dict(c.info[0], c.terms[0], code, self._info_names, self._numeric_info),
-        )
+        if self._renderer is not None:
+            self._record()
+            if self.render_mode == "human":
+                self.render()
+        return self._obs0.copy(), float(c.reward[0]), code != _END_NONE, False, self._info_of(code)
 
     def _record(self) -> None:
         if self._renderer is not None:
