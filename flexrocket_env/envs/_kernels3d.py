@@ -30,7 +30,7 @@ from ..dynamics._jit import njit, prange
 from ..dynamics.gimbal_stop3d import MODE_TORQUE_STOP, rhs3d_stop_ws
 from ..dynamics.kernel3d import Work3, rhs3d_ws, work3d
 from ..dynamics.kernel3d_batch import rhs3d_batch, uniform_block, work3d_batch
-from ..dynamics.kinematics3d import quat_to_dcm
+from ..dynamics.kinematics3d import quat_to_dcm_into
 from ..dynamics.loads3d import air_data3d, air_data3d_at, cp_state
 from ..dynamics.modal_table3d import table_coordinate, table_row
 from ..dynamics.section_loads3d import LoadTables3D, max_load3d, station_moments3d
@@ -219,37 +219,66 @@ def _measure3(
 ) -> None:
     """Observation and diagnostics of rocket ``r`` at its current state (dy, md, ws: scratch);
     ``lt`` the v1 load tables (none in v0), ``loads`` (3,) the step's station-load maxima
-    (:func:`~flexrocket_env.dynamics.section_loads3d.max_load3d`; v1 info only)."""
-    y, p, d, obs, info = b.Y[r], b.P[r], b.D[r], b.obs[r], b.info[r]
-    TAB, ROOT, SPHI, SSLP, TIP = tabs.TAB, tabs.ROOT, tabs.SPHI, tabs.SSLP, tabs.TIP
+    (:func:`~flexrocket_env.dynamics.section_loads3d.max_load3d`; v1 info only): the modal
+    row and the kernel evaluation at that state, then :func:`_measure3_at`."""
+    y, p, d = b.Y[r], b.P[r], b.D[r]
     t = b.T[r]
-    mu = int(p[lx.MU3])
-    q0, qd0 = lx.NQ0, lx.NQ0 + mu
-    mode = _mode3(C)
-    j, f = modal_at(t, p, d, C, TAB, md)
+    j, f = modal_at(t, p, d, C, tabs.TAB, md)
     tq = np.empty(2)
     # a non-finite state (only one set from outside) gives a non-finite dy, never an
     # exception: the kernel's solvers do not raise (dynamics/_small_linalg.py)
-    _rhs(t, y, p, md, mode, u, wind, dy, tq, C[T.theta2_limit_rad], ws)
+    _rhs(t, y, p, md, _mode3(C), u, wind, dy, tq, C[T.theta2_limit_rad], ws)
+    _measure3_at(r, b, tabs, C, tau, wind, dy, j, f, md, lt, loads, ws)
+
+
+@njit
+def _measure3_at(
+    r: int,
+    b: K.Batch,
+    tabs: Tables,
+    C: np.ndarray,
+    tau: np.ndarray,
+    wind: np.ndarray,
+    dy: np.ndarray,
+    j: int,
+    f: float,
+    md: np.ndarray,
+    lt: LoadTables3D,
+    loads: np.ndarray,
+    ws: Work3,
+) -> None:
+    """:func:`_measure3` given the state derivative ``dy`` of rocket ``r`` at its state
+    (the kernel evaluated with the step's input and wind) and the table coordinate (j, f) of
+    its time; ``md`` the modal row there (read only with the aerodynamic point, v2), ``ws.C``
+    is overwritten (the direction cosines)."""
+    y, p, d, obs, info = b.Y[r], b.P[r], b.D[r], b.obs[r], b.info[r]
+    ROOT, SPHI, SSLP, TIP = tabs.ROOT, tabs.SPHI, tabs.SSLP, tabs.TIP
+    t = b.T[r]
+    mu = int(p[lx.MU3])
+    q0, qd0 = lx.NQ0, lx.NQ0 + mu
     # the IMU station: the task's (v0), or the rocket's dispersed one on the sensor grid (v1)
     v1 = lt.GX.shape[0] > 0
     rx = d[bs(E3B1.sensor_station_m, mu)] if v1 else C[T3.sensor_station_m]
     he, hw = _hermite(lt.GX, rx) if v1 else (0, np.zeros(8))
-    Cm = quat_to_dcm(y[lx.QUAT : lx.QUAT + 4])
+    Cm = ws.C  # free after the kernel evaluation: no allocation
+    quat_to_dcm_into(y[lx.QUAT : lx.QUAT + 4], Cm)
     ref = pitch_reference(t, C)
     # attitude error: Re = Rz(ref)^t C = I + skew(phi) for small errors (phi: body relative
-    # to the reference attitude; phi_z = pitch - ref, phi_y = yaw, phi_x = roll)
+    # to the reference attitude; phi_z = pitch - ref, phi_y = yaw, phi_x = roll); the entries
+    # of Re that are read, as scalars (the same expressions)
     cr, sr = math.cos(ref), math.sin(ref)
-    Re = np.empty((3, 3))
-    for c in range(3):
-        Re[0, c] = cr * Cm[0, c] + sr * Cm[1, c]
-        Re[1, c] = -sr * Cm[0, c] + cr * Cm[1, c]
-        Re[2, c] = Cm[2, c]
-    vx = 0.5 * (Re[2, 1] - Re[1, 2])
-    vy = 0.5 * (Re[0, 2] - Re[2, 0])
-    vz = 0.5 * (Re[1, 0] - Re[0, 1])
+    re00 = cr * Cm[0, 0] + sr * Cm[1, 0]
+    re01 = cr * Cm[0, 1] + sr * Cm[1, 1]
+    re02 = cr * Cm[0, 2] + sr * Cm[1, 2]
+    re10 = -sr * Cm[0, 0] + cr * Cm[1, 0]
+    re11 = -sr * Cm[0, 1] + cr * Cm[1, 1]
+    re12 = -sr * Cm[0, 2] + cr * Cm[1, 2]
+    re20, re21, re22 = Cm[2, 0], Cm[2, 1], Cm[2, 2]
+    vx = 0.5 * (re21 - re12)
+    vy = 0.5 * (re02 - re20)
+    vz = 0.5 * (re10 - re01)
     sa = math.sqrt(vx * vx + vy * vy + vz * vz)
-    ang = math.atan2(sa, 0.5 * (Re[0, 0] + Re[1, 1] + Re[2, 2] - 1.0))
+    ang = math.atan2(sa, 0.5 * (re00 + re11 + re22 - 1.0))
     sc = ang / sa if sa > 1e-12 else 1.0
     phy, phz = vy * sc, vz * sc
     e_p, e_y = -phz, -phy
@@ -598,6 +627,15 @@ def _end_step3(
     False after a non-finite RK4 step; the step's torques ``sc.tacc`` summed, the station-load
     maxima in ``sc.loads``): the small-deflection check, the restore of a failed step, the
     clock, the sensors and info row, the reward and end code."""
+    ok = _end_check3(r, ok, t0, b, C, sc)
+    _measure3(r, b, tabs, C, sc.u, sc.tau, sc.wind, sc.ynew, sc.md, lt, sc.loads, sc.ws)
+    _end_reward3(r, ok, b, C, sc.tau, sc.loads)
+
+
+@njit
+def _end_check3(r: int, ok: bool, t0: float, b: K.Batch, C: np.ndarray, sc: Step3) -> bool:
+    """The first part of :func:`_end_step3`: the step's mean torques into ``sc.tau``, the
+    small-deflection check, the restore of a failed step, the clock; returns ``ok``."""
     y, p, Tm = b.Y[r], b.P[r], b.T
     mu = int(p[lx.MU3])
     nsub = int(C[T.substeps])
@@ -618,8 +656,16 @@ def _end_step3(
     else:
         Tm[r] = t0 + C[T.dt_s]
     b.steps[r] += 1
-    loads = sc.loads
-    _measure3(r, b, tabs, C, sc.u, tau, sc.wind, sc.ynew, sc.md, lt, loads, sc.ws)
+    return ok
+
+
+@njit
+def _end_reward3(
+    r: int, ok: bool, b: K.Batch, C: np.ndarray, tau: np.ndarray, loads: np.ndarray
+) -> None:
+    """The last part of :func:`_end_step3` (after the sensors and info row): reward and end
+    code of rocket ``r`` (``tau`` the step's mean torques)."""
+    y, Tm = b.Y[r], b.T
     inf = b.info[r]
     tmax2 = C[T.torque_limit_Nm] * C[T.torque_limit_Nm]
     b.code[r], b.reward[r] = reward_and_end(
@@ -687,11 +733,12 @@ BLOCK_ROWS = 32
 #: at the step's start ``YS``), RK4
 #: stages ``K`` (5, n, nb), ``YN``, modal rows ``MD``, times ``tv``, ``tt``, step start
 #: ``t0``, inputs ``U``, wind ``W``, torques ``TQ``, ``TACC``, ``TACCF`` (frozen at a failed
-#: substep), parameters transposed ``PT``, ``ok`` per rocket, the kernel's scratch ``wb``
+#: substep), the step's mean torques ``TAUM``, parameters transposed ``PT``, ``ok`` per rocket,
+#: the kernel's scratch ``wb``
 StepB = namedtuple(  # noqa: PYI024
     "StepB",
-    ("Y", "YS", "K", "YN", "MD", "tv", "tt", "t0", "U", "W", "TQ", "TACC", "TACCF", "PT", "ok",
-     "wb", "var"),
+    ("Y", "YS", "K", "YN", "MD", "tv", "tt", "t0", "U", "W", "TQ", "TACC", "TACCF", "TAUM", "PT",
+     "ok", "wb", "var"),
 )  # fmt: skip
 
 
@@ -705,17 +752,17 @@ def step_scratch_block(
         np.empty((n, nb)), np.empty((n, nb)), np.empty((5, n, nb)), np.empty((n, nb)),
         np.empty((n_modal, nb)),
         np.empty(nb), np.empty(nb), np.empty(nb), np.empty((2, nb)), np.empty((3, nb)),
-        np.empty((2, nb)), np.empty((2, nb)), np.empty((2, nb)), np.empty((n_params, nb)),
-        np.empty(nb, dtype=np.bool_), work3d_batch(mu, nb), var,
+        np.empty((2, nb)), np.empty((2, nb)), np.empty((2, nb)), np.empty((2, nb)),
+        np.empty((n_params, nb)), np.empty(nb, dtype=np.bool_), work3d_batch(mu, nb), var,
     )  # fmt: skip
 
 
 @njit
-def _block_scratch_for(b: K.Batch, tabs: Tables) -> StepB:
-    """:func:`step_scratch_block` sized for the rockets of batch ``b``, with the modal entries
-    that are constant over the table (most of the 302 zero entries of ``paper_high_flex_3d``'s
-    409) written once: their interpolated value ``a + f (a - a)`` is ``a + 0.0`` at every time
-    (f >= 0), so :func:`_modal_at_b` interpolates only the others (``sb.var``), bit-identical."""
+def _modal_variable(b: K.Batch, tabs: Tables) -> np.ndarray:
+    """The modal entries :func:`_modal_at_b` interpolates: all but those constant over the
+    table (most of the 302 zero entries of ``paper_high_flex_3d``'s 409), whose interpolated
+    value ``a + f (a - a)`` is ``a + 0.0`` at every time (f >= 0); the EI-factor and damping
+    blocks always (scanned once per kernel call, not per block)."""
     mu = int(b.P[0, lx.MU3]) if b.P.shape[0] else 0
     TAB = tabs.TAB
     o = lx.modal_offsets(mu)
@@ -726,8 +773,20 @@ def _block_scratch_for(b: K.Batch, tabs: Tables) -> StepB:
         for j in range(TAB.shape[0]):
             if TAB[j, k] != TAB[0, k] or not math.isfinite(TAB[j, k]):
                 const[k] = False
-    var = np.flatnonzero(~const)
+    return np.flatnonzero(~const)
+
+
+@njit
+def _block_scratch_for(b: K.Batch, tabs: Tables, var: np.ndarray) -> StepB:
+    """:func:`step_scratch_block` sized for the rockets of batch ``b``, with the modal entries
+    that are not in ``var`` (:func:`_modal_variable`) written once as ``a + 0.0``, so
+    :func:`_modal_at_b` interpolates only ``var``, bit-identical."""
+    mu = int(b.P[0, lx.MU3]) if b.P.shape[0] else 0
+    TAB = tabs.TAB
     sb = step_scratch_block(b.Y.shape[1], mu, TAB.shape[1], b.P.shape[1], BLOCK_ROWS, var)
+    const = np.ones(TAB.shape[1], dtype=np.bool_)
+    for k in var:
+        const[k] = False
     for k in range(TAB.shape[1]):
         if const[k]:
             for bb in range(BLOCK_ROWS):
@@ -886,6 +945,11 @@ def _step_block3(
             alive = True
         if not alive:
             break
+    # the end of the step as _end_step3, with the sensors' kernel evaluation batch-major:
+    # the check, restore and clock per rocket, then one block evaluation at every rocket's
+    # (state, time) after them with its step's input and wind (the arguments _measure3 gives
+    # rhs3d_ws: bit-identical), then the sensors, info row and reward per rocket
+    TAUM, tv = sb.TAUM, sb.tv
     for bb in range(nb):
         r = r0 + bb
         y = b.Y[r]
@@ -894,12 +958,28 @@ def _step_block3(
             sc.ysave[j] = sb.YS[j, bb]
         src = TACC if ok[bb] else TACCF
         sc.tacc[0], sc.tacc[1] = src[0, bb], src[1, bb]
-        for a in range(2):
-            sc.u[a] = sb.U[a, bb]
+        ok[bb] = _end_check3(r, ok[bb], sb.t0[bb], b, C, sc)
+        TAUM[0, bb], TAUM[1, bb] = sc.tau[0], sc.tau[1]
+        for j in range(n):
+            Y[j, bb] = y[j]
+        tv[bb] = b.T[r]
+    DY = sb.K[0]
+    _modal_at_b(tv, P, D, C, tabs.TAB, sb.MD, sb.var)
+    rhs3d_batch(tv, Y, P, PT, sb.MD, mode, sb.U, sb.W, DY, sb.TQ, sb.wb)
+    dy, tau, loads = sc.ynew, sc.tau, sc.loads
+    loads[0] = loads[1] = loads[2] = 0.0  # no v1 station loads on this path (_block_ok)
+    nt = int(C[T3.table_rows])
+    for bb in range(nb):
+        r = r0 + bb
+        for j in range(n):
+            dy[j] = DY[j, bb]
+        tau[0], tau[1] = TAUM[0, bb], TAUM[1, bb]
         for a in range(3):
             sc.wind[a] = sb.W[a, bb]
-        sc.loads[0] = sc.loads[1] = sc.loads[2] = 0.0
-        _end_step3(r, ok[bb], sb.t0[bb], b, tabs, lt, C, sc)
+        jt, ft = table_coordinate(tv[bb], C[T.burn_time_s], D[bb, E3.flow_factor], nt)
+        # md: not read (no aerodynamic point on this path, uniform_block)
+        _measure3_at(r, b, tabs, C, tau, sc.wind, dy, jt, ft, sc.md, lt, loads, sc.ws)
+        _end_reward3(r, ok[bb], b, C, tau, loads)
 
 
 #: rows per scratch (and per unit of work) of :func:`step3d_parallel`: one block of the
@@ -926,7 +1006,7 @@ def step3d_serial(
         for r in range(nr):
             _step_one3(r, action, b, tabs, lt, C, sc)
         return
-    sb = _block_scratch_for(b, tabs)
+    sb = _block_scratch_for(b, tabs, _modal_variable(b, tabs))
     r = 0
     while r < nr:
         if _block_ok(r, b, lt, C):
@@ -950,11 +1030,12 @@ def step3d_parallel(
     tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
     lt = LoadTables3D(LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT)
     nr = Y.shape[0]
+    var = _modal_variable(b, tabs) if nr >= BLOCK_ROWS else np.zeros(0, dtype=np.int64)
     for ch in prange((nr + CHUNK_ROWS - 1) // CHUNK_ROWS):
         sc = _scratch_for(b, tabs, lt)
         r0 = ch * CHUNK_ROWS
         if _block_ok(r0, b, lt, C):
-            _step_block3(r0, action, b, tabs, lt, C, sc, _block_scratch_for(b, tabs))
+            _step_block3(r0, action, b, tabs, lt, C, sc, _block_scratch_for(b, tabs, var))
         else:
             for r in range(r0, min(nr, r0 + CHUNK_ROWS)):
                 _step_one3(r, action, b, tabs, lt, C, sc)
