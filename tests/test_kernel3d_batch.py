@@ -88,4 +88,7 @@ def test_block_step_is_per_rocket_step(action_mode: str) -> None:
         _per_rocket(act, *b._args)
         for x, y in zip(a._args[:11], b._args[:11], strict=True):
             assert np.array_equal(x, y, equal_nan=True)
-    assert np.all(np.isfinite(a.Y)) and np.any(a.code != 0)  # episodes ended on the way
+    assert np.all(np.isfinite(a.Y))
+    # torque mode: episodes ended on the way (the restore and end paths compared too); the
+    # angle servo keeps all 67 dispersed rockets flying these 0.8 s (on main as well)
+    assert np.any(a.code != 0) == (action_mode == "torque")
