@@ -12,6 +12,10 @@ SB3 and SBX differ in two places that change a recipe, both handled here:
 - ``use_sde`` in SBX keeps one Gaussian noise draw per env over a rollout (no state
   dependence); the recipe's gSDE is therefore exploration of a different kind under SBX.
 
+The update phase (``n_epochs`` x minibatches of ``_one_update``) runs as one jitted
+``lax.scan`` instead of SBX's Python loop (:func:`_fused_train`: the same minibatches and
+updates, a third of the CPU time at minibatch 512).
+
 The finished model is converted into a plain SB3 (torch) PPO model with the same weights
 (:func:`to_sb3_ppo`), so ``model.zip`` loads like every other model (safely, without pickle,
 :mod:`agents.controllers.sb3`) and ``flexrocket evaluate`` flies it.  Checkpoints stay SBX
@@ -79,9 +83,153 @@ def _ppo_class() -> type:
             for opt in optimizers if isinstance(optimizers, list) else [optimizers]:
                 opt.hyperparams["learning_rate"] = lr
 
+        def train(self) -> None:
+            """SBX's PPO update phase as one compiled call (:func:`_fused_train`)."""
+            if not _fused_train(self):
+                super().train()
+
     PPO.__module__ = __name__
     PPO.__qualname__ = "PPO"
     return PPO
+
+
+#: the rollout-buffer arrays of one update phase, as SB3's ``RolloutBuffer.get`` flattens them
+_BUFFER_ARRAYS = ("observations", "actions", "values", "log_probs", "advantages", "returns")
+
+
+def _fused_train(model: Any) -> bool:
+    """``sbx.PPO.train`` with its minibatch loop inside one jitted ``lax.scan``.
+
+    SBX's update phase runs a Python loop over ``n_epochs`` x minibatches: each minibatch is
+    cut from SB3's torch ``RolloutBuffer`` (``get``: torch indexing, ``.numpy()``), goes
+    through the jitted ``PPO._one_update``, and two eager ``jnp`` reductions with ``.item()``
+    (approximate KL, clip fraction) wait for it.  On one core that loop cost as much CPU as
+    the updates themselves (recipe throughput/ppo.yml, minibatch 512: 400 ms per 8192-sample
+    phase of 5 epochs, the jitted updates alone 190 ms).  Here the same updates run in one
+    call: the minibatch indices are the same ``np.random.permutation`` draws per epoch as
+    ``RolloutBuffer.get``'s (the same global numpy generator, in the same order), every
+    minibatch goes through the same ``_one_update`` (inlined in a ``lax.scan``), and the
+    logged means (KL, clip fraction) and last losses are those of SBX's loop.
+
+    Returns False (the caller runs SBX's own loop) where the fused form does not apply: an
+    adaptive learning rate (``target_kl``, which changes the rate between minibatches), a
+    minibatch size that does not divide the rollout (SBX's truncated last minibatch),
+    discrete actions or a CNN policy (shared features).
+    """
+    import jax.numpy as jnp
+    from gymnasium import spaces
+    from stable_baselines3.common.utils import explained_variance
+
+    rb = model.rollout_buffer
+    n = rb.buffer_size * rb.n_envs
+    cnn = type(model.policy).__name__ == "CnnPolicy"
+    if (
+        model.target_kl is not None
+        or n % model.batch_size
+        or cnn
+        or not isinstance(model.action_space, spaces.Box)
+    ):
+        return False
+    model._update_learning_rate(
+        [model.policy.actor_state.opt_state[1], model.policy.vf_state.opt_state[1]],
+        learning_rate=model.lr_schedule(model._current_progress_remaining),
+    )
+    clip_range = float(model.clip_range_schedule(model._current_progress_remaining))
+    # RolloutBuffer.get: flatten (step, env) -> env * n_steps + step once, then one
+    # permutation of all samples per epoch
+    if not rb.generator_ready:
+        for name in _BUFFER_ARRAYS:
+            rb.__dict__[name] = rb.swap_and_flatten(rb.__dict__[name])
+        rb.generator_ready = True
+    # SB3's buffer draws from numpy's global generator (seeded by set_random_seed)
+    perms = np.stack([np.random.permutation(n) for _ in range(model.n_epochs)])  # noqa: NPY002
+    f32 = np.float32
+    (actor, vf), stats = _all_updates(
+        model.policy.actor_state,
+        model.policy.vf_state,
+        jnp.asarray(rb.observations, dtype=f32),
+        jnp.asarray(rb.actions.reshape(n, -1), dtype=f32),
+        jnp.asarray(rb.advantages.reshape(n), dtype=f32),
+        jnp.asarray(rb.returns.reshape(n), dtype=f32),
+        jnp.asarray(rb.log_probs.reshape(n), dtype=f32),
+        jnp.asarray(perms.reshape(-1, model.batch_size), dtype=jnp.int32),
+        f32(clip_range),
+        f32(model.ent_coef),
+        f32(model.vf_coef),
+        normalize_advantage=bool(model.normalize_advantage),
+    )
+    model.policy.actor_state, model.policy.vf_state = actor, vf
+    kl, clip_fraction, pg_loss, policy_loss, entropy_loss, value_loss = (
+        float(x) for x in np.asarray(stats)
+    )
+    model._n_updates += model.n_epochs
+    log = model.logger.record
+    log("train/entropy_loss", entropy_loss)
+    log("train/policy_gradient_loss", policy_loss)
+    log("train/value_loss", value_loss)
+    log("train/approx_kl", kl)
+    log("train/clip_fraction", clip_fraction)
+    log("train/pg_loss", pg_loss)
+    log("train/explained_variance", explained_variance(rb.values.flatten(), rb.returns.flatten()))
+    log_std = model.policy.actor_state.params["params"].get("log_std")
+    if log_std is not None:
+        log("train/std", float(np.exp(np.asarray(log_std)).mean()))
+    log("train/n_updates", model._n_updates, exclude="tensorboard")
+    log("train/clip_range", clip_range)
+    return True
+
+
+@functools.cache
+def _all_updates_fn() -> Any:
+    import jax
+    import jax.numpy as jnp
+
+    one_update = _sbx().PPO._one_update  # the jitted update of one minibatch
+
+    @functools.partial(jax.jit, static_argnames=("normalize_advantage",))
+    def all_updates(
+        actor: Any,
+        vf: Any,
+        obs: Any,
+        act: Any,
+        adv: Any,
+        ret: Any,
+        logp: Any,
+        idx: Any,
+        clip_range: Any,
+        ent_coef: Any,
+        vf_coef: Any,
+        normalize_advantage: bool,
+    ) -> Any:
+        eps = 1e-7  # SBX's, against log(0)
+
+        def step(states: Any, i: Any) -> Any:
+            states, (pg, pl, el, vl, ratio) = one_update(
+                *states,
+                obs[i],
+                act[i],
+                adv[i],
+                ret[i],
+                logp[i],
+                clip_range,
+                ent_coef,
+                vf_coef,
+                normalize_advantage=normalize_advantage,
+                share_features_extractor=False,
+            )
+            kl = jnp.mean((ratio - 1.0 + eps) - jnp.log(ratio + eps))
+            cf = jnp.mean(jnp.abs(ratio - 1) > clip_range)
+            return states, jnp.stack([kl, cf, pg, pl, el, vl])
+
+        states, per_update = jax.lax.scan(step, (actor, vf), idx)
+        # SBX logs the mean KL and clip fraction over the phase, the losses of the last update
+        return states, jnp.concatenate([per_update[:, :2].mean(axis=0), per_update[-1, 2:]])
+
+    return all_updates
+
+
+def _all_updates(*args: Any, **kwargs: Any) -> Any:
+    return _all_updates_fn()(*args, **kwargs)
 
 
 def algo_class(algo: str) -> type:

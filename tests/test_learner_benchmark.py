@@ -100,7 +100,8 @@ def test_readme_learner_block_renders_the_committed_measurement():
 @pytest.mark.slow  # imports JAX and compiles the PPO update (10-20 s on the loaded machine)
 def test_sbx_ppo_update_compiles_once(caplog):
     """learner=sbx's PPO keeps the learning rate float32 in the optimiser state, so the jitted
-    update is compiled once (sbx.PPO's own: twice, for a weak and a strong float32 rate)."""
+    update phase is compiled once (sbx.PPO's own update: twice, for a weak and a strong
+    float32 rate)."""
     pytest.importorskip("sbx")
     import logging
 
@@ -117,8 +118,70 @@ def test_sbx_ppo_update_compiles_once(caplog):
     model = cls("MlpPolicy", env, n_steps=7, batch_size=7, n_epochs=2, policy_kwargs=pk, seed=0)
     with caplog.at_level(logging.WARNING), jax.log_compiles(True):
         model.learn(total_timesteps=21)  # three rollouts, three update phases of 2 updates
-    compiles = [r for r in caplog.records if "Compiling jit(_one_update)" in r.getMessage()]
+    # the update phase is one jitted call (agents.sbx_learner._fused_train)
+    compiles = [r for r in caplog.records if "Compiling jit(all_updates)" in r.getMessage()]
     assert len(compiles) == 1
     lr = model.policy.actor_state.opt_state[1].hyperparams["learning_rate"]
     assert lr.dtype == np.float32 and not lr.weak_type
     assert float(lr) == pytest.approx(3e-4)  # SB3's default, unchanged
+
+
+@pytest.mark.slow  # imports JAX and compiles both update phases (20-40 s on the loaded machine)
+def test_sbx_fused_update_phase_is_sbx_ppo_train():
+    """learner=sbx's update phase (one jitted lax.scan over the minibatches) moves the
+    weights as sbx.PPO.train's Python loop does, from the same rollout and numpy seed (the
+    same minibatch permutations), and logs the same mean KL and clip fraction."""
+    pytest.importorskip("sbx")
+    import copy
+
+    import gymnasium as gym
+    import jax
+    import sbx
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.sbx_learner import algo_class, sbx_policy_kwargs
+
+    env = DummyVecEnv([lambda: gym.make("Pendulum-v1") for _ in range(4)])
+    pk = sbx_policy_kwargs({"net_arch": [16]})
+    model = algo_class("ppo")(
+        "MlpPolicy", env, n_steps=24, batch_size=32, n_epochs=3, policy_kwargs=pk, seed=1
+    )
+    model._setup_learn(96, None)
+    cb = CallbackList([])
+    cb.init_callback(model)
+    model.collect_rollouts(model.env, cb, model.rollout_buffer, model.n_steps)
+    rb = model.rollout_buffer
+    saved = {k: copy.deepcopy(v) for k, v in vars(rb).items() if isinstance(v, np.ndarray)}
+    start = (model.policy.actor_state, model.policy.vf_state, rb.generator_ready)
+    out = {}
+    for name, phase in (("sbx", lambda: sbx.PPO.train(model)), ("fused", model.train)):
+        vars(rb).update(copy.deepcopy(saved))
+        model.policy.actor_state, model.policy.vf_state, rb.generator_ready = start
+        np.random.seed(11)  # noqa: NPY002 - the generator SB3's buffer draws from
+        phase()
+        leaves = jax.tree_util.tree_leaves(
+            (model.policy.actor_state.params, model.policy.vf_state.params)
+        )
+        logged = dict(model.logger.name_to_value)
+        out[name] = ([np.asarray(x) for x in leaves], logged)
+    before = jax.tree_util.tree_leaves((start[0].params, start[1].params))
+    moved = max(float(np.abs(a - np.asarray(b)).max()) for a, b in zip(out["sbx"][0], before))
+    assert moved > 1e-4  # 9 Adam steps changed the weights
+    for a, b in zip(out["sbx"][0], out["fused"][0]):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-6)
+    for k in ("train/clip_fraction", "train/value_loss"):
+        assert out["fused"][1][k] == pytest.approx(out["sbx"][1][k], rel=1e-4, abs=1e-8)
+    # the KL estimate (ratio - 1) - log(ratio) of ratios near 1 cancels in float32: the
+    # operations fused differently agree to a few digits of it
+    assert out["fused"][1]["train/approx_kl"] == pytest.approx(
+        out["sbx"][1]["train/approx_kl"], rel=2e-2
+    )
+    assert model._n_updates == 6  # two phases of 3 epochs on one model
+    # a minibatch that does not divide the rollout: SBX's own loop (its truncated batch)
+    model.batch_size = 40
+    vars(rb).update(copy.deepcopy(saved))
+    rb.generator_ready = False
+    from agents import sbx_learner
+
+    assert sbx_learner._fused_train(model) is False
