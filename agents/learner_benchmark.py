@@ -1,7 +1,7 @@
 """Learners side by side on one recipe: end-to-end env steps/s, wall time and the result.
 
 Trains a throughput recipe (default ``configs/sb3/throughput/ppo.yml``, the shipped
-PID-residual PPO recipe on 1024 native envs) once per learner through
+PID-residual PPO recipe on 256 native envs x 32 steps) once per learner through
 :func:`agents.training.train` (``throughput.json`` of each run: env steps, wall and CPU
 seconds of the learn loop with its evaluations, load average), then flies every final
 ``model.zip`` and the PID on the same dispersed episodes from seeds the training never used,
