@@ -433,7 +433,7 @@ if __name__ == "__main__":  # pragma: no cover
 def test_throughput_recipes_share_the_shipped_recipe():
     """configs/sb3/throughput/ppo_1024x8.yml is ppo.yml's recipe on another layout: the same
     samples per update, minibatch (dividing the rollout: the fused SBX update phase applies)
-    and every learning key; one evaluation, at the end of its steps."""
+    and every learning key; both evaluate once, at the end of their steps."""
     from flexrocket_env import ENV_ID_RESIDUAL
     from flexrocket_env.config import builtin_config_dir
 
@@ -442,9 +442,10 @@ def test_throughput_recipes_share_the_shipped_recipe():
         resolve_config("ppo", env_id=ENV_ID_RESIDUAL, config=str(d / f)).hyperparams
         for f in ("ppo.yml", "ppo_1024x8.yml")
     )
-    layout = {"n_envs", "n_steps", "eval_freq", "checkpoint_freq"}
-    assert {k for k in base.keys() | fast.keys() if base.get(k) != fast.get(k)} == layout
+    differ = {k for k in base.keys() | fast.keys() if base.get(k) != fast.get(k)}
+    assert differ == {"n_envs", "n_steps"}
     assert (fast["n_envs"], fast["n_steps"]) == (1024, 8) and fast["learner"] == "sbx"
     assert fast["n_envs"] * fast["n_steps"] == base["n_envs"] * base["n_steps"] == 8192
     assert 8192 % fast["batch_size"] == 0
-    assert fast["eval_freq"] > fast["n_timesteps"]  # only the final evaluation
+    for hp in (base, fast):  # only the final evaluation
+        assert hp["eval_freq"] > hp["n_timesteps"] and hp["learner"] == "sbx"

@@ -2,8 +2,8 @@
 # flexrocket/FlexRocketResidual-v0 block: the same env kwargs, reward shaping, network, gSDE,
 # gamma, GAE, learning rate, minibatch and epochs) on 256 native envs x 32 steps per rollout
 # (the same 8192 samples per update as 8 x 1024), 1 M env steps, one evaluation (at the end,
-# 20 episodes flown side by side).  ppo_1024x16.yml is the layout with the highest rate,
-# which learned worse (README, training throughput).
+# 20 episodes flown side by side).  ppo_1024x16.yml and ppo_1024x8.yml are layouts with higher
+# rates, which learned worse (README, training throughput).
 # The learner is a pipeline key: learner=sbx (JAX, the sbx extra) or learner=sb3 (torch).
 #   nice -n 5 flexrocket train --algo ppo --env flexrocket/FlexRocketResidual-v0 \
 #       --config configs/sb3/throughput/ppo.yml --out runs/fast_sbx
@@ -33,6 +33,8 @@ flexrocket/FlexRocketResidual-v0:
   use_sde: true
   policy_kwargs: "dict(activation_fn=nn.Tanh, net_arch=[64, 64], log_std_init=-3.5)"
   learner: sbx
-  eval_freq: 1000000
+  # past n_timesteps: the one evaluation is the final one (1,000,000 evaluated twice, at
+  # 1,000,448 steps and at the end of the last rollout, 1,007,616)
+  eval_freq: 2000000
   n_eval_episodes: 20
-  checkpoint_freq: 1000000
+  checkpoint_freq: 2000000

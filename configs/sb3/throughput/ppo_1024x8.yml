@@ -1,4 +1,6 @@
-# The 30k env-steps/s layout (issue 17 item 3): the shipped PID-residual PPO recipe of
+# A faster layout that learned worse (issue 17 item 3; README, training throughput: after
+# 1 M steps 100 / 100 unseen dispersed episodes at 0.160 deg pitch RMS, the PID 0.138 deg):
+# the shipped PID-residual PPO recipe of
 # ppo.yml unchanged (env kwargs, reward shaping, network, gSDE, gamma, GAE, learning rate,
 # minibatch 512, 5 epochs: the same 8192 samples and 80 minibatch updates per rollout) on
 # 1024 native envs x 8 steps, so the rollout's per-step Python cost (policy call, residual
