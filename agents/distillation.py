@@ -45,7 +45,7 @@ from flexrocket_env.config import ConfigError
 
 from .controllers.registry import make_controller
 from .controllers.residual_env import combine, normalize_obs, save_obs_stats
-from .controllers.sb3 import SB3Controller, write_safe_model
+from .controllers.sb3 import FRAME_PADDINGS, SB3Controller, product_index, write_safe_model
 
 __all__ = [
     "TEACHERS",
@@ -60,6 +60,9 @@ __all__ = [
 
 #: registered controllers that can teach (the rest of the teachers are SB3 model paths)
 TEACHERS = ("pid",)
+#: how the student is fitted to the labels: ``adam`` (minibatch MSE, any ``net_arch``) or
+#: ``lstsq`` (a linear student, ``net_arch=()``: ridge least squares, solved exactly)
+FITS = ("adam", "lstsq")
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,21 @@ class DistillConfig:
     action_stack: int = 0
     #: config (built-in name or YAML) of a registered teacher (``teacher: pid``); None: its own
     teacher_config: str | None = None
+    #: the stacked frames before an episode's first observation: ``zeros`` or ``first``
+    #: (copies of it; :class:`agents.controllers.sb3.SB3Controller`'s ``frame_padding``)
+    frame_padding: str = "zeros"
+    #: a ``sensors`` entry: the stacked frames times the newest frame's entry are inputs too
+    #: (``frame_products``; ``time_to_burnout_fraction``: a gain schedule is representable)
+    frame_products: str | None = None
+    fit: str = "adam"
+    #: ``lstsq``: the first ``skip_start`` steps of each episode are not fitted (there the
+    #: history is padding, which no filter state of the teacher matches)
+    skip_start: int = 0
+    #: ``lstsq``: ridge weight, times the number of samples, on the normalised inputs
+    ridge: float = 1e-12
+    #: the normalised inputs are clipped to +-clip_obs (VecNormalize's 10 by default; a
+    #: linear filter wants a wider band, or its own inputs are cut in an unusual flight)
+    clip_obs: float = 10.0
 
     def __post_init__(self) -> None:
         for name, lo, hi in (
@@ -96,17 +114,33 @@ class DistillConfig:
             ("batch_size", 16, 1 << 20),
             ("seed", 0, 2**31),
             ("action_stack", 0, 64),
+            ("skip_start", 0, 10_000),
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
                 raise ConfigError(f"{name}: must be a whole number in [{lo}, {hi}], got {v!r}")
-        if not self.net_arch or any(
+        if any(
             isinstance(u, bool) or not isinstance(u, int) or not 1 <= u <= 4096
             for u in self.net_arch
         ):
             raise ConfigError(
-                f"net_arch: must be 1+ layer widths in [1, 4096], got {self.net_arch}"
+                f"net_arch: must be layer widths in [1, 4096] (none: linear), got {self.net_arch}"
             )
+        if self.fit not in FITS:
+            raise ConfigError(f"fit: must be one of {list(FITS)}, got {self.fit!r}")
+        if self.fit == "lstsq" and self.net_arch:
+            raise ConfigError(
+                f"net_arch: the lstsq fit is linear (net_arch: []), got {self.net_arch}"
+            )
+        if self.frame_padding not in FRAME_PADDINGS:
+            raise ConfigError(
+                f"frame_padding: must be one of {list(FRAME_PADDINGS)}, got {self.frame_padding!r}"
+            )
+        product_index(self.frame_products)
+        for name, lo, hi in (("ridge", 0.0, 1.0), ("clip_obs", 1.0, 1e6)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+                raise ConfigError(f"{name}: must be a number in [{lo}, {hi}], got {v!r}")
         for name in ("beta", "lr_decay"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
@@ -129,19 +163,46 @@ class DistillConfig:
 
 
 class FrameStack:
-    """The last ``k`` observations of each of ``n`` rows, oldest first, zeros before the first
-    (as :class:`agents.controllers.sb3.SB3Controller` stacks them in flight)."""
+    """The last ``k`` observations of each of ``n`` rows, oldest first, zeros (``padding``
+    ``zeros``) or copies of the first (``first``) before the first (as
+    :class:`agents.controllers.sb3.SB3Controller` stacks them in flight)."""
 
-    def __init__(self, n: int, k: int, d: int) -> None:
+    def __init__(self, n: int, k: int, d: int, padding: str = "zeros") -> None:
         self.buf = np.zeros((n, k, d), dtype=np.float32)
+        self.padding = padding
+        self.fresh = np.ones(n, dtype=bool)
 
     def reset(self, rows: NDArray[np.bool_] | None = None) -> None:
-        self.buf[slice(None) if rows is None else rows] = 0.0
+        sel = slice(None) if rows is None else rows
+        self.buf[sel] = 0.0
+        self.fresh[sel] = True
 
     def push(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         self.buf[:, :-1] = self.buf[:, 1:].copy()
         self.buf[:, -1] = obs
+        if self.padding == "first" and self.fresh.any():
+            self.buf[self.fresh] = np.asarray(obs, dtype=np.float32)[self.fresh, None, :]
+        self.fresh[:] = False
         return self.buf.reshape(self.buf.shape[0], -1).copy()
+
+
+def student_inputs(
+    stack: FrameStack,
+    actions: FrameStack | None,
+    obs: NDArray[np.float32],
+    products: int | None,
+) -> NDArray[np.float32]:
+    """The student's raw input rows for the newest ``obs`` (pushed onto ``stack``): the
+    frames, the last actions (``actions``, before this step's is pushed), the frames times
+    the newest observation's entry ``products`` -- the layout of ``SB3Controller``."""
+    s = stack.push(obs)
+    parts = [s]
+    if actions is not None:
+        parts.append(actions.buf.reshape(s.shape[0], -1))
+    if products is not None:
+        o = np.asarray(obs, dtype=np.float32)
+        parts.append(s * o[:, products : products + 1])
+    return np.concatenate(parts, axis=1) if len(parts) > 1 else s
 
 
 def batched_teacher(ctrl: SB3Controller) -> Callable[[NDArray[np.float32]], NDArray[np.float32]]:
@@ -192,27 +253,30 @@ def _fly(
     seeds: Sequence[int],
     by_teacher: NDArray[np.bool_] | None = None,
     actions: FrameStack | None = None,
-) -> tuple[NDArray[np.float32], NDArray[np.float32], dict[str, float]]:
+    products: int | None = None,
+) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.int64], dict[str, float]]:
     """One round: whole episodes of every row, flown by ``student`` (None: the teacher;
-    ``by_teacher``: rows the teacher flies), labelled by the teacher.  Returns (stacked obs,
-    labels, flight summary of the student's rows, all rows when the teacher flies all).
-    ``actions``: the last actions flown, appended to the stacked observations."""
+    ``by_teacher``: rows the teacher flies), labelled by the teacher.  Returns (student
+    inputs, labels, each sample's step in its episode, flight summary of the student's rows,
+    all rows when the teacher flies all).  ``actions``: the last actions flown, appended to
+    the stacked observations; ``products``: :func:`student_inputs`."""
     obs, _ = venv.reset(seed=list(seeds))
     teacher.reset()
     stack.reset()
     if actions is not None:
         actions.reset()
     alive = np.ones(venv.num_envs, dtype=bool)
-    xs, ys = [], []
+    xs, ys, ts = [], [], []
     se = n_err = 0.0
     ok = np.zeros(venv.num_envs, dtype=bool)
+    step = 0
     while alive.any():
-        s = stack.push(obs)
-        if actions is not None:
-            s = np.concatenate([s, actions.buf.reshape(s.shape[0], -1)], axis=1)
+        s = student_inputs(stack, actions, obs, products)
         y = label(obs)
         xs.append(s[alive])
         ys.append(y[alive])
+        ts.append(np.full(int(alive.sum()), step, dtype=np.int64))
+        step += 1
         a = y if student is None else student(s)
         if student is not None and by_teacher is not None:
             a = np.where(by_teacher[:, None], y, a)
@@ -232,7 +296,7 @@ def _fly(
         "success_rate": float(ok[rows].mean()) if rows.any() else float("nan"),
         "rms_pitch_error_deg": float(np.degrees(np.sqrt(se / max(n_err, 1.0)))),
     }
-    return np.concatenate(xs), np.concatenate(ys), summary
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(ts), summary
 
 
 def distill(
@@ -259,13 +323,17 @@ def distill(
     )
     d = int(venv.single_observation_space.shape[0])
     k = cfg.frame_stack
-    stack = FrameStack(cfg.n_envs, k, d)
+    stack = FrameStack(cfg.n_envs, k, d, cfg.frame_padding)
+    products = product_index(cfg.frame_products)
     m = int(venv.single_action_space.shape[0])
     actions = FrameStack(cfg.n_envs, cfg.action_stack, m) if cfg.action_stack else None
     act_lo = np.tile(venv.single_action_space.low, cfg.action_stack)
     act_hi = np.tile(venv.single_action_space.high, cfg.action_stack)
     lo = np.concatenate([np.tile(venv.single_observation_space.low, k), act_lo])
     hi = np.concatenate([np.tile(venv.single_observation_space.high, k), act_hi])
+    if products is not None:  # the products' bounds: not tracked (the model's space only)
+        lo = np.concatenate([lo, np.full(k * d, -np.inf, dtype=np.float32)])
+        hi = np.concatenate([hi, np.full(k * d, np.inf, dtype=np.float32)])
     spaces_env = _Spaces(gym.spaces.Box(lo, hi, dtype=np.float32), venv.single_action_space)
     from stable_baselines3 import PPO
 
@@ -284,6 +352,7 @@ def distill(
     stats: dict[str, Any] | None = None
     X: list[NDArray[np.float32]] = []
     Y: list[NDArray[np.float32]] = []
+    steps: list[NDArray[np.int64]] = []
     history: list[dict[str, float]] = []
 
     def student(s: NDArray[np.float32]) -> NDArray[np.float32]:
@@ -298,24 +367,35 @@ def distill(
         by_teacher = np.arange(cfg.n_envs) < round(cfg.beta**r * cfg.n_envs)
         for g in opt.param_groups:
             g["lr"] = cfg.learning_rate * cfg.lr_decay**r
-        x, y, flown = _fly(
-            venv, teacher, label, None if r == 0 else student, stack, seeds, by_teacher, actions
+        x, y, t, flown = _fly(
+            venv,
+            teacher,
+            label,
+            None if r == 0 else student,
+            stack,
+            seeds,
+            by_teacher,
+            actions,
+            products,
         )
         X.append(x)
         Y.append(y)
+        steps.append(t)
         if stats is None:  # frozen from the teacher's flights
             var = x.astype(np.float64).var(axis=0)
             stats = {
                 "mean": x.astype(np.float64).mean(axis=0),
                 "var": np.where(var > 1e-12, var, 1.0),
                 "epsilon": 1e-8,
-                "clip_obs": 10.0,
+                "clip_obs": float(cfg.clip_obs),
             }
         xa = torch.as_tensor(normalize_obs(np.concatenate(X), stats))
         ya = torch.as_tensor(np.concatenate(Y))
         scale = float(ya.var()) + 1e-12
         n = xa.shape[0]
-        for _ in range(cfg.epochs):
+        if cfg.fit == "lstsq":
+            total = n * _lstsq(policy, xa, ya, np.concatenate(steps) >= cfg.skip_start, cfg.ridge)
+        for _ in range(cfg.epochs if cfg.fit == "adam" else 0):
             perm = torch.as_tensor(rng.permutation(n))
             total = 0.0
             for i in range(0, n, cfg.batch_size):
@@ -340,6 +420,25 @@ def distill(
     venv.close()
     assert stats is not None
     return model, stats, history
+
+
+def _lstsq(
+    policy: Any, x: torch.Tensor, y: torch.Tensor, rows: NDArray[np.bool_], ridge: float
+) -> float:
+    """Set the linear student's action head (``net_arch=[]``) to the ridge least-squares fit
+    of ``y`` on the normalised inputs ``x`` over ``rows`` (float64 normal equations); returns
+    the fit's MSE over ``rows`` divided by the labels' variance."""
+    z = np.concatenate([x.numpy()[rows].astype(np.float64), np.ones((int(rows.sum()), 1))], 1)
+    t = y.numpy()[rows].astype(np.float64)
+    g = z.T @ z
+    g[np.diag_indices_from(g)] += ridge * len(z)
+    w = np.linalg.solve(g, z.T @ t)
+    head = policy.action_net
+    with torch.no_grad():
+        head.weight.copy_(torch.as_tensor(w[:-1].T, dtype=torch.float32))
+        head.bias.copy_(torch.as_tensor(w[-1], dtype=torch.float32))
+        pred = _mean(policy, x[torch.as_tensor(rows)]).numpy().astype(np.float64)
+    return float(np.mean((pred - t) ** 2) / (t.var() + 1e-30))
 
 
 def save_student(
@@ -376,6 +475,8 @@ def save_student(
             "policy": "MlpPolicy",
             "frame_stack": cfg.frame_stack,
             "action_stack": cfg.action_stack,
+            "frame_padding": cfg.frame_padding,
+            "frame_products": cfg.frame_products,
             "normalize": {"norm_obs": True, "norm_reward": False},
             "policy_kwargs": {"net_arch": list(cfg.net_arch), "activation_fn": "tanh"},
             "env_kwargs": env_kwargs,
@@ -430,7 +531,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, help="OUT: writes OUT.zip and its companions")
     ap.add_argument("--teacher", default=d.teacher)
     ap.add_argument("--frame-stack", type=int, default=d.frame_stack)
-    ap.add_argument("--net-arch", type=int, nargs="+", default=list(d.net_arch))
+    ap.add_argument(
+        "--net-arch", type=int, nargs="*", default=list(d.net_arch), help="none: linear"
+    )
     ap.add_argument("--rounds", type=int, default=d.rounds)
     ap.add_argument("--n-envs", type=int, default=d.n_envs)
     ap.add_argument("--epochs", type=int, default=d.epochs)
@@ -441,6 +544,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lr-decay", type=float, default=d.lr_decay)
     ap.add_argument("--action-stack", type=int, default=d.action_stack)
     ap.add_argument("--teacher-config", default=d.teacher_config)
+    ap.add_argument("--frame-padding", default=d.frame_padding, choices=FRAME_PADDINGS)
+    ap.add_argument("--frame-products", default=d.frame_products)
+    ap.add_argument("--fit", default=d.fit, choices=FITS)
+    ap.add_argument("--skip-start", type=int, default=d.skip_start)
+    ap.add_argument("--ridge", type=float, default=d.ridge)
+    ap.add_argument("--clip-obs", type=float, default=d.clip_obs)
     ap.add_argument("--force", action="store_true", help="replace an existing OUT.zip")
     a = ap.parse_args(argv)
     out = Path(a.out).with_suffix("")
@@ -462,6 +571,12 @@ def main(argv: list[str] | None = None) -> int:
             lr_decay=a.lr_decay,
             action_stack=a.action_stack,
             teacher_config=a.teacher_config,
+            frame_padding=a.frame_padding,
+            frame_products=a.frame_products,
+            fit=a.fit,
+            skip_start=a.skip_start,
+            ridge=a.ridge,
+            clip_obs=a.clip_obs,
         )
     except ConfigError as e:
         print(f"distill: error: {e}", file=sys.stderr)

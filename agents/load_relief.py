@@ -55,6 +55,7 @@ from flexrocket_env import ENV_ID_V1
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError
 
+from .ars import ars_step
 from .controllers.residual_env import combine, make_pid, residual_filter, save_obs_stats
 from .controllers.sb3 import write_safe_model
 from .distillation import _Spaces
@@ -261,9 +262,7 @@ def search(
         eps, val = eps_all[: -cfg.n_seeds], eps_all[-cfg.n_seeds :]
         score = _scores(cfg, eps, q_ref, load_ref).reshape(len(cands), cfg.n_seeds).mean(axis=1)
         r0, rp, rm = score[0], score[1 : 1 + cfg.n_delta], score[1 + cfg.n_delta :]
-        top = np.argsort(-np.maximum(rp, rm))[: cfg.n_top]
-        sigma = float(np.std(np.concatenate([rp[top], rm[top]]))) or 1.0
-        step = (rp[top] - rm[top]) @ deltas[top] / (cfg.n_top * sigma)
+        step = ars_step(rp, rm, deltas, cfg.n_top)
         cur = val
         entry = {
             "iteration": it,

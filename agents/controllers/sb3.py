@@ -43,6 +43,15 @@ runs the PID on the raw observation and adds the policy's output, times
 ``FlexRocket-v0``.  With ``residual: pid_lr`` the base is the PID with load relief, on the
 planar env id of the config (``FlexRocket-v0`` or ``FlexRocket-v1``).
 
+The policy's input, as its config's ``hyperparams`` build it (each optional; the training
+builds the same, :mod:`agents.distillation`): the last ``frame_stack`` observations, oldest
+first, before an episode's first observation zeros (``frame_padding: zeros``, the default) or
+copies of it (``frame_padding: first``); then the policy's own last ``action_stack`` actions
+(zeros after a reset); then, with ``frame_products: NAME`` (a ``sensors`` entry such as
+``time_to_burnout_fraction``), the stacked frames times the newest observation's entry NAME,
+so a linear policy over the input can schedule its gains on it.  The whole row is then
+normalised with the frozen statistics.
+
 Batch-first like every controller: ``act`` takes (N, k) observations and predicts row by row
 (a batched forward pass may round differently, and a rocket's actions must not depend on
 its batch); a residual policy's PID and filter have one state per row.  ``predict`` is SB3's
@@ -74,6 +83,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from flexrocket_env import ENV_ID, ENV_ID_RESIDUAL
 from flexrocket_env.dynamics.params import ConfigError
+from flexrocket_env.records import SENSORS
 
 from .base import reset_rows
 from .residual_env import (
@@ -136,6 +146,22 @@ ACTIVATIONS: dict[str, type[torch.nn.Module]] = {
 OPTIMIZERS: dict[str, type[torch.optim.Optimizer]] = {
     n: getattr(torch.optim, n) for n in ("Adam", "AdamW", "RMSprop", "SGD")
 }
+
+
+#: what the stacked frames hold before an episode's first observation (``frame_padding``)
+FRAME_PADDINGS = ("zeros", "first")
+
+
+def product_index(name: Any) -> int | None:
+    """The index in the planar ``sensors`` observation of the entry ``frame_products`` names
+    (None: no products); anything else is a :class:`ConfigError`."""
+    if name is None:
+        return None
+    if not isinstance(name, str) or name not in SENSORS.names:
+        raise ConfigError(
+            f"frame_products: must be a sensors entry {list(SENSORS.names)} or null, got {name!r}"
+        )
+    return SENSORS.index(name)
 
 
 # -- policy_kwargs in the zoo's string form, without eval -------------------------------------
@@ -750,6 +776,19 @@ class SB3Controller:
             raise ConfigError("action_stack: not with a residual policy (its action is the sum)")
         self.action_stack = j
         self._actions: NDArray[np.float32] | None = None
+        # frame_padding: what the stacked frames hold before an episode's first observation,
+        # ``zeros`` (the default) or ``first`` (copies of that first observation: a linear
+        # filter over the frames then starts from rest, not from a step from zero)
+        pad = hp.get("frame_padding", "zeros")
+        if pad not in FRAME_PADDINGS:
+            raise ConfigError(f"frame_padding: must be one of {list(FRAME_PADDINGS)}, got {pad!r}")
+        self.frame_padding = pad
+        self._fresh = np.ones(self.n, dtype=bool)  # rows whose next frame is an episode's first
+        # frame_products NAME (a sensors entry): the input also holds the stacked frames times
+        # the newest frame's entry NAME, after the frames and actions, so a linear policy can
+        # schedule its gains on it (time_to_burnout_fraction: the burn fraction)
+        self.frame_products = hp.get("frame_products")
+        self._product_index = product_index(self.frame_products)
 
     @classmethod
     def load(
@@ -785,7 +824,7 @@ class SB3Controller:
         if env is not None:
             obs_space = getattr(env, "single_observation_space", env.observation_space)
             act_space = getattr(env, "single_action_space", env.action_space)
-        if hp.get("frame_stack", 1) != 1 or hp.get("action_stack", 0):
+        if hp.get("frame_stack", 1) != 1 or hp.get("action_stack", 0) or hp.get("frame_products"):
             obs_space = None  # the model sees stacked frames: its space is read from the file
         model = load_model(art.model, name, obs_space, act_space, pk)
         stats = None
@@ -827,9 +866,12 @@ class SB3Controller:
         obs_space = getattr(env, "single_observation_space", env.observation_space)
         act_space = getattr(env, "single_action_space", env.action_space)
         obs_shape = self.model.observation_space.shape
-        if (self.frame_stack > 1 or self.action_stack) and len(obs_shape) == 1:
+        if (self.frame_stack > 1 or self.action_stack or self.frame_products) and len(
+            obs_shape
+        ) == 1:
             m = int(np.prod(self.model.action_space.shape))
-            obs_shape = ((obs_shape[0] - self.action_stack * m) // self.frame_stack,)
+            per = self.frame_stack * (2 if self.frame_products else 1)
+            obs_shape = ((obs_shape[0] - self.action_stack * m) // per,)
         if obs_space.shape != obs_shape:
             raise ValueError(
                 f"env: observation shape {obs_space.shape} differs from the model's {obs_shape}"
@@ -858,6 +900,7 @@ class SB3Controller:
     def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
         """The policies are feed-forward; a residual policy's PID and filter rows are reset."""
         rows = reset_rows(self.n, mask)
+        self._fresh[rows] = True
         if self._frames is not None:
             self._frames[rows] = 0.0
         if self._actions is not None:
@@ -870,14 +913,18 @@ class SB3Controller:
     def policy_action(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """The policy's own deterministic outputs, (N, m), clipped to [-1, 1], row by row
         (with ``action_stack``, also kept as the next step's input: call once per step)."""
-        o = np.asarray(obs, dtype=np.float32)
-        if self.frame_stack > 1:
-            o = self._stack(o)
+        raw = np.asarray(obs, dtype=np.float32)
+        o = self._stack(raw) if self.frame_stack > 1 else raw
+        self._fresh[:] = False
+        frames = o
         if self.action_stack:
             m = int(np.prod(self.model.action_space.shape))
             if self._actions is None or self._actions.shape[0] != o.shape[0]:
                 self._actions = np.zeros((o.shape[0], self.action_stack, m), dtype=np.float32)
             o = np.concatenate([o, self._actions.reshape(o.shape[0], -1)], axis=1)
+        if self._product_index is not None:
+            v = raw[:, self._product_index : self._product_index + 1]
+            o = np.concatenate([o, frames * v], axis=1)
         out = []
         for row in o:
             if self.obs_stats is not None:
@@ -896,6 +943,8 @@ class SB3Controller:
             self._frames = np.zeros((self.n, self.frame_stack, o.shape[1]), dtype=np.float32)
         self._frames[:, :-1] = self._frames[:, 1:].copy()
         self._frames[:, -1] = o
+        if self.frame_padding == "first" and self._fresh.any():
+            self._frames[self._fresh] = o[self._fresh, None, :]
         return self._frames.reshape(self.n, -1).copy()
 
     def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
