@@ -6,23 +6,22 @@ env_kwargs: &id001
   dispersion: dispersed
 hyperparams:
   policy: MlpPolicy
-  frame_stack: 16
+  frame_stack: 4
+  action_stack: 3
+  frame_padding: first
+  frame_products: time_to_burnout_fraction
   normalize:
     norm_obs: true
     norm_reward: false
   policy_kwargs:
-    net_arch:
-    - 128
-    - 128
+    net_arch: []
     activation_fn: tanh
   env_kwargs: *id001
   distillation:
-    teacher: agents/pretrained/flexrocket_v0_torque.zip
-    frame_stack: 16
-    net_arch:
-    - 128
-    - 128
-    rounds: 6
+    teacher: pid
+    frame_stack: 4
+    net_arch: []
+    rounds: 1
     n_envs: 32
     epochs: 8
     batch_size: 1024
@@ -31,7 +30,16 @@ hyperparams:
     dispersion: dispersed
     beta: 0.0
     lr_decay: 1.0
+    action_stack: 3
+    teacher_config: agents/pretrained/flexrocket_v0_torque_standalone_teacher.yaml
+    frame_padding: first
+    frame_products: time_to_burnout_fraction
+    fit: lstsq
+    skip_start: 4
+    ridge: 1.0e-12
+    clip_obs: 1000.0
 commands:
-- 'python -m agents.distillation --out agents/pretrained/flexrocket_v0_torque_standalone  #
-  ran as: python scripts/distill.py --frame-stack 16 --rounds 6 --n-envs 32 --epochs
-  8 --out /tmp/learn/s16'
+- python -m agents.distillation --out agents/pretrained/flexrocket_v0_torque_standalone
+  --force --teacher pid --teacher-config agents/pretrained/flexrocket_v0_torque_standalone_teacher.yaml
+  --frame-stack 4 --action-stack 3 --frame-padding first --frame-products time_to_burnout_fraction
+  --net-arch --fit lstsq --skip-start 4 --clip-obs 1000 --rounds 1 --n-envs 32
