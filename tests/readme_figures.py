@@ -551,28 +551,31 @@ def _failures_v1(s: dict) -> str:
 
 STANDALONE = (
     "flexrocket evaluate --controller agents/pretrained/flexrocket_v0_torque_standalone.zip "
-    "--episodes 20 --seed 20000000 --dispersion dispersed"
+    "--episodes 100 --seed 20000000 --dispersion dispersed"
 )
 STANDALONE_REF = (
-    "flexrocket evaluate --controller pid agents/pretrained/flexrocket_v0_torque.zip "
-    "--episodes 100 --seed 20000000 --dispersion dispersed"
+    "flexrocket evaluate --controller pid --episodes 100 --seed 20000000 --dispersion dispersed"
 )
 
 
 def render_standalone(dirs: list[Path], current: str) -> str:
-    """The stand-alone policy against the PID and its teacher on unseen dispersed seeds."""
+    """The stand-alone policy against the PID on unseen dispersed seeds, and issue 17 item
+    1's three targets."""
     (sa,) = summary(dirs[0] / "summary.csv")
-    pid, teacher = summary(dirs[1] / "summary.csv")
+    (pid,) = summary(dirs[1] / "summary.csv")
     cap = 1.1 * pid["mean_bending_frac"]
-    above = "above" if teacher["mean_bending_frac"] > cap else "within"
+    met = [
+        sa["success_rate"] >= pid["success_rate"],
+        sa["pitch_rms_deg"] <= pid["pitch_rms_deg"],
+        sa["mean_bending_frac"] <= cap,
+    ]
     n = int(sa["episodes"])
     return _wrap(f"""On {n} unseen dispersed episodes (seeds from 20,000,000, the first command):
 {burnouts(sa)} burnouts, pitch RMS {sa["pitch_rms_deg"]:.3f} deg, mean peak root moment
 {sa["mean_bending_frac"]:.3f} of the limit, against the PID's {burnouts(pid)},
-{pid["pitch_rms_deg"]:.3f} deg and {pid["mean_bending_frac"]:.3f} and the teacher's (the shipped
-residual policy) {burnouts(teacher)}, {teacher["pitch_rms_deg"]:.3f} deg and
-{teacher["mean_bending_frac"]:.3f} on {int(pid["episodes"])} episodes of the same seeds (the
-second command); the teacher is {above} the issue's 1.1 x PID cap on that load ({cap:.3f}).""")
+{pid["pitch_rms_deg"]:.3f} deg and {pid["mean_bending_frac"]:.3f} on the same episodes (the second
+command; the issue's 1.1 x PID cap on the load: {cap:.3f}). Of issue 17's three targets (success
+equal to the PID's, pitch RMS no higher, mean peak load at most 1.1 x) it meets {sum(met)}.""")
 
 
 LOAD_RELIEF = (
