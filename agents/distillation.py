@@ -254,19 +254,22 @@ def _fly(
     by_teacher: NDArray[np.bool_] | None = None,
     actions: FrameStack | None = None,
     products: int | None = None,
-) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.int64], dict[str, float]]:
+) -> tuple[
+    NDArray[np.float32], NDArray[np.float32], NDArray[np.int64], NDArray[np.int64], dict[str, float]
+]:
     """One round: whole episodes of every row, flown by ``student`` (None: the teacher;
     ``by_teacher``: rows the teacher flies), labelled by the teacher.  Returns (student
-    inputs, labels, each sample's step in its episode, flight summary of the student's rows,
-    all rows when the teacher flies all).  ``actions``: the last actions flown, appended to
-    the stacked observations; ``products``: :func:`student_inputs`."""
+    inputs, labels, each sample's step in its episode, each sample's rocket, flight summary
+    of the student's rows, all rows when the teacher flies all).  ``actions``: the last
+    actions flown, appended to the stacked observations; ``products``:
+    :func:`student_inputs`."""
     obs, _ = venv.reset(seed=list(seeds))
     teacher.reset()
     stack.reset()
     if actions is not None:
         actions.reset()
     alive = np.ones(venv.num_envs, dtype=bool)
-    xs, ys, ts = [], [], []
+    xs, ys, ts, rs = [], [], [], []
     se = n_err = 0.0
     ok = np.zeros(venv.num_envs, dtype=bool)
     step = 0
@@ -276,6 +279,7 @@ def _fly(
         xs.append(s[alive])
         ys.append(y[alive])
         ts.append(np.full(int(alive.sum()), step, dtype=np.int64))
+        rs.append(np.flatnonzero(alive))
         step += 1
         a = y if student is None else student(s)
         if student is not None and by_teacher is not None:
@@ -296,7 +300,7 @@ def _fly(
         "success_rate": float(ok[rows].mean()) if rows.any() else float("nan"),
         "rms_pitch_error_deg": float(np.degrees(np.sqrt(se / max(n_err, 1.0)))),
     }
-    return np.concatenate(xs), np.concatenate(ys), np.concatenate(ts), summary
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(ts), np.concatenate(rs), summary
 
 
 def distill(
@@ -367,7 +371,7 @@ def distill(
         by_teacher = np.arange(cfg.n_envs) < round(cfg.beta**r * cfg.n_envs)
         for g in opt.param_groups:
             g["lr"] = cfg.learning_rate * cfg.lr_decay**r
-        x, y, t, flown = _fly(
+        x, y, t, rocket, flown = _fly(
             venv,
             teacher,
             label,
@@ -393,8 +397,12 @@ def distill(
         ya = torch.as_tensor(np.concatenate(Y))
         scale = float(ya.var()) + 1e-12
         n = xa.shape[0]
+        curve = None
         if cfg.fit == "lstsq":
-            total = n * _lstsq(policy, xa, ya, np.concatenate(steps) >= cfg.skip_start, cfg.ridge)
+            fitted = np.concatenate(steps) >= cfg.skip_start
+            if r == 0:
+                curve = sample_curve(xa.numpy(), ya.numpy(), fitted, rocket, cfg)
+            total = n * _lstsq(policy, xa, ya, fitted, cfg.ridge)
         for _ in range(cfg.epochs if cfg.fit == "adam" else 0):
             perm = torch.as_tensor(rng.permutation(n))
             total = 0.0
@@ -410,6 +418,7 @@ def distill(
             "flown_by": "teacher" if r == 0 else "student",
             "samples": int(n),
             "fit_nmse": total / n,
+            **({} if curve is None else {"curve": curve}),
             "wall_s": time.perf_counter() - t0,
             **flown,
         }
@@ -422,17 +431,45 @@ def distill(
     return model, stats, history
 
 
+def _solve(z: NDArray[np.float64], t: NDArray[np.float64], ridge: float) -> NDArray[np.float64]:
+    """Ridge least squares of ``t`` on ``z`` and a bias column (float64 normal equations)."""
+    z = np.concatenate([z, np.ones((len(z), 1))], axis=1)
+    g = z.T @ z
+    g[np.diag_indices_from(g)] += ridge * len(z)
+    return np.linalg.solve(g, z.T @ t)
+
+
+def sample_curve(
+    x: NDArray[np.float32],
+    y: NDArray[np.float32],
+    fitted: NDArray[np.bool_],
+    rocket: NDArray[np.int64],
+    cfg: DistillConfig,
+) -> list[dict[str, float]]:
+    """The ``lstsq`` learning curve: the fit on the first m teacher episodes (m = 1, 2, 4,
+    ... up to three quarters of them) and its normalised error on the last quarter, held
+    out (the shipped fit uses them all)."""
+    held = cfg.n_envs - max(1, cfg.n_envs // 4)
+    test = fitted & (rocket >= held)
+    zt, tt = x[test].astype(np.float64), y[test].astype(np.float64)
+    out, m = [], 1
+    while m <= held:
+        rows = fitted & (rocket < m)
+        w = _solve(x[rows].astype(np.float64), y[rows].astype(np.float64), cfg.ridge)
+        err = zt @ w[:-1] + w[-1] - tt
+        out.append({"episodes": m, "heldout_nmse": float(np.mean(err**2) / (tt.var() + 1e-30))})
+        m = m * 2 if m * 2 <= held or m == held else held
+    return out
+
+
 def _lstsq(
     policy: Any, x: torch.Tensor, y: torch.Tensor, rows: NDArray[np.bool_], ridge: float
 ) -> float:
     """Set the linear student's action head (``net_arch=[]``) to the ridge least-squares fit
     of ``y`` on the normalised inputs ``x`` over ``rows`` (float64 normal equations); returns
     the fit's MSE over ``rows`` divided by the labels' variance."""
-    z = np.concatenate([x.numpy()[rows].astype(np.float64), np.ones((int(rows.sum()), 1))], 1)
     t = y.numpy()[rows].astype(np.float64)
-    g = z.T @ z
-    g[np.diag_indices_from(g)] += ridge * len(z)
-    w = np.linalg.solve(g, z.T @ t)
+    w = _solve(x.numpy()[rows].astype(np.float64), t, ridge)
     head = policy.action_net
     with torch.no_grad():
         head.weight.copy_(torch.as_tensor(w[:-1].T, dtype=torch.float32))
@@ -487,7 +524,8 @@ def save_student(
     write_atomic(out.parent / f"{out.name}_config.yaml", yaml.safe_dump(config, sort_keys=False))
     write_atomic(out.parent / f"{out.name}_distill.json", json.dumps(list(history), indent=1))
     try:
-        plot_rounds(history, out.parent / f"{out.name}_learning_curve.png", cfg.teacher)
+        who = cfg.teacher if cfg.teacher_config is None else Path(cfg.teacher_config).name
+        plot_rounds(history, out.parent / f"{out.name}_learning_curve.png", who)
     except ImportError:  # matplotlib is optional
         pass
     return out.with_suffix(".zip")
@@ -506,6 +544,17 @@ def plot_rounds(
     fig = Figure(figsize=(7, 4))
     FigureCanvasAgg(fig)
     ax = fig.subplots()
+    curve = history[0].get("curve") if history else None
+    if curve:  # a least-squares fit: its held-out error against the teacher episodes fitted
+        ax.loglog([c["episodes"] for c in curve], [c["heldout_nmse"] for c in curve], "C0-o", ms=4)
+        ax.set_xlabel("teacher episodes fitted")
+        ax.set_ylabel("normalised error on held-out teacher episodes")
+        ax.set_title(f"stand-alone linear policy: least-squares fit of {teacher}")
+        ax.grid(True, which="both", lw=0.3)
+        fig.tight_layout()
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        return write_atomic(path, buf.getvalue())
     x = [h["round"] for h in history]
     ax.semilogy(x, [h["rms_pitch_error_deg"] for h in history], "C0-o", label="pitch RMS (deg)")
     ax.set_xlabel("DAgger round (0: the teacher flies)")

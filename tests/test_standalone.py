@@ -165,6 +165,15 @@ def test_lstsq_fit_recovers_a_linear_law():
     assert abs(float(model.policy.action_net.bias.detach()[0]) - b) < 1e-5
     pred = _mean(model.policy, torch.as_tensor(x[:3])).detach().numpy()[:, 0]
     assert np.allclose(pred, x[:3] @ w + b, atol=1e-5)
+    # the learning curve: fits on the first m of 8 "episodes", error on the last 2, held out
+    from agents.distillation import sample_curve
+
+    noisy = y + 0.01 * rng.standard_normal(y.shape).astype(np.float32)
+    rocket = np.arange(400) // 50
+    curve = sample_curve(x, noisy, rows, rocket, DistillConfig(n_envs=8, fit="lstsq", net_arch=()))
+    assert [c["episodes"] for c in curve] == [1, 2, 4, 6]
+    err = [c["heldout_nmse"] for c in curve]
+    assert err[-1] < err[0] and err[-1] < 1e-4
 
 
 def test_ars_step_and_the_search_mask():

@@ -40,6 +40,6 @@ hyperparams:
     clip_obs: 1000.0
 commands:
 - python -m agents.distillation --out agents/pretrained/flexrocket_v0_torque_standalone
-  --force --teacher pid --teacher-config agents/pretrained/flexrocket_v0_torque_standalone_teacher.yaml
+  --teacher pid --teacher-config agents/pretrained/flexrocket_v0_torque_standalone_teacher.yaml
   --frame-stack 4 --action-stack 3 --frame-padding first --frame-products time_to_burnout_fraction
-  --net-arch --fit lstsq --skip-start 4 --clip-obs 1000 --rounds 1 --n-envs 32
+  --net-arch --fit lstsq --skip-start 4 --clip-obs 1000 --rounds 1 --n-envs 32 --force
