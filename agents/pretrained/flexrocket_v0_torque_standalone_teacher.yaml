@@ -3,6 +3,8 @@
 # chosen on 32 dispersed torque-mode episodes of seeds 11,000,000-11,000,031 (ki x 1.5: pitch RMS
 # 0.79 x the pid's at 1.00 x its mean peak root moment; kp x 1.2: 0.91 x, 1.02 x; kd x 1.2:
 # 1.00 x, 1.00 x; ki x 2: 0.68 x, 1.00 x).  The student is the ARX least-squares fit of it.
+# Torque-mode margins (agents.margins.pid_return_ratio at 8 frozen times over the burn): gain
+# >= 8.2 dB lower, >= 8.2 dB upper, phase >= 41 deg, mode 1 <= -7.9 dB (the pid: 8.8, 8.2, 41, -7.9).
 # Gain-scheduled PID pitch autopilot (agents/controllers/pid.py); validated into agents.controllers.pid.PIDConfig.
 # Gains in rad of nozzle per rad of pitch error (kp), per rad s (ki), per rad/s (kd),
 # scheduled over the burn fraction s = t / t_burn.  Design (scripts/design.py): a PD with a
