@@ -95,6 +95,7 @@ def test_console_scripts_point_into_the_package(wheel: Path) -> None:
         "flexrocket": "flexrocket_env.cli:main",
         "flexrocket-reproduce": "flexrocket_env.cli.reproduce:main",
         "flexrocket-bench": "flexrocket_env.cli.bench:main",
+        "flexrocket-benchmark": "flexrocket_env.cli.benchmark:main",
         "flexrocket-evaluate": "flexrocket_env.cli.evaluate:main",
         "flexrocket-design": "flexrocket_env.cli.design:main",
         "flexrocket-train": "flexrocket_env.cli.train:main",

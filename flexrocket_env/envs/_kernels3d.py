@@ -990,6 +990,25 @@ CHUNK_ROWS = BLOCK_ROWS
 # entry points: the Batch and Tables fields positionally (see _kernels.step_serial)
 # fmt: off
 @njit
+def step3d_rows(
+    action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, TAB, ROOT, SPHI, SSLP,
+    TIP, LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT, C
+):  # noqa: ANN001
+# fmt: on
+    """One control step of every rocket, one by one (the batches of fewer than
+    :data:`BLOCK_ROWS` rows: the single env). The same per-rocket path as
+    :func:`step3d_serial`'s rows outside full blocks, without the batch-major block path, so
+    that a single env does not compile it (it is most of the 3-D kernels' compile time)."""
+    b = Batch(Y, T, P, D, seeds, steps, obs, info, terms, reward, code)
+    tabs = Tables(TAB, ROOT, SPHI, SSLP, TIP)
+    lt = LoadTables3D(LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT)
+    sc = _scratch_for(b, tabs, lt)
+    for r in range(Y.shape[0]):
+        _step_one3(r, action, b, tabs, lt, C, sc)
+
+
+# fmt: off
+@njit
 def step3d_serial(
     action, Y, T, P, D, seeds, steps, obs, info, terms, reward, code, TAB, ROOT, SPHI, SSLP,
     TIP, LX, LM, LR, LPHI, SX, SPH, ALLOW, GX, GW, GT, C

@@ -99,6 +99,11 @@ class AscentModel:
     step_parallel: Callable[..., None]
     observe_rows: Callable[..., None]
     render_modes: tuple[str, ...] = field(default=())
+    #: batches of fewer rows than ``block_rows`` step with ``step_rows`` (a kernel without
+    #: the batch-major block path, so a single env never compiles it: that path is most of
+    #: the 3-D compile time); None: ``step_serial`` serves every serial batch
+    step_rows: Callable[..., None] | None = None
+    block_rows: int = 0
 
     @property
     def n_actions(self) -> int:
@@ -228,6 +233,8 @@ SPATIAL_ASCENT = AscentModel(
     step_parallel=K3.step3d_parallel,
     observe_rows=K3.observe_rows3,
     render_modes=("rgb_array", "human"),
+    step_rows=K3.step3d_rows,
+    block_rows=K3.BLOCK_ROWS,
 )
 
 #: ``FlexRocket3D-v1``: the spatial ascent with station loads, the stop lock, the dispersed

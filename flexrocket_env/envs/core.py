@@ -74,7 +74,12 @@ class AscentCore:
         # kernel arguments after the action (or rows): the batch's and the model's tables'
         # fields, then C (positional: numba dispatches a namedtuple argument slowly)
         self._args = (*self.batch, *(a for t in prep.extra for a in t), self.C)
-        self._step = model.step_parallel if N >= PARALLEL_MIN_ROWS else model.step_serial
+        if N >= PARALLEL_MIN_ROWS:
+            self._step = model.step_parallel
+        elif model.step_rows is not None and N < model.block_rows:
+            self._step = model.step_rows
+        else:
+            self._step = model.step_serial
 
     @property
     def substeps(self) -> int:
