@@ -1645,7 +1645,7 @@ def render_learners(dirs: list[Path], current: str) -> str:
     return f"""{_table(head, rows)}
 
 (`{rc["file"]}`: {layout}; {rc["n_timesteps"]:,} env steps per learner, seed 0; measured by
-`{data["command"]}` on {m["cores"]} x {m["cpu"]} shared with other jobs, {data["date"]};
+`{data["command"]}` on {m["cores"]} x {m["cpu"]} (the load is in the table), {data["date"]};
 {vers}.)"""
 
 
