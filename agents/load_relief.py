@@ -55,7 +55,7 @@ from flexrocket_env import ENV_ID_V1
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError
 
-from .ars import ars_step
+from .ars import ars_step, check_search
 from .controllers.residual_env import combine, make_pid, residual_filter, save_obs_stats
 from .controllers.sb3 import write_safe_model
 from .distillation import _Spaces
@@ -92,43 +92,28 @@ class ARSConfig:
     init: str | None = None
 
     def __post_init__(self) -> None:
-        for name, lo, hi in (
-            ("iterations", 1, 1000),
-            ("n_delta", 1, 256),
-            ("n_top", 1, 256),
-            ("n_seeds", 1, 1024),
-            ("seed", 0, 2**31),
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                raise ConfigError(f"{name}: must be a whole number in [{lo}, {hi}], got {v!r}")
-        if self.n_top > self.n_delta:
-            raise ConfigError(f"n_top: must be <= n_delta ({self.n_delta}), got {self.n_top}")
         if self.base not in ("pid", "pid_lr"):
             raise ConfigError(f"base: must be pid or pid_lr, got {self.base!r}")
-        for name, lo, hi in (
-            ("delta_std", 0.0, 1.0),
-            ("learning_rate", 0.0, 10.0),
-            ("residual_scale_deg", 0.0, 30.0),
-            ("residual_filter_hz", 0.0, 20.0),
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo < v <= hi:
-                raise ConfigError(f"{name}: must be a number in ({lo}, {hi}], got {v!r}")
+        check_search(
+            self,
+            numbers=(
+                ("delta_std", 0.0, 1.0),
+                ("learning_rate", 0.0, 10.0),
+                ("residual_scale_deg", 0.0, 30.0),
+                ("residual_filter_hz", 0.0, 20.0),
+            ),
+            weights=(
+                "w_load",
+                "w_bending",
+                "pitch_free_deg",
+                "w_pitch",
+                "w_fail",
+                "q_weight",
+                "load_weight",
+            ),
+        )
         if self.init is not None and not (isinstance(self.init, str) and Path(self.init).is_file()):
             raise ConfigError(f"init: must be the path of a saved policy .zip, got {self.init!r}")
-        for name in (
-            "w_load",
-            "w_bending",
-            "pitch_free_deg",
-            "w_pitch",
-            "w_fail",
-            "q_weight",
-            "load_weight",
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < math.inf:
-                raise ConfigError(f"{name}: must be a finite number >= 0, got {v!r}")
 
     @property
     def env_kwargs(self) -> dict[str, Any]:

@@ -50,7 +50,7 @@ from flexrocket_env import ENV_ID
 from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError
 
-from .ars import ars_step
+from .ars import ars_step, check_search
 from .controllers.registry import make_controller
 from .controllers.residual_env import normalize_obs, save_obs_stats
 from .controllers.sb3 import SB3Controller, product_index, write_safe_model
@@ -90,31 +90,16 @@ class SearchConfig:
     channels: tuple[str, ...] = ("pitch_error_measured",)
 
     def __post_init__(self) -> None:
-        for name, lo, hi in (
-            ("iterations", 1, 1000),
-            ("n_delta", 1, 256),
-            ("n_top", 1, 256),
-            ("n_seeds", 1, 1024),
-            ("seed", 0, 2**31),
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                raise ConfigError(f"{name}: must be a whole number in [{lo}, {hi}], got {v!r}")
-        if self.n_top > self.n_delta:
-            raise ConfigError(f"n_top: must be <= n_delta ({self.n_delta}), got {self.n_top}")
-        for name, lo, hi in (
-            ("delta_std", 0.0, 10.0),
-            ("learning_rate", 0.0, 10.0),
-            ("bend_cap", 0.0, 10.0),
-            ("ridge", 0.0, 1.0),
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo < v <= hi:
-                raise ConfigError(f"{name}: must be a number in ({lo}, {hi}], got {v!r}")
-        for name in ("w_bend", "w_fail"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < math.inf:
-                raise ConfigError(f"{name}: must be a finite number >= 0, got {v!r}")
+        check_search(
+            self,
+            numbers=(
+                ("delta_std", 0.0, 10.0),
+                ("learning_rate", 0.0, 10.0),
+                ("bend_cap", 0.0, 10.0),
+                ("ridge", 0.0, 1.0),
+            ),
+            weights=("w_bend", "w_fail"),
+        )
         object.__setattr__(self, "channels", tuple(self.channels))
         for c in self.channels:
             product_index(c)  # a sensors entry, or a ConfigError naming the field

@@ -75,6 +75,24 @@ def test_residual_base_and_env_are_validated():
         ARSConfig(n_delta=2, n_top=3)
 
 
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("iterations", 0, r"iterations: must be a whole number in \[1, 1000\], got 0"),
+        ("seed", 1.5, r"seed: must be a whole number in \[0, 2147483648\], got 1.5"),
+        ("delta_std", 0.0, r"delta_std: must be a number in \(0.0, 1.0\], got 0.0"),
+        ("learning_rate", True, r"learning_rate: must be a number in \(0.0, 10.0\], got True"),
+        ("w_pitch", -1.0, r"w_pitch: must be a finite number >= 0, got -1.0"),
+        ("load_weight", float("inf"), r"load_weight: must be a finite number >= 0, got inf"),
+        ("base", "lqr", r"base: must be pid or pid_lr, got 'lqr'"),
+    ],
+)
+def test_search_config_fields_are_checked(field, value, message):
+    """agents.ars.check_search: one ConfigError naming the field and its range."""
+    with pytest.raises(ConfigError, match=message):
+        ARSConfig(**{field: value})
+
+
 def test_saved_linear_policy_flies_as_searched(tmp_path):
     """The searched parameters written as an SB3 zip (net_arch=[]) fly the actions of the
     search's own batch controller (float32 head: 1e-6 of full torque)."""
