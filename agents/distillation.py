@@ -44,8 +44,14 @@ from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError
 
 from .controllers.registry import make_controller
-from .controllers.residual_env import combine, normalize_obs, save_obs_stats
-from .controllers.sb3 import FRAME_PADDINGS, SB3Controller, product_index, write_safe_model
+from .controllers.residual_env import combine, normalize_obs
+from .controllers.sb3 import (
+    FRAME_PADDINGS,
+    SB3Controller,
+    SpacesEnv,
+    product_index,
+    save_policy_files,
+)
 
 __all__ = [
     "TEACHERS",
@@ -226,19 +232,6 @@ def batched_teacher(ctrl: SB3Controller) -> Callable[[NDArray[np.float32]], NDAr
     return act
 
 
-class _Spaces(gym.Env):
-    """Only the spaces, to build an SB3 model (never stepped)."""
-
-    def __init__(self, obs_space: gym.Space, act_space: gym.Space) -> None:
-        self.observation_space, self.action_space = obs_space, act_space
-
-    def reset(self, *, seed: int | None = None, options: Any = None) -> Any:  # pragma: no cover
-        raise RuntimeError("spaces only")
-
-    def step(self, action: Any) -> Any:  # pragma: no cover
-        raise RuntimeError("spaces only")
-
-
 def _mean(policy: Any, x: torch.Tensor) -> torch.Tensor:
     feats = policy.extract_features(x, policy.pi_features_extractor)
     return policy.action_net(policy.mlp_extractor.forward_actor(feats))
@@ -338,7 +331,7 @@ def distill(
     if products is not None:  # the products' bounds: not tracked (the model's space only)
         lo = np.concatenate([lo, np.full(k * d, -np.inf, dtype=np.float32)])
         hi = np.concatenate([hi, np.full(k * d, np.inf, dtype=np.float32)])
-    spaces_env = _Spaces(gym.spaces.Box(lo, hi, dtype=np.float32), venv.single_action_space)
+    spaces_env = SpacesEnv(gym.spaces.Box(lo, hi, dtype=np.float32), venv.single_action_space)
     from stable_baselines3 import PPO
 
     model = PPO(
@@ -488,20 +481,7 @@ def save_student(
 ) -> Path:
     """``OUT.zip`` (SB3 PPO, no pickled entry), ``OUT_vecnormalize.npz``, ``OUT_config.yaml``
     (what :class:`~agents.controllers.sb3.SB3Controller` reads) and ``OUT_distill.json``."""
-    import tempfile
-
-    out = Path(out).with_suffix("")
-    with tempfile.TemporaryDirectory() as tmp:
-        raw = Path(tmp) / "raw.zip"
-        model.save(raw)
-        write_safe_model(raw, out.with_suffix(".zip"), "ppo")
-    save_obs_stats(
-        out.parent / f"{out.name}_vecnormalize.npz",
-        stats["mean"],
-        stats["var"],
-        stats["epsilon"],
-        stats["clip_obs"],
-    )
+    out = save_policy_files(model, out, stats)
     env_kwargs = {"action_mode": "torque", "dispersion": cfg.dispersion}
     config = {
         "algo": "ppo",

@@ -38,7 +38,6 @@ import json
 import math
 import shlex
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -56,9 +55,8 @@ from flexrocket_env.atomic import write_atomic
 from flexrocket_env.config import ConfigError
 
 from .ars import ars_step, check_search
-from .controllers.residual_env import combine, make_pid, residual_filter, save_obs_stats
-from .controllers.sb3 import write_safe_model
-from .distillation import _Spaces
+from .controllers.residual_env import combine, make_pid, residual_filter
+from .controllers.sb3 import linear_ppo, save_policy_files
 from .evaluation import episode_results
 
 __all__ = ["ARSConfig", "LinearResidual", "search", "save_policy", "main"]
@@ -295,30 +293,11 @@ def save_policy(
     """``OUT.zip`` (SB3 PPO, ``net_arch=[]``, no pickled entry), ``OUT_vecnormalize.npz``,
     ``OUT_config.yaml`` (``residual: pid_lr`` on FlexRocket-v1), ``OUT_search.json`` and
     ``OUT_learning_curve.png``."""
-    from stable_baselines3 import PPO
 
-    out = Path(out).with_suffix("")
     env = gym.make(ENV_ID_V1, **cfg.env_kwargs)
-    spaces_env = _Spaces(env.observation_space, env.action_space)
+    model = linear_ppo(theta, env.observation_space, env.action_space)
     env.close()
-    model = PPO("MlpPolicy", spaces_env, policy_kwargs={"net_arch": []}, device="cpu", seed=0)
-    head = model.policy.action_net
-    if head.weight.shape != (1, theta.size - 1):
-        raise ValueError(f"action head {tuple(head.weight.shape)}, theta {theta.shape}")
-    with torch.no_grad():
-        head.weight.copy_(torch.as_tensor(theta[None, :-1], dtype=torch.float32))
-        head.bias.copy_(torch.as_tensor(theta[-1:], dtype=torch.float32))
-    with tempfile.TemporaryDirectory() as tmp:
-        raw = Path(tmp) / "raw.zip"
-        model.save(raw)
-        write_safe_model(raw, out.with_suffix(".zip"), "ppo")
-    save_obs_stats(
-        out.parent / f"{out.name}_vecnormalize.npz",
-        stats["mean"],
-        stats["var"],
-        stats["epsilon"],
-        stats["clip_obs"],
-    )
+    out = save_policy_files(model, out, stats)
     config = {
         "algo": "ppo",
         "env_id": ENV_ID_V1,

@@ -33,7 +33,6 @@ import json
 import math
 import shlex
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
@@ -52,9 +51,9 @@ from flexrocket_env.config import ConfigError
 
 from .ars import ars_step, check_search
 from .controllers.registry import make_controller
-from .controllers.residual_env import normalize_obs, save_obs_stats
-from .controllers.sb3 import SB3Controller, product_index, write_safe_model
-from .distillation import FrameStack, _Spaces, student_inputs
+from .controllers.residual_env import normalize_obs
+from .controllers.sb3 import SB3Controller, linear_ppo, product_index, save_policy_files
+from .distillation import FrameStack, student_inputs
 from .evaluation import episode_results
 
 __all__ = ["LinearARX", "SearchConfig", "load_linear", "main", "save_linear", "search"]
@@ -318,29 +317,12 @@ def save_linear(
 ) -> Path:
     """``OUT.zip`` (SB3 PPO, ``net_arch=[]``, no pickled entry), ``OUT_vecnormalize.npz``,
     ``OUT_config.yaml`` (the input options), ``OUT_search.json``, ``OUT_learning_curve.png``."""
-    from stable_baselines3 import PPO
 
-    out = Path(out).with_suffix("")
     env = gym.make(ENV_ID, **ENV_KWARGS)
     box = gym.spaces.Box(-np.inf, np.inf, (theta.size - 1,), np.float32)
-    spaces_env = _Spaces(box, env.action_space)
+    model = linear_ppo(theta, box, env.action_space)
     env.close()
-    model = PPO("MlpPolicy", spaces_env, policy_kwargs={"net_arch": []}, device="cpu", seed=0)
-    head = model.policy.action_net
-    with torch.no_grad():
-        head.weight.copy_(torch.as_tensor(theta[None, :-1], dtype=torch.float32))
-        head.bias.copy_(torch.as_tensor(theta[-1:], dtype=torch.float32))
-    with tempfile.TemporaryDirectory() as tmp:
-        raw = Path(tmp) / "raw.zip"
-        model.save(raw)
-        write_safe_model(raw, out.with_suffix(".zip"), "ppo")
-    save_obs_stats(
-        out.parent / f"{out.name}_vecnormalize.npz",
-        stats["mean"],
-        stats["var"],
-        stats["epsilon"],
-        stats["clip_obs"],
-    )
+    out = save_policy_files(model, out, stats)
     init = Path(cfg.init)
     init_cfg = yaml.safe_load(init.with_name(init.stem + "_config.yaml").read_text())
     config = {

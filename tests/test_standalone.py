@@ -103,11 +103,12 @@ def test_first_padding_and_products_match_the_training_inputs():
     frames times the newest entry; a reset pads again; bad values are errors."""
     from stable_baselines3 import PPO
 
-    from agents.distillation import _Spaces, student_inputs
+    from agents.controllers.sb3 import SpacesEnv
+    from agents.distillation import student_inputs
 
     k, j = 2, 1
     box = gym.spaces.Box(-np.inf, np.inf, (2 * k * 11 + j,), np.float32)
-    model = PPO("MlpPolicy", _Spaces(box, gym.spaces.Box(-1, 1, (1,), np.float32)), device="cpu")
+    model = PPO("MlpPolicy", SpacesEnv(box, gym.spaces.Box(-1, 1, (1,), np.float32)), device="cpu")
     hp = {"frame_stack": k, "action_stack": j, "frame_padding": "first"}
     hp["frame_products"] = "time_to_burnout_fraction"
     ctrl = SB3Controller(model, None, {"hyperparams": hp}, n=2)
@@ -146,7 +147,8 @@ def test_lstsq_fit_recovers_a_linear_law():
     on noiseless data, and rows left out (an episode's start) do not pull it."""
     from stable_baselines3 import PPO
 
-    from agents.distillation import _lstsq, _mean, _Spaces
+    from agents.controllers.sb3 import SpacesEnv
+    from agents.distillation import _lstsq, _mean
 
     rng = np.random.default_rng(1)
     x = rng.standard_normal((400, 5)).astype(np.float32)
@@ -155,7 +157,7 @@ def test_lstsq_fit_recovers_a_linear_law():
     y[:10] += 5.0  # outliers in rows left out
     box = gym.spaces.Box(-np.inf, np.inf, (5,), np.float32)
     space = gym.spaces.Box(-1, 1, (1,), np.float32)
-    model = PPO("MlpPolicy", _Spaces(box, space), policy_kwargs={"net_arch": []}, device="cpu")
+    model = PPO("MlpPolicy", SpacesEnv(box, space), policy_kwargs={"net_arch": []}, device="cpu")
     rows = np.arange(400) >= 10
     import torch
 
@@ -216,10 +218,10 @@ def test_action_stack_feeds_the_policy_its_own_last_actions():
     controller returned (oldest first, zeros after a reset); bad values are errors."""
     from stable_baselines3 import PPO
 
-    from agents.distillation import _Spaces
+    from agents.controllers.sb3 import SpacesEnv
 
     box = gym.spaces.Box(-np.inf, np.inf, (2 * 11 + 2,), np.float32)
-    model = PPO("MlpPolicy", _Spaces(box, gym.spaces.Box(-1, 1, (1,), np.float32)), device="cpu")
+    model = PPO("MlpPolicy", SpacesEnv(box, gym.spaces.Box(-1, 1, (1,), np.float32)), device="cpu")
     cfg = {"hyperparams": {"frame_stack": 2, "action_stack": 2}}
     ctrl = SB3Controller(model, None, cfg, n=2)
     seen = []

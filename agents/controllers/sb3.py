@@ -72,6 +72,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 import yaml
@@ -104,13 +105,16 @@ __all__ = [
     "Artifacts",
     "ModelNotFoundError",
     "SB3Controller",
+    "SpacesEnv",
     "convert_vecnormalize",
     "find_artifacts",
+    "linear_ppo",
     "load_model",
     "parse_policy_kwargs",
     "read_model_data",
     "read_zoo_yaml",
     "safe_custom_objects",
+    "save_policy_files",
     "save_vecnormalize_stats",
     "write_safe_model",
 ]
@@ -593,6 +597,61 @@ def load_model(
         return cls.load(path, device="cpu", custom_objects=custom)
     except (KeyError, ValueError, TypeError, RuntimeError, AssertionError) as e:
         raise ConfigError(f"{path}: cannot load as an SB3 {cls.__name__} model ({e})") from None
+
+
+class SpacesEnv(gym.Env):
+    """Only the spaces, to build an SB3 model (never stepped)."""
+
+    def __init__(self, obs_space: spaces.Space, act_space: spaces.Space) -> None:
+        self.observation_space, self.action_space = obs_space, act_space
+
+    def reset(self, *, seed: int | None = None, options: Any = None) -> Any:  # pragma: no cover
+        raise RuntimeError("spaces only")
+
+    def step(self, action: Any) -> Any:  # pragma: no cover
+        raise RuntimeError("spaces only")
+
+
+def linear_ppo(
+    theta: NDArray[np.float64], observation_space: spaces.Space, action_space: spaces.Space
+) -> PPO:
+    """An SB3 PPO ``MlpPolicy`` with ``net_arch=[]`` (the action head is the whole network)
+    whose head is the linear map ``theta`` (the weights of one action, then its bias)."""
+    model = PPO(
+        "MlpPolicy",
+        SpacesEnv(observation_space, action_space),
+        policy_kwargs={"net_arch": []},
+        device="cpu",
+        seed=0,
+    )
+    head = model.policy.action_net
+    if head.weight.shape != (1, theta.size - 1):
+        raise ValueError(f"action head {tuple(head.weight.shape)}, theta {theta.shape}")
+    with torch.no_grad():
+        head.weight.copy_(torch.as_tensor(theta[None, :-1], dtype=torch.float32))
+        head.bias.copy_(torch.as_tensor(theta[-1:], dtype=torch.float32))
+    return model
+
+
+def save_policy_files(model: BaseAlgorithm, out: str | Path, stats: Mapping[str, Any]) -> Path:
+    """``OUT.zip`` (``model`` through :func:`write_safe_model`: no pickled entry) and
+    ``OUT_vecnormalize.npz`` (the frozen statistics ``stats``: mean, var, epsilon,
+    clip_obs); returns ``OUT`` without suffix, for the caller's other companions."""
+    import tempfile
+
+    out = Path(out).with_suffix("")
+    with tempfile.TemporaryDirectory() as tmp:
+        raw = Path(tmp) / "raw.zip"
+        model.save(raw)
+        write_safe_model(raw, out.with_suffix(".zip"), "ppo")
+    save_obs_stats(
+        out.parent / f"{out.name}_vecnormalize.npz",
+        stats["mean"],
+        stats["var"],
+        stats["epsilon"],
+        stats["clip_obs"],
+    )
+    return out
 
 
 def write_safe_model(
